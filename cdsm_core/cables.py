@@ -174,7 +174,7 @@ class CableModel:
         pin.computeJointJacobians(model, data, q)
         homogeneous = np.array([placement.homogeneous for placement in data.oMi])
         J = np.empty((model.nv, self.m))
-        if not structure_matrix_kernel(homogeneous, data.J, self.point_body, self.point_local,
+        if not structure_matrix_kernel(homogeneous, data.J.reshape(6, -1), self.point_body, self.point_local,
                                        self.segment_a, self.segment_cable, self.segment_has_bend,
                                        self._support_diff, float(self.mu if mu is None else mu), J):
             raise ValueError('a cable segment has zero length: two consecutive attachment points coincide')
@@ -192,7 +192,7 @@ class CableModel:
         moment[:, 0] = p[:, 1] * unit[:, 2] - p[:, 2] * unit[:, 1]
         moment[:, 1] = p[:, 2] * unit[:, 0] - p[:, 0] * unit[:, 2]
         moment[:, 2] = p[:, 0] * unit[:, 1] - p[:, 1] * unit[:, 0]
-        jacobian = data.J
+        jacobian = data.J.reshape(6, -1)
         per_segment = (jacobian[:3].T @ unit.T + jacobian[3:].T @ moment.T) * self._support_diff
         factors = self._friction_factors(unit, mu)
         J = np.add.reduceat(per_segment * factors, self.segment_first, axis=1)

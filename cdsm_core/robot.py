@@ -108,6 +108,7 @@ class Robot:
         # Armature stays zero: the drives are modelled separately, through (8)-(9).
         self.model = model
         self.data = model.createData()
+        self._lower = np.tril_indices(self.n, -1)
         self.cables.bind(model)
 
         self._planar_axis = self._common_axis()
@@ -149,7 +150,7 @@ class Robot:
         dropped = np.setdiff1d(np.arange(10 * self.n), self._regressor_columns)
         for _ in range(samples):
             q, v, a = (rng.uniform(-np.pi, np.pi, self.n) for _ in range(3))
-            full = pin.computeJointTorqueRegressor(self.model, self.data, q, v, a)
+            full = pin.computeJointTorqueRegressor(self.model, self.data, q, v, a).reshape(self.n, -1)
             if np.max(np.abs(full[:, dropped])) > 1e-9:
                 raise ConfigError('robot.links', 'joint axes are not parallel: the planar '
                                   'parameter vector of Appendix B does not apply', self.source)
@@ -157,8 +158,10 @@ class Robot:
     # ------------------------------------------------------------------ dynamics (1), (6)
     def mass_matrix(self, q) -> np.ndarray:
         """M(q) of (1), symmetric positive definite (Property 1)."""
-        M = pin.crba(self.model, self.data, np.asarray(q, float))
-        return np.triu(M) + np.triu(M, 1).T
+        # crba fills the upper triangle only.
+        M = pin.crba(self.model, self.data, np.asarray(q, float)).reshape(self.n, self.n).copy()
+        M[self._lower] = M.T[self._lower]
+        return M
 
     def coriolis_matrix(self, q, dq) -> np.ndarray:
         """C(q, q') of (1) in the Christoffel form, so M' - 2C is skew (Property 3)."""
@@ -231,12 +234,14 @@ class Robot:
         dq_r = np.asarray(dq_r, float)
         zero = np.zeros(self.n)
         model, data, cols = self.model, self.data, self._regressor_columns
-        inertial_gravity = pin.computeJointTorqueRegressor(model, data, q, zero, ddq_r)[:, cols]
-        plus = pin.computeJointTorqueRegressor(model, data, q, dq + dq_r, zero)[:, cols]
-        minus = pin.computeJointTorqueRegressor(model, data, q, dq - dq_r, zero)[:, cols]
-        Phi = np.empty((self.n, self.n_parameters))
+        n = self.n
+        # eigenpy hands back a 1-D array when n = 1, hence the reshapes.
+        inertial_gravity = pin.computeJointTorqueRegressor(model, data, q, zero, ddq_r).reshape(n, -1)
+        plus = pin.computeJointTorqueRegressor(model, data, q, dq + dq_r, zero).reshape(n, -1)
+        minus = pin.computeJointTorqueRegressor(model, data, q, dq - dq_r, zero).reshape(n, -1)
+        Phi = np.empty((n, self.n_parameters))
         k = len(cols)
-        Phi[:, :k] = inertial_gravity + 0.25 * (plus - minus)
+        Phi[:, :k] = (inertial_gravity + 0.25 * (plus - minus))[:, cols]
         if self.friction_parameters == 'shared':
             Phi[:, k] = dq_r
         else:

@@ -1,0 +1,56 @@
+#!/usr/bin/env python3
+"""Median microseconds per call of M, C, g, Phi and J for the prototype and the generated arms.
+
+Usage: python bench/model.py [--repeat N]
+Targets (issue 2): Phi + J under 50 us at n = 3, under 1 ms at n = 24.
+"""
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from cdsm_core import generated_robot, load_robot  # noqa: E402
+
+
+def median_us(function, repeat: int, inner: int = 20) -> float:
+    function()  # warm up (compiles the cable kernel on first use)
+    samples = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for _ in range(inner):
+            function()
+        samples.append((time.perf_counter() - start) / inner * 1e6)
+    return float(np.median(samples))
+
+
+def bench(robot, repeat: int) -> dict:
+    rng = np.random.default_rng(0)
+    q, dq, dq_r, ddq_r = (rng.uniform(-0.5, 0.5, robot.n) for _ in range(4))
+    return {
+        'M': median_us(lambda: robot.mass_matrix(q), repeat),
+        'C': median_us(lambda: robot.coriolis_matrix(q, dq), repeat),
+        'g': median_us(lambda: robot.gravity(q), repeat),
+        'Phi': median_us(lambda: robot.regressor(q, dq, dq_r, ddq_r), repeat),
+        'J': median_us(lambda: robot.structure_matrix(q), repeat),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--repeat', type=int, default=50)
+    args = parser.parse_args()
+    rows = [('prototype n=3 (30 segments)', load_robot(Path(__file__).resolve().parents[1] / 'config' / 'robot.yaml'))]
+    rows += [(f'generated n={n} ({generated_robot(n).cables.n_segments} segments)', generated_robot(n))
+             for n in (3, 6, 12, 24)]
+    print(f'{"robot":34s} {"M":>8s} {"C":>8s} {"g":>8s} {"Phi":>8s} {"J":>8s} {"Phi+J":>8s}   (median us/call)')
+    for label, robot in rows:
+        r = bench(robot, args.repeat)
+        print(f'{label:34s} {r["M"]:8.1f} {r["C"]:8.1f} {r["g"]:8.1f} {r["Phi"]:8.1f} {r["J"]:8.1f} '
+              f'{r["Phi"] + r["J"]:8.1f}')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,80 @@
+"""`cdsm` command line: report | sim | analyze | run.
+
+`run` drives the ROS graph; it starts processes (cdsm_ros.bringup) and never
+imports ROS here, so cdsm_core stays ROS-free.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from .config import ConfigError
+
+
+def config_dir() -> Path:
+    """The source tree's config/ when run from a checkout, else the installed share/cdsm_ros/config."""
+    here = Path(__file__).resolve().parents[1] / 'config'
+    if (here / 'robot.yaml').exists():
+        return here
+    installed = Path(sys.prefix) / 'share' / 'cdsm_ros' / 'config'
+    return installed
+
+
+def _report(args) -> int:
+    from . import load_robot
+    from .report import model_report
+    from .trajectory import load_path
+    robot = load_robot(args.robot)
+    trajectory = load_path(args.experiment, robot)
+    print(model_report(robot, trajectory))
+    return 0
+
+
+def _sim(args) -> int:
+    from .experiment import sim_main
+    return sim_main(args)
+
+
+def _analyze(argv) -> int:
+    from .analysis import analyze_main
+    return analyze_main(argv)
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == 'analyze':
+        return _analyze(argv[1:])
+    if argv and argv[0] == 'run':
+        command = [sys.executable, '-m', 'cdsm_ros.bringup', *argv[1:]]
+        return subprocess.call(command, env=os.environ.copy())
+    parser = argparse.ArgumentParser(prog='cdsm', description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+    configs = config_dir()
+    report = sub.add_parser('report', help='print the model report')
+    report.add_argument('--robot', default=str(configs / 'robot.yaml'))
+    report.add_argument('--experiment', default=str(configs / 'experiment.yaml'))
+    sim = sub.add_parser('sim', help='run the experiment headless, one bag per law')
+    sim.add_argument('--law', default='all', choices=['theorem1', 'theorem2', 'pid', 'all'])
+    sim.add_argument('--out', default='runs/sim')
+    sim.add_argument('--robot', default=str(configs / 'robot.yaml'))
+    sim.add_argument('--experiment', default=str(configs / 'experiment.yaml'))
+    sim.add_argument('--controllers', default=str(configs / 'controllers.yaml'))
+    sim.add_argument('--plant', default=str(configs / 'plant.yaml'))
+    sim.add_argument('--seed', type=int, default=None, help='plant seed (default: config)')
+    sim.add_argument('--duration', type=float, default=None, help='seconds (default: the trajectory)')
+    sim.add_argument('--figures', action='store_true', help='also write the figures')
+    sub.add_parser('analyze', help='metrics and figures of bags: cdsm analyze BAG... [--out DIR]')
+    sub.add_parser('run', help='run the experiment through the ROS 2 graph (see cdsm run --help)')
+    args = parser.parse_args(argv)
+    try:
+        return {'report': _report, 'sim': _sim}[args.command](args)
+    except ConfigError as exc:
+        print(f'cdsm: configuration error: {exc}', file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())
