@@ -1,0 +1,193 @@
+"""The paper's experiment (section 6.2) run headless, in one process.
+
+The loop is the same cascade the ROS graph runs, with the same objects: every
+4 ms the plant is sampled; the high-level law turns (q, q') and the reference
+into mu and the tension set-point (17); Theorem 3 turns the set-point and the
+measured tensions into motor torques; the plant integrates them (zero-order
+hold) over the next 4 ms.  Every quantity is recorded and written to a rosbag2
+(MCAP) bag with the topics of DESIGN.md, stamped at the simulated sample times.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .config import Fields, load_yaml
+from .named_values import flatten_state
+from .robot import load_robot, robot_from_dict
+from .trajectory import load_path
+
+LAWS = ('theorem1', 'theorem2', 'pid')
+SAMPLE_TIME = 0.004  # the paper's 4 ms control cycle (section 6.1)
+
+
+@dataclass
+class ExperimentFiles:
+    robot: Path
+    experiment: Path
+    controllers: Path
+    plant: Path
+
+
+@dataclass
+class Recording:
+    """Arrays of one run, one row per 4 ms sample."""
+
+    law: str
+    joint_names: list[str]
+    cable_names: list[str]
+    t: list = field(default_factory=list)
+    q: list = field(default_factory=list)
+    dq: list = field(default_factory=list)
+    tau0: list = field(default_factory=list)
+    motor_position: list = field(default_factory=list)
+    motor_velocity: list = field(default_factory=list)
+    motor_effort: list = field(default_factory=list)
+    q_d: list = field(default_factory=list)
+    dq_d: list = field(default_factory=list)
+    ddq_d: list = field(default_factory=list)
+    tau0_d: list = field(default_factory=list)
+    dtau0_d: list = field(default_factory=list)
+    tau_m: list = field(default_factory=list)
+    ee_pose: list = field(default_factory=list)      # (x, y, z, qx, qy, qz, qw) from measured q
+    ee_reference: list = field(default_factory=list)  # the same for q_d
+    high_state_names: list[str] = field(default_factory=list)
+    high_state: list = field(default_factory=list)
+    low_state_names: list[str] = field(default_factory=list)
+    low_state: list = field(default_factory=list)
+    wall_time: float = 0.0
+    compute_time: list = field(default_factory=list)  # controller wall time per cycle [s]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v) for k, v in self.__dict__.items() if isinstance(v, list)}
+
+
+def _pose7(placement) -> np.ndarray:
+    import pinocchio as pin
+    quaternion = pin.Quaternion(placement.rotation)
+    return np.array([*placement.translation, quaternion.x, quaternion.y, quaternion.z, quaternion.w])
+
+
+def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
+            duration: float | None = None) -> Recording:
+    """Run one law through the whole experiment and return its recording."""
+    from .high_level import make_high_level
+    from .low_level import TensionController
+    from .plant import Plant
+
+    if law not in LAWS:
+        raise ValueError(f'law must be one of {", ".join(LAWS)}, got {law!r}')
+    robot_data = load_yaml(files.robot)
+    robot = robot_from_dict(robot_data, files.robot)       # the controllers' (nominal) model
+    trajectory = load_path(files.experiment, robot)
+    controllers = load_yaml(files.controllers)
+    gains = Fields(controllers, files.controllers)
+    plant_cfg = load_yaml(files.plant)
+    if seed is not None:
+        plant_cfg.setdefault('plant', {})['seed'] = seed
+    plant = Plant.from_config(robot_data, plant_cfg, seed=plant_cfg.get('plant', {}).get('seed'))
+    high = make_high_level(law, robot, gains.raw(law))
+    low = TensionController.from_config(robot, gains.raw('low_level'))
+
+    dt = SAMPLE_TIME
+    duration = trajectory.duration if duration is None else float(duration)
+    steps = int(round(duration / dt)) + 1
+    q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
+    plant.reset(q0)
+    measurement = plant.measure()
+    high.reset(0.0, measurement.q, measurement.dq)
+    low.reset(0.0, measurement.tau0, measurement.motor_velocity)
+
+    rec = Recording(law, list(robot.joint_names), list(robot.cable_names))
+    start = time.perf_counter()
+    for k in range(steps):
+        t = k * dt
+        measurement = plant.measure()
+        q_d, dq_d, ddq_d = trajectory.sample(t)
+        tic = time.perf_counter()
+        out = high.update(t, dt, measurement.q, measurement.dq, q_d, dq_d, ddq_d)
+        # The slider's free motion follows the cable length rate l' = -J(mu=0)^T q'.
+        cable_rate = -robot.structure_matrix(measurement.q, mu=0.0).T @ measurement.dq
+        tau_m = low.update(t, dt, measurement.tau0, out.tau0_d, out.dtau0_d,
+                           measurement.motor_velocity, cable_rate)
+        rec.compute_time.append(time.perf_counter() - tic)
+
+        rec.t.append(t)
+        rec.q.append(measurement.q)
+        rec.dq.append(measurement.dq)
+        rec.tau0.append(measurement.tau0)
+        rec.motor_position.append(measurement.motor_position)
+        rec.motor_velocity.append(measurement.motor_velocity)
+        rec.motor_effort.append(measurement.motor_effort)
+        rec.q_d.append(q_d)
+        rec.dq_d.append(dq_d)
+        rec.ddq_d.append(ddq_d)
+        rec.tau0_d.append(out.tau0_d)
+        rec.dtau0_d.append(out.dtau0_d)
+        rec.tau_m.append(np.asarray(tau_m, float).copy())
+        rec.ee_pose.append(_pose7(robot.end_effector_placement(measurement.q)))
+        rec.ee_reference.append(_pose7(robot.end_effector_placement(q_d)))
+        names, values = flatten_state({**out.state, 'status': int(out.status)})
+        rec.high_state_names = names
+        rec.high_state.append(values)
+        names, values = flatten_state(low.state)
+        rec.low_state_names = names
+        rec.low_state.append(values)
+        if k < steps - 1:
+            plant.step(tau_m, dt)
+    rec.wall_time = time.perf_counter() - start
+    return rec
+
+
+def write_bag(rec: Recording, path: Path) -> Path:
+    """Write a recording as a rosbag2 (MCAP) bag with DESIGN.md's topics."""
+    from .bag import BagWriter
+
+    a = rec.arrays()
+    joints, cables = rec.joint_names, rec.cable_names
+    motors = [f'motor_{i + 1}' for i in range(len(cables))]
+    path = Path(path)
+    with BagWriter(path) as bag:
+        for k, t in enumerate(a['t']):
+            bag.write_joint_state('/joint_states', t, joints, a['q'][k], a['dq'][k], [])
+            bag.write_joint_state('/cable_tensions', t, cables, [], [], a['tau0'][k])
+            bag.write_joint_state('/motor_states', t, motors, a['motor_position'][k],
+                                  a['motor_velocity'][k], a['motor_effort'][k])
+            bag.write_joint_trajectory('/joint_reference', t, joints, a['q_d'][k], a['dq_d'][k], a['ddq_d'][k])
+            bag.write_joint_trajectory('/tension_setpoint', t, cables, a['tau0_d'][k], a['dtau0_d'][k], [])
+            bag.write_joint_state('/motor_command', t, motors, [], [], a['tau_m'][k])
+            bag.write_pose('/end_effector', t, 'base', a['ee_pose'][k][:3], a['ee_pose'][k][3:])
+            bag.write_pose('/end_effector_reference', t, 'base', a['ee_reference'][k][:3],
+                           a['ee_reference'][k][3:])
+            bag.write_joint_state('/high_level_controller/state', t, rec.high_state_names,
+                                  a['high_state'][k], [], [])
+            bag.write_joint_state('/low_level_controller/state', t, rec.low_state_names,
+                                  a['low_state'][k], [], [])
+    return path
+
+
+def sim_main(args) -> int:
+    """`cdsm sim`: run the chosen law(s), write one bag per law, print the metrics table."""
+    from .analysis import analyze_bags
+
+    files = ExperimentFiles(Path(args.robot), Path(args.experiment), Path(args.controllers), Path(args.plant))
+    laws = LAWS if args.law == 'all' else (args.law,)
+    out = Path(args.out)
+    bags = []
+    for law in laws:
+        rec = run_law(law, files, seed=args.seed, duration=args.duration)
+        simulated = rec.t[-1]
+        print(f'{law}: {len(rec.t)} samples, {simulated:.2f} s simulated in {rec.wall_time:.2f} s wall '
+              f'({simulated / rec.wall_time:.1f}x real time); controllers median '
+              f'{np.median(rec.compute_time) * 1e6:.0f} us/cycle', flush=True)
+        bag_path = out / law
+        if bag_path.exists():
+            import shutil
+            shutil.rmtree(bag_path)
+        bags.append(write_bag(rec, bag_path))
+    analyze_bags(bags, robot_path=files.robot, figures_dir=(out / 'figures') if args.figures else None)
+    print(f'bags: {", ".join(str(b) for b in bags)}')
+    return 0
