@@ -31,7 +31,6 @@ setup(
     maintainer_email='cdsm@example.org',
     description='Robust adaptive control of cable-driven serial manipulators (Lou et al. 2021).',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'cdsm = cdsm_core.cli:main',

@@ -71,10 +71,19 @@ def _pose7(placement) -> np.ndarray:
     return np.array([*placement.translation, quaternion.x, quaternion.y, quaternion.z, quaternion.w])
 
 
+def reference_table(files: ExperimentFiles) -> dict:
+    """q_d, q_d', q_d'' on the 4 ms grid, planned once before any run (as a robot would)."""
+    robot = load_robot(files.robot)
+    return load_path(files.experiment, robot).table(SAMPLE_TIME)
+
+
 def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
-            duration: float | None = None) -> Recording:
-    """Run one law through the whole experiment and return its recording."""
-    from .high_level import make_high_level
+            duration: float | None = None, reference: dict | None = None) -> Recording:
+    """Run one law through the whole experiment and return its recording.
+
+    ``reference`` is the planned trajectory from :func:`reference_table` (computed here
+    when not given); the loop itself does no inverse kinematics."""
+    from .high_level import load_gains, make_high_level
     from .low_level import TensionController
     from .plant import Plant
 
@@ -83,18 +92,19 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
     robot_data = load_yaml(files.robot)
     robot = robot_from_dict(robot_data, files.robot)       # the controllers' (nominal) model
     trajectory = load_path(files.experiment, robot)
-    controllers = load_yaml(files.controllers)
-    gains = Fields(controllers, files.controllers)
     plant_cfg = load_yaml(files.plant)
     if seed is not None:
         plant_cfg.setdefault('plant', {})['seed'] = seed
     plant = Plant.from_config(robot_data, plant_cfg, seed=plant_cfg.get('plant', {}).get('seed'))
-    high = make_high_level(law, robot, gains.raw(law))
-    low = TensionController.from_config(robot, gains.raw('low_level'))
+    high = make_high_level(law, robot, load_gains(files.controllers, law), path=files.controllers)
+    low = TensionController.from_config(robot, load_gains(files.controllers, 'low_level'),
+                                        path=files.controllers)
 
     dt = SAMPLE_TIME
     duration = trajectory.duration if duration is None else float(duration)
-    steps = int(round(duration / dt)) + 1
+    if reference is None:
+        reference = trajectory.table(dt)
+    steps = min(int(round(duration / dt)) + 1, len(reference['t']))
     q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
     plant.reset(q0)
     measurement = plant.measure()
@@ -106,11 +116,12 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
     for k in range(steps):
         t = k * dt
         measurement = plant.measure()
-        q_d, dq_d, ddq_d = trajectory.sample(t)
+        q_d, dq_d, ddq_d = reference['q'][k], reference['dq'][k], reference['ddq'][k]
         tic = time.perf_counter()
         out = high.update(t, dt, measurement.q, measurement.dq, q_d, dq_d, ddq_d)
-        # The slider's free motion follows the cable length rate l' = -J(mu=0)^T q'.
-        cable_rate = -robot.structure_matrix(measurement.q, mu=0.0).T @ measurement.dq
+        # Rate at which the arm pulls each cable out of its drive, J(q; mu=0)^T q' = -l'
+        # (virtual work): the low level damps the slider against it.
+        cable_rate = robot.structure_matrix(measurement.q, mu=0.0).T @ measurement.dq
         tau_m = low.update(t, dt, measurement.tau0, out.tau0_d, out.dtau0_d,
                            measurement.motor_velocity, cable_rate)
         rec.compute_time.append(time.perf_counter() - tic)
@@ -128,18 +139,25 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
         rec.tau0_d.append(out.tau0_d)
         rec.dtau0_d.append(out.dtau0_d)
         rec.tau_m.append(np.asarray(tau_m, float).copy())
-        rec.ee_pose.append(_pose7(robot.end_effector_placement(measurement.q)))
-        rec.ee_reference.append(_pose7(robot.end_effector_placement(q_d)))
-        names, values = flatten_state({**out.state, 'status': int(out.status)})
-        rec.high_state_names = names
-        rec.high_state.append(values)
-        names, values = flatten_state(low.state)
-        rec.low_state_names = names
-        rec.low_state.append(values)
+        high_state = {**out.state, 'status': int(out.status)}
+        if k == 0:
+            rec.high_state_names = flatten_state(high_state)[0]
+            rec.low_state_names = flatten_state(low.state)[0]
+        rec.high_state.append(_flat_values(high_state))
+        rec.low_state.append(_flat_values(low.state))
         if k < steps - 1:
             plant.step(tau_m, dt)
+    # The poses are for the record only: computed after the loop, still inside the timing.
+    for q, q_d in zip(rec.q, rec.q_d):
+        rec.ee_pose.append(_pose7(robot.end_effector_placement(q)))
+        rec.ee_reference.append(_pose7(robot.end_effector_placement(q_d)))
     rec.wall_time = time.perf_counter() - start
     return rec
+
+
+def _flat_values(state: dict) -> np.ndarray:
+    """The values of flatten_state, in its order, without building the names."""
+    return np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in state.values()])
 
 
 def write_bag(rec: Recording, path: Path) -> Path:
@@ -177,8 +195,9 @@ def sim_main(args) -> int:
     laws = LAWS if args.law == 'all' else (args.law,)
     out = Path(args.out)
     bags = []
+    reference = reference_table(files)
     for law in laws:
-        rec = run_law(law, files, seed=args.seed, duration=args.duration)
+        rec = run_law(law, files, seed=args.seed, duration=args.duration, reference=reference)
         simulated = rec.t[-1]
         print(f'{law}: {len(rec.t)} samples, {simulated:.2f} s simulated in {rec.wall_time:.2f} s wall '
               f'({simulated / rec.wall_time:.1f}x real time); controllers median '

@@ -1,0 +1,147 @@
+"""Controller timing: median microseconds per call (run: PYTHONPATH=. .venv/bin/python bench/control.py).
+
+Rows: each high-level law's full update at n = 3 (checks, law, J(q), tension QP, rate),
+the tension distribution alone, the low-level update, and the high-level cycle
+(Theorem 1) on generated_robot(n) for n = 3, 6, 12, 24 (target < 1 ms at 24).
+Every call is timed on its own; the median over many calls is reported (the VM
+stalls now and then, so means mislead).  ``--repeat`` sets the calls per row.
+
+To add plant-step or sim-time/wall-time rows, append (label, callable) pairs in
+:func:`extra_cases` - the section marked for it - and they are timed and printed
+with the rest.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import statistics
+import time
+
+import numpy as np
+
+from cdsm_core import generated_robot, load_robot
+from cdsm_core.high_level import load_gains, make_high_level
+from cdsm_core.low_level import TensionController
+from cdsm_core.trajectory import load_path
+
+CONFIG = 'config/controllers.yaml'
+
+
+def median_us(fn, repeat: int, warmup: int = 50) -> float:
+    for _ in range(warmup):
+        fn()
+    samples = []
+    clock = time.perf_counter_ns
+    for _ in range(repeat):
+        start = clock()
+        fn()
+        samples.append(clock() - start)
+    return statistics.median(samples) / 1e3
+
+
+def high_level_case(law: str, robot, gains: dict, states):
+    """A callable running one update per call, cycling through precomputed (q, dq, q_d, dq_d, ddq_d)."""
+    ctrl = make_high_level(law, robot, gains)
+    ctrl.reset(0.0, states[0][0], states[0][1])
+    counter = [0]
+
+    def call():
+        k = counter[0] % len(states)
+        counter[0] += 1
+        ctrl.update(k * 0.004, 0.004, *states[k])
+    return call
+
+
+def prototype_states(robot, count: int = 250):
+    traj = load_path('config/experiment.yaml', robot)
+    rng = np.random.default_rng(0)
+    states = []
+    for t in np.linspace(0.0, traj.duration, count):
+        q_d, dq_d, ddq_d = traj.sample(t)
+        noise = rng.normal(scale=0.01, size=robot.n)
+        states.append((q_d + noise, dq_d + noise, q_d, dq_d, ddq_d))
+    return states
+
+
+def generated_states(robot, count: int = 100):
+    """Small motions about the straight (force-closed) configuration."""
+    rng = np.random.default_rng(1)
+    states = []
+    for k in range(count):
+        s = 0.05 * np.sin(0.1 * k + np.arange(robot.n))
+        states.append((s + rng.normal(scale=0.005, size=robot.n), 0.1 * np.cos(0.1 * k + np.arange(robot.n)),
+                       s, 0.1 * np.cos(0.1 * k + np.arange(robot.n)), np.zeros(robot.n)))
+    return states
+
+
+def scalar_theorem1_gains(gains: dict) -> dict:
+    """Theorem 1's configured gains collapsed to scalars so they fit any n (timing only)."""
+    scaled = copy.deepcopy(gains)
+    for key in ('Lambda', 'K_D', 'K_pi'):
+        scaled[key] = float(np.median(np.asarray(scaled[key], float)))
+    scaled['tension_distribution'] = {}   # the generated family has its own tension bounds
+    return scaled
+
+
+def core_cases(repeat: int):
+    robot = load_robot('config/robot.yaml')
+    states = prototype_states(robot)
+    cases = []
+    for law in ('theorem1', 'theorem2', 'pid'):
+        cases.append((f'high level {law} update (n=3, m=6)',
+                      high_level_case(law, robot, load_gains(CONFIG, law), states)))
+
+    ctrl = make_high_level('theorem1', robot, load_gains(CONFIG, 'theorem1'))
+    problems = []
+    for q, dq, q_d, dq_d, ddq_d in states:
+        problems.append((robot.structure_matrix(q), robot.inverse_dynamics(q_d, dq_d, ddq_d)))
+    counter = [0]
+
+    def tension_call():
+        J, mu = problems[counter[0] % len(problems)]
+        counter[0] += 1
+        ctrl.tension.solve(J, mu)
+    cases.append(('tension distribution solve (m=6)', tension_call))
+    q0 = states[0][0]
+    cases.append(('  for reference: structure_matrix J(q)', lambda: robot.structure_matrix(q0)))
+    cases.append(('  for reference: regressor Phi', lambda: robot.regressor(q0, q0, q0, q0)))
+
+    low = TensionController.from_config(robot, load_gains(CONFIG, 'low_level'))
+    rng = np.random.default_rng(2)
+    tau0 = 100.0 + rng.normal(size=robot.m)
+    low.reset(0.0, tau0, np.zeros(robot.m))
+    tau0_d = np.full(robot.m, 101.0)
+    zeros = np.zeros(robot.m)
+    cases.append(('low level update (m=6)',
+                  lambda: low.update(0.0, 0.004, tau0, tau0_d, zeros, zeros, zeros)))
+
+    base = scalar_theorem1_gains(load_gains(CONFIG, 'theorem1'))
+    for n in (3, 6, 12, 24):
+        generated = generated_robot(n)
+        cases.append((f'high level theorem1 cycle, generated n={n} (m={2 * n})',
+                      high_level_case('theorem1', generated, base, generated_states(generated))))
+    return cases
+
+
+# ---------------------------------------------------------------------- extend here
+def extra_cases(repeat: int):
+    """Plant-step and sim/wall benchmarks go here: return a list of (label, callable).
+
+    Each callable is one call of the thing timed (e.g. ``lambda: plant.step(tau_m, 0.004)``;
+    sim/wall = 4 ms divided by that median).  Empty until cdsm_core.plant lands."""
+    return []
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--repeat', type=int, default=3000, help='timed calls per row')
+    args = parser.parse_args(argv)
+    rows = core_cases(args.repeat) + extra_cases(args.repeat)
+    width = max(len(label) for label, _ in rows)
+    print(f'{"case":<{width}}  median [us]')
+    for label, fn in rows:
+        print(f'{label:<{width}}  {median_us(fn, args.repeat):10.1f}')
+
+
+if __name__ == '__main__':
+    main()
