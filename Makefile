@@ -31,6 +31,7 @@ test: install-self
 
 bench: install-self
 	$(PY) bench/model.py
+	$(PY) bench/control.py
 
 clean-venv:
 	rm -rf $(VENV)

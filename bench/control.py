@@ -16,6 +16,7 @@ import argparse
 import copy
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -25,6 +26,7 @@ from cdsm_core.low_level import TensionController
 from cdsm_core.trajectory import load_path
 
 CONFIG = 'config/controllers.yaml'
+CONFIG_DIR = Path(__file__).resolve().parents[1] / 'config'
 
 
 def median_us(fn, repeat: int, warmup: int = 50) -> float:
@@ -123,13 +125,42 @@ def core_cases(repeat: int):
     return cases
 
 
-# ---------------------------------------------------------------------- extend here
+# ---------------------------------------------------------------------- plant and whole runs
 def extra_cases(repeat: int):
-    """Plant-step and sim/wall benchmarks go here: return a list of (label, callable).
+    """The plant step (4 ms of simulated hardware) at the experiment's start state."""
+    from cdsm_core.config import load_yaml
+    from cdsm_core.plant import Plant
+    from cdsm_core.trajectory import load_path
 
-    Each callable is one call of the thing timed (e.g. ``lambda: plant.step(tau_m, 0.004)``;
-    sim/wall = 4 ms divided by that median).  Empty until cdsm_core.plant lands."""
-    return []
+    robot = load_robot(CONFIG_DIR / 'robot.yaml')
+    trajectory = load_path(CONFIG_DIR / 'experiment.yaml', robot)
+    plant = Plant.from_config(load_yaml(CONFIG_DIR / 'robot.yaml'), load_yaml(CONFIG_DIR / 'plant.yaml'))
+    plant.reset(trajectory.q0 + 0.15)
+    hold = plant.holding_torque.copy()
+
+    def step():
+        plant.step(hold, 0.004)
+        plant.measure()
+    return [('plant step + measure (4 ms, n=3)', step)]
+
+
+def whole_runs(runs: int = 3) -> list[tuple[str, float, float]]:
+    """Headless experiment (10 s simulated) per law: median wall time and sim/wall ratio."""
+    from cdsm_core import experiment
+
+    files = experiment.ExperimentFiles(CONFIG_DIR / 'robot.yaml', CONFIG_DIR / 'experiment.yaml',
+                                       CONFIG_DIR / 'controllers.yaml', CONFIG_DIR / 'plant.yaml')
+    reference = experiment.reference_table(files)
+    rows = []
+    for law in experiment.LAWS:
+        walls, simulated = [], 0.0
+        for _ in range(runs):
+            rec = experiment.run_law(law, files, reference=reference)
+            walls.append(rec.wall_time)
+            simulated = rec.t[-1]
+        wall = float(np.median(walls))
+        rows.append((law, wall, simulated / wall))
+    return rows
 
 
 def main(argv=None) -> None:
@@ -141,6 +172,10 @@ def main(argv=None) -> None:
     print(f'{"case":<{width}}  median [us]')
     for label, fn in rows:
         print(f'{label:<{width}}  {median_us(fn, args.repeat):10.1f}')
+    print('\nheadless experiment, 10 s simulated (median of 3 runs; bag writing excluded)')
+    print(f'{"law":<10s} {"wall [s]":>9s} {"sim/wall":>9s}')
+    for law, wall, ratio in whole_runs():
+        print(f'{law:<10s} {wall:9.2f} {ratio:8.1f}x')
 
 
 if __name__ == '__main__':

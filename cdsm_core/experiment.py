@@ -22,6 +22,7 @@ from .trajectory import load_path
 
 LAWS = ('theorem1', 'theorem2', 'pid')
 SAMPLE_TIME = 0.004  # the paper's 4 ms control cycle (section 6.1)
+FRAME = 'base_link'  # frame of the end-effector poses, as the hardware node publishes them
 
 
 @dataclass
@@ -160,30 +161,32 @@ def _flat_values(state: dict) -> np.ndarray:
     return np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in state.values()])
 
 
-def write_bag(rec: Recording, path: Path) -> Path:
-    """Write a recording as a rosbag2 (MCAP) bag with DESIGN.md's topics."""
+def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
+    """Write a recording as a rosbag2 (MCAP) bag with DESIGN.md's topics.
+
+    Header stamps and receive times are the simulated sample times; a command carries
+    the stamp of the sample it was computed from, as in the ROS graph."""
     from .bag import BagWriter
 
     a = rec.arrays()
     joints, cables = rec.joint_names, rec.cable_names
     motors = [f'motor_{i + 1}' for i in range(len(cables))]
+    t = a['t']
     path = Path(path)
-    with BagWriter(path) as bag:
-        for k, t in enumerate(a['t']):
-            bag.write_joint_state('/joint_states', t, joints, a['q'][k], a['dq'][k], [])
-            bag.write_joint_state('/cable_tensions', t, cables, [], [], a['tau0'][k])
-            bag.write_joint_state('/motor_states', t, motors, a['motor_position'][k],
-                                  a['motor_velocity'][k], a['motor_effort'][k])
-            bag.write_joint_trajectory('/joint_reference', t, joints, a['q_d'][k], a['dq_d'][k], a['ddq_d'][k])
-            bag.write_joint_trajectory('/tension_setpoint', t, cables, a['tau0_d'][k], a['dtau0_d'][k], [])
-            bag.write_joint_state('/motor_command', t, motors, [], [], a['tau_m'][k])
-            bag.write_pose('/end_effector', t, 'base', a['ee_pose'][k][:3], a['ee_pose'][k][3:])
-            bag.write_pose('/end_effector_reference', t, 'base', a['ee_reference'][k][:3],
-                           a['ee_reference'][k][3:])
-            bag.write_joint_state('/high_level_controller/state', t, rec.high_state_names,
-                                  a['high_state'][k], [], [])
-            bag.write_joint_state('/low_level_controller/state', t, rec.low_state_names,
-                                  a['low_state'][k], [], [])
+    with BagWriter(path, custom_data={'cdsm.law': rec.law, 'cdsm.source': 'headless'},
+                   compress=compress) as bag:
+        bag.joint_states('/joint_states', t, joints, a['q'], a['dq'])
+        bag.joint_states('/cable_tensions', t, cables, effort=a['tau0'])
+        bag.joint_states('/motor_states', t, motors, a['motor_position'], a['motor_velocity'],
+                         a['motor_effort'])
+        bag.joint_trajectories('/joint_reference', t, joints, a['q_d'], a['dq_d'], a['ddq_d'])
+        bag.joint_trajectories('/tension_setpoint', t, cables, a['tau0_d'], a['dtau0_d'])
+        bag.joint_states('/motor_command', t, motors, effort=a['tau_m'])
+        bag.poses('/end_effector', t, a['ee_pose'][:, :3], a['ee_pose'][:, 3:], frame_id=FRAME)
+        bag.poses('/end_effector_reference', t, a['ee_reference'][:, :3], a['ee_reference'][:, 3:],
+                  frame_id=FRAME)
+        bag.joint_states('/high_level_controller/state', t, rec.high_state_names, a['high_state'])
+        bag.joint_states('/low_level_controller/state', t, rec.low_state_names, a['low_state'])
     return path
 
 

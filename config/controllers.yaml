@@ -92,13 +92,16 @@ theorem2:
     boundary_layer: 0.1
 
 pid:
-  # Section 6.2.4 gives no gains ("a well-tuned PID").  Starting point from a short search on the
-  # surrogate loop: PD part as theorem1's K_D (Lambda K_D for K_P, with joints 1-2 raised by 1.5x:
-  # without a model, P must hold gravity until the integral takes over); K_I/K_P = 2 1/s on
-  # joints 1-2, 1 1/s on joint 3 (light link; more integral gave a ~1 rad limit cycle).
+  # Section 6.2.4 gives no gains ("a well-tuned PID").  These come from the documented search
+  # bench/tune_pid.py on the *nominal* plant (truth = the controllers' model: PID at its best),
+  # 125 + 36 + 27 runs, grid K_P = s_p base, K_D = s_d base, K_I = r_i K_P around the base
+  # K_P = [150, 30, 3], K_D = [20, 4, 0.3]: the best run that keeps every cable inside
+  # [20, 800] N is s_p = 1, s_d = 4, r_i = 8 1/s with RMS ||q~|| = 0.081 rad over the run.
+  # Stiffer PIDs (s_p >= 1.5) reach 0.05-0.07 rad but slacken a cable in the first 0.5 s
+  # (bench/RESULTS.md has the table).
   K_P: [150.0, 30.0, 3.0]
-  K_I: [300.0, 60.0, 3.0]
-  K_D: [20.0, 4.0, 0.3]
+  K_I: [1200.0, 240.0, 24.0]
+  K_D: [80.0, 16.0, 1.2]
   # anti-windup: |K_I int q~| <= the largest gravity torque along the path (+ margin) per joint
   integral_limit: [40.0, 25.0, 5.0]
   # mu_limit: [143.0, 28.0, 17.0]   # optional clip of mu (N m); integration freezes while clipped

@@ -1,0 +1,185 @@
+"""recorder: every topic of a run -> a rosbag2 bag directory (MCAP storage), via rosbags.
+
+    ros2 run cdsm_ros recorder --ros-args -p output:=bags/run1
+    ros2 run cdsm_ros recorder --ros-args -p output:=bags/run1 -p topics:="['/joint_states']"
+
+Subscriptions are raw (``raw=True``: the callback gets the CDR bytes, nothing is
+deserialized), so a message costs one write.  Topics are discovered from the graph every
+``discovery_period`` seconds (or only those listed in ``topics``); each connection in the
+bag carries the QoS its publishers offer (rclpy's and rosbags' enum values coincide).
+The subscription is reliable unless a publisher is best effort, transient-local only if
+every publisher is (the rule rosbag2 uses), keep-last ``queue_depth``.  The bag's receive
+time of a message is this node's clock at reception.
+
+Shutdown: SIGINT or SIGTERM closes the bag cleanly (MCAP summary + metadata.yaml).  Against
+SIGKILL or a crash the pending chunk is written and flushed every ``flush_period`` seconds;
+``cdsm_core.bag.recover_bag(path)`` rebuilds a complete bag from the chunks on disk, so at
+most ``flush_period`` of the run is lost.
+"""
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+from datetime import datetime
+from functools import partial
+from pathlib import Path
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from cdsm_core.bag import flush_writer, typestore
+from cdsm_ros.common import ParameterError, declare
+
+DEFAULT_EXCLUDE = ['/rosout', '/parameter_events']
+
+
+def message_class(msgtype: str):
+    """'sensor_msgs/msg/JointState' -> the rclpy message class (ImportError if not installed)."""
+    package, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def _qos_time(duration) -> QosTime:
+    sec, nsec = divmod(int(duration.nanoseconds), 1_000_000_000)
+    return QosTime(sec, nsec)
+
+
+def offered_qos(profile: QoSProfile) -> Qos:
+    """An rclpy QoSProfile (a publisher's offer) as the rosbags Qos stored with a connection."""
+    return Qos(QosHistory(int(profile.history)), int(profile.depth), QosReliability(int(profile.reliability)),
+               QosDurability(int(profile.durability)), _qos_time(profile.deadline), _qos_time(profile.lifespan),
+               QosLiveliness(int(profile.liveliness)), _qos_time(profile.liveliness_lease_duration),
+               bool(profile.avoid_ros_namespace_conventions))
+
+
+def subscription_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
+    """Compatible with every offer: best effort if any publisher is, transient-local only if all are."""
+    reliable = all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+    latched = bool(offers) and all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+class Recorder(Node):
+    """Raw subscriptions to the run's topics, written into one rosbag2/MCAP bag."""
+
+    def __init__(self):
+        super().__init__('recorder')
+        default_out = f'bags/run_{datetime.now().strftime("%Y%m%d_%H%M%S")}'
+        self.output = Path(declare(self, 'output', default_out,
+                                   'bag directory to create (must not exist); default bags/run_<date_time>'))
+        topics = declare(self, 'topics', [''], 'topics to record (absolute names); empty: every topic '
+                         'discovered on the graph except `exclude`')
+        self.topics = {t if t.startswith('/') else '/' + t for t in topics if t}
+        self.exclude = set(declare(self, 'exclude', DEFAULT_EXCLUDE,
+                                   'topics never recorded when discovering all topics'))
+        period = declare(self, 'discovery_period', 0.5, 'seconds between looks at the graph for new topics',
+                         0.05, 60.0)
+        flush = declare(self, 'flush_period', 1.0, 'seconds between chunk flushes: the most a SIGKILL can '
+                        'lose (recover with cdsm_core.bag.recover_bag)', 0.05, 600.0)
+        self.depth = declare(self, 'queue_depth', 1000, 'keep-last depth of each subscription '
+                             '(rides out machine stalls)', 1, 100000)
+        if self.output.exists():
+            raise ParameterError(f'{self.get_fully_qualified_name()}: parameter \'output\': {self.output} '
+                                 'exists already; a bag is never overwritten')
+        self.output.parent.mkdir(parents=True, exist_ok=True)
+        self.writer = Writer(self.output, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.clock = self.get_clock()
+        self.counts: dict[str, int] = {}
+        self._subs: dict[str, object] = {}
+        self._skipped: set[str] = set()
+        self.discover()
+        self.create_timer(period, self.discover)
+        self.create_timer(flush, self.flush)
+        self.get_logger().info(f'recording into {self.output} '
+                               f'({"topics " + ", ".join(sorted(self.topics)) if self.topics else "all topics"})')
+
+    def _skip(self, topic: str, why: str) -> None:
+        if topic not in self._skipped:
+            self._skipped.add(topic)
+            self.get_logger().warning(f'not recording {topic}: {why}')
+
+    def discover(self) -> None:
+        """Subscribe to every wanted topic that has a publisher and is not recorded yet."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subs or topic in self._skipped:
+                continue
+            if self.topics and topic not in self.topics:
+                continue
+            if not self.topics and topic in self.exclude:
+                continue
+            if len(types) != 1:
+                self._skip(topic, f'several types {types}')
+                continue
+            msgtype = types[0]
+            offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+            if not offers:
+                continue                      # only subscribers so far: wait for a publisher
+            if msgtype not in typestore().fielddefs:
+                self._skip(topic, f'type {msgtype} is not in the rosbags Jazzy typestore')
+                continue
+            try:
+                cls = message_class(msgtype)
+            except (ImportError, AttributeError, ValueError) as err:
+                self._skip(topic, f'cannot import {msgtype}: {err}')
+                continue
+            conn = self.writer.add_connection(topic, msgtype, typestore=typestore(),
+                                              offered_qos_profiles=[offered_qos(o) for o in offers])
+            self.counts[topic] = 0
+            self._subs[topic] = self.create_subscription(
+                cls, topic, partial(self._on_message, conn, topic), subscription_qos(offers, self.depth), raw=True)
+            self.get_logger().info(f'recording {topic} [{msgtype}]')
+
+    def _on_message(self, conn, topic: str, data: bytes) -> None:
+        self.writer.write(conn, self.clock.now().nanoseconds, data)
+        self.counts[topic] += 1
+
+    def flush(self) -> None:
+        """Write the pending chunk to disk (what survives a SIGKILL)."""
+        flush_writer(self.writer)
+
+    def close(self) -> None:
+        """Close the bag: MCAP summary and metadata.yaml."""
+        if self.writer.storage is not None:
+            self.writer.close()
+            total = sum(self.counts.values())
+            self.get_logger().info(f'closed {self.output}: {total} messages on {len(self.counts)} topics')
+
+
+def main(args=None) -> int:
+    """Run the recorder until SIGINT or SIGTERM, then close the bag (exit 0; 2 on a bad parameter)."""
+    # Signals only set a flag: a KeyboardInterrupt raised inside a write could corrupt the chunk.
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    node = None
+    code = 0
+    try:
+        node = Recorder()
+        from rclpy.experimental import EventsExecutor   # 3-4x less CPU than SingleThreadedExecutor
+        executor = EventsExecutor()
+        executor.add_node(node)
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except ParameterError as err:
+        print(f'[FATAL] {err}', file=sys.stderr, flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
