@@ -1,0 +1,191 @@
+"""hardware_node: the simulated POWERLINK drives, encoders and load cells (cdsm_core.plant.Plant).
+
+Every ``period`` (4 ms) on an absolute-deadline schedule (an rclpy timer skips ticks), from
+start, commanded or not, one tick: integrate the plant over the last period with the most
+recent motor command (zero-order hold, as the headless loop does), sample the sensors, and
+publish joint_states, motor_states, end_effector and, last, cable_tensions, all stamped with
+the tick's scheduled time.  A real robot's driver replaces this node and speaks the same topics.
+
+Safety (cdsm_ros.common.Supervisor): watchdog, torque and tension limits, ~/estop and ~/reset
+(std_srvs/Trigger).  ~/state carries the supervisor state and the command latency.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
+
+from cdsm_core.config import load_yaml
+from cdsm_core.plant import Plant
+from cdsm_core.robot import robot_from_dict
+from cdsm_core.trajectory import load_path
+
+from . import common as c
+from .markers import MarkerBuilder
+
+
+class HardwareNode(Node):
+    def __init__(self):
+        super().__init__('hardware_node')
+        robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model')
+        plant_path = c.declare_config(self, 'plant_config', 'plant.yaml', 'Simulated plant (the truth)')
+        experiment_path = c.declare_config(self, 'experiment_config', 'experiment.yaml',
+                                           'Experiment: the initial pose q(0) = q_d(0) + initial_offset')
+        self.period = c.declare(self, 'period', 0.004, 'Sample period [s] (the paper: 4 ms)', 0.0005, 0.1)
+        seed = c.declare(self, 'seed', -1, 'Sensor-noise seed; -1 takes plant.seed of plant_config', -1, 2**31 - 1)
+        timeout = c.declare(self, 'watchdog_timeout', 0.1, 'No fresh motor command for this long '
+                            'after the first one -> safe state (quick stop and hold) [s]', 0.008, 10.0)
+        torque_limit = c.declare(self, 'torque_limit', 0.0, 'Motor torque limit [N m]; 0 = the '
+                                 "drive's rated torque (robot_config drive.torque_limit)", 0.0, 100.0)
+        tension_limit = c.declare(self, 'tension_limit', 0.0, 'Cable tension limit [N]: a measured '
+                                  'tension above it -> safe state; torques clipped to D*limit. '
+                                  '0 = 1.25 x cables.tension_bounds.max', 0.0, 1e5)
+        stiffness = c.declare(self, 'hold_stiffness', 0.05, 'Quick-stop hold: motor angle stiffness '
+                              '[N m/rad]', 0.0, 10.0)
+        damping = c.declare(self, 'hold_damping', 5.0e-3, 'Quick-stop hold: motor damping [N m s/rad]',
+                            0.0, 1.0)
+        marker_rate = c.declare(self, 'marker_rate', 10.0, 'robot_markers MarkerArray rate [Hz]; 0 = off',
+                                0.0, 50.0)
+        self.frame_id = c.declare(self, 'frame_id', 'base', 'Frame of end_effector and the markers')
+        diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
+
+        robot_data = load_yaml(robot_path)
+        self.robot = robot_from_dict(robot_data, robot_path)     # nominal kinematics for the pose
+        trajectory = load_path(experiment_path, self.robot)
+        plant_cfg = load_yaml(plant_path)
+        self.plant = Plant.from_config(robot_data, plant_cfg, seed=None if seed < 0 else seed)
+        self.q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
+        self.plant.reset(self.q0)
+        meas = self.plant.measure()
+        drive = self.robot.drive
+        self.supervisor = c.Supervisor(
+            timeout, drive.torque_limit if torque_limit == 0.0 else np.full(self.robot.m, torque_limit),
+            tension_limit or 1.25 * self.robot.cables.tension_max, drive.lead, stiffness, damping,
+            meas.motor_position, self.plant.holding_torque / drive.lead)
+
+        qos = c.qos_profiles()
+        self.motors = [f'motor_{i + 1}' for i in range(self.robot.m)]
+        self.msgs = {name: JointState(name=list(names)) for name, names in (
+            ('joint_states', self.robot.joint_names), ('motor_states', self.motors),
+            ('cable_tensions', self.robot.cable_names))}
+        self.pubs = {name: self.create_publisher(JointState, name, qos['stream_pub']) for name in self.msgs}
+        self.pose_msg = PoseStamped()
+        self.pose_msg.header.frame_id = self.frame_id
+        self.pose_pub = self.create_publisher(PoseStamped, 'end_effector', qos['stream_pub'])
+        self.markers = MarkerBuilder(self.robot, self.frame_id) if marker_rate > 0 else None
+        self.marker_period_ns = int(1e9 / marker_rate) if marker_rate > 0 else 0
+        self.marker_pub = self.create_publisher(MarkerArray, 'robot_markers', 1)
+        self.state_pub = c.StatePublisher(self)
+        self.guard = c.InputGuard('motor_command', self.get_logger())
+        self.stats = c.LoopStats(self.period)
+        self.diag = c.Diagnostics(self, self.stats, [self.guard], diag_period)
+        self.diag.extra = self.diag_values
+        self.create_subscription(JointState, 'motor_command', self.on_command, qos['control_sub'])
+        self.create_service(Trigger, '~/estop', self.on_estop)
+        self.create_service(Trigger, '~/reset', self.on_reset)
+        self.tick_ns = 0            # stamp of the current tick (wall ns)
+        self.sample_ns = 0          # stamp of the last published sample
+        self.fresh = 0              # ticks whose previous sample got its own command
+        self.publish_delay = []
+        self.get_logger().info(f'hardware ready: q(0) = {np.round(self.q0, 4).tolist()} rad, '
+                               f'{1 / self.period:.0f} Hz, watchdog {timeout * 1e3:.0f} ms')
+
+    # ------------------------------------------------------------------ inputs
+    def on_command(self, msg: JointState) -> None:
+        stamp, names, fields = c.joint_state_fields(msg)
+        parsed = self.guard(c.parse_joint_state, stamp, names, fields, self.motors, ('effort',))
+        if parsed is None:
+            return
+        if self.supervisor.command_received(parsed['effort'], self.tick_ns):
+            self.fresh += stamp == self.sample_ns
+            self.stats.extra.append((time.time_ns() - stamp) * 1e-9)   # sample -> command
+
+    def on_estop(self, request, response):
+        m = self.plant.measure()
+        self.supervisor.trip(c.ESTOP, 'e-stop service', m.motor_position, m.tau0)
+        self.get_logger().error('E-STOP: quick stop and hold')
+        response.success, response.message = True, 'e-stop: drives quick-stopped and holding'
+        return response
+
+    def on_reset(self, request, response):
+        response.success, response.message = self.supervisor.reset()
+        self.get_logger().warning(response.message)
+        return response
+
+    # ------------------------------------------------------------------ the 4 ms tick
+    def tick(self, stamp: int) -> None:
+        started = time.perf_counter()
+        self.tick_ns = stamp
+        m = self.plant.measure()
+        tau = self.supervisor.torque(stamp, m.motor_position, m.motor_velocity, m.tau0)
+        self.plant.step(tau, self.period)
+        m = self.plant.measure()
+        self.sample_ns = stamp
+        for name, arrays in (('joint_states', (m.q, m.dq)),
+                             ('motor_states', (m.motor_position, m.motor_velocity, m.motor_effort)),
+                             ('cable_tensions', ((), (), m.tau0))):
+            if name == 'cable_tensions':       # last: the low level computes on it
+                self.publish_pose(stamp, m.q)
+            c.fill_joint_state(self.msgs[name], stamp, *arrays)
+            self.pubs[name].publish(self.msgs[name])
+        self.publish_delay.append((time.time_ns() - stamp) * 1e-9)
+        del self.publish_delay[:-2500]
+        sup = self.supervisor
+        self.state_pub.publish(stamp, {'state': c.STATE_CODES[sup.state], 'trips': sup.trips,
+                                       'torque_clipped': sup.torque_clipped, 'fresh_commands': self.fresh,
+                                       'applied_torque': tau})
+        self.stats.compute(time.perf_counter() - started)
+
+    def publish_pose(self, stamp: int, q) -> None:
+        placement = self.robot.end_effector_placement(q)
+        p, o = self.pose_msg.pose.position, self.pose_msg.pose.orientation
+        p.x, p.y, p.z = placement.translation.tolist()
+        o.x, o.y, o.z, o.w = c.quaternion(placement.rotation)
+        c.set_stamp(self.pose_msg.header.stamp, stamp)
+        self.pose_pub.publish(self.pose_msg)
+
+    def diag_values(self):
+        sup = self.supervisor
+        values = {'state': sup.state, 'reason': sup.reason, 'trips': sup.trips,
+                  'torque_clipped': sup.torque_clipped, 'fresh_commands': self.fresh,
+                  'note': 'latency_* = sample stamp -> motor_command received here'}
+        if self.publish_delay:
+            values['publish_delay_p99_ms'] = 1e3 * float(np.percentile(self.publish_delay, 99))
+        level = {c.RUNNING: 0, c.WAITING: 0, c.SAFE: 2, c.ESTOP: 2}[sup.state]
+        return values, level, f'{sup.state}: {sup.reason}'
+
+    def run(self, executor) -> None:
+        clock = c.Clock()
+        period_ns = int(self.period * 1e9)
+        deadline = time.monotonic_ns()
+        next_marker = deadline
+        while c.running():
+            c.spin_until(executor, self, deadline)
+            if not c.running():
+                break
+            now = time.monotonic_ns()
+            if now - deadline > 100 * period_ns:     # stalled > 0.4 s: resynchronise, do not race
+                self.get_logger().warning(f'loop stalled {(now - deadline) * 1e-6:.0f} ms: skipping ahead')
+                deadline = now
+            self.stats.tick(now)
+            self.tick(clock.wall(deadline))
+            deadline += period_ns
+            if self.markers is not None and now >= next_marker and deadline - time.monotonic_ns() > 1_000_000:
+                next_marker = now + self.marker_period_ns
+                m = self.plant.measure()
+                self.marker_pub.publish(self.markers.build(self.sample_ns, m.q, m.tau0))
+            self.diag.maybe_publish()
+
+
+def main(args=None) -> int:
+    return c.run_node(HardwareNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

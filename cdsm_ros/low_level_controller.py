@@ -1,0 +1,133 @@
+"""low_level_controller: Theorem 3 (cdsm_core.low_level.TensionController) on every hardware sample.
+
+A sample is cable_tensions (stamp s; the hardware publishes it last in its tick) with the
+newest joint_states and motor_states (for the cable rate J^T q' and the motor velocity of
+the active slider damping).  It is computed as soon as the tension_setpoint carrying stamp s
+is in, or ``setpoint_wait`` after the sample with the newest set-point extrapolated to s
+(counted as setpoint_late): either way motor_command carries stamp s.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from cdsm_core.high_level import load_gains
+from cdsm_core.low_level import TensionController
+from cdsm_core.robot import load_robot
+
+from . import common as c
+
+
+class LowLevelController(Node):
+    def __init__(self):
+        super().__init__('low_level_controller')
+        robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model')
+        gains_path = c.declare_config(self, 'controller_config', 'controllers.yaml',
+                                      'Controller gains (section low_level)')
+        period = c.declare(self, 'period', 0.004, 'Nominal sample period [s] (statistics only)', 0.0005, 0.1)
+        wait = c.declare(self, 'setpoint_wait', 0.002, 'How long a sample waits for the set-point '
+                         'carrying its stamp before the newest one is used [s]', 0.0, 0.1)
+        diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
+        self.robot = load_robot(robot_path)
+        self.ctrl = TensionController.from_config(self.robot, load_gains(gains_path, 'low_level'), gains_path)
+        max_age = c.declare(self, 'setpoint_max_age', 0.05, 'A set-point older than this (relative '
+                            'to the sample) is not extrapolated: no command, the watchdog acts [s]',
+                            0.0, 1.0)
+        self.pairer = c.SamplePairer(wait, max_age)
+        m, zero = self.robot.m, np.zeros(self.robot.n)   # warm-up: compile the numba paths now
+        self.ctrl.reset(0.0, np.full(m, 100.0), np.zeros(m))
+        self.ctrl.update(0.0, period, np.full(m, 100.0), np.full(m, 100.0), np.zeros(m), np.zeros(m),
+                         c.cable_rate(self.robot, zero, zero))
+        self.latest = {'joint_states': None, 'motor_states': None}
+        self.last_ns = None
+        self.aux_stale = 0
+        self.motors = [f'motor_{i + 1}' for i in range(self.robot.m)]
+        self.cables = list(self.robot.cable_names)
+
+        qos = c.qos_profiles()
+        self.msg = JointState(name=list(self.motors))
+        self.pub = self.create_publisher(JointState, 'motor_command', qos['stream_pub'])
+        self.state_pub = c.StatePublisher(self)
+        self.inputs = {name: c.InputGuard(name, self.get_logger()) for name in
+                       ('cable_tensions', 'joint_states', 'motor_states', 'tension_setpoint', 'controller')}
+        self.stats = c.LoopStats(period)
+        self.diag = c.Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
+        self.diag.extra = lambda: ({'setpoint_late': self.pairer.late, 'setpoint_stale': self.pairer.stale, 'aux_stale': self.aux_stale}, 0, '')
+        spec = {'joint_states': (self.robot.joint_names, ('position', 'velocity')),
+                'motor_states': (self.motors, ('position', 'velocity'))}
+        for topic, (names, fields) in spec.items():
+            self.create_subscription(JointState, topic, self._aux_callback(topic, list(names), fields),
+                                     qos['control_sub'])
+        self.create_subscription(JointTrajectory, 'tension_setpoint', self.on_setpoint, qos['control_sub'])
+        self.create_subscription(JointState, 'cable_tensions', self.on_tensions, qos['control_sub'])
+        self.get_logger().info('low level ready')
+
+    def _aux_callback(self, topic, names, fields):
+        def callback(msg):
+            stamp, msg_names, values = c.joint_state_fields(msg)
+            parsed = self.inputs[topic](c.parse_joint_state, stamp, msg_names, values, names, fields)
+            if parsed is not None:
+                self.latest[topic] = parsed
+        return callback
+
+    def on_setpoint(self, msg: JointTrajectory) -> None:
+        p = self.inputs['tension_setpoint'](c.parse_trajectory_point, c.stamp_ns(msg.header.stamp),
+                                            msg.joint_names, msg.points, self.cables,
+                                            ('positions', 'velocities'))
+        if p is not None:
+            self.compute(self.pairer.add_setpoint(p))
+
+    def on_tensions(self, msg: JointState) -> None:
+        stamp, names, values = c.joint_state_fields(msg)
+        s = self.inputs['cable_tensions'](c.parse_joint_state, stamp, names, values, self.cables, ('effort',))
+        if s is not None and None not in self.latest.values():
+            self.compute(self.pairer.add_sample(stamp, s['effort'], time.monotonic_ns()))
+
+    def compute(self, ready: list) -> None:
+        for item in ready:
+            self.compute_one(*item)
+
+    def compute_one(self, sample, setpoint, matched) -> None:
+        started = time.perf_counter()
+        stamp, arrival, tau0 = sample
+        joints, motors = self.latest['joint_states'], self.latest['motor_states']
+        self.aux_stale += joints['stamp'] != stamp or motors['stamp'] != stamp
+        t = setpoint['time_from_start'] + (stamp - setpoint['stamp']) * 1e-9
+        self.stats.tick(arrival)
+        try:
+            if self.last_ns is None:
+                self.ctrl.reset(t, tau0, motors['velocity'])
+            dt = self.stats.nominal if self.last_ns is None else (stamp - self.last_ns) * 1e-9
+            rate = c.cable_rate(self.robot, joints['position'], joints['velocity'])
+            tau_m = self.ctrl.update(t, dt, tau0, setpoint['positions'], setpoint['velocities'],
+                                     motors['velocity'], rate)
+        except ValueError as exc:
+            self.inputs['controller'].reject(c.Rejected('controller', str(exc)))
+            return
+        self.last_ns = stamp
+        c.fill_joint_state(self.msg, stamp, effort=tau_m)
+        self.pub.publish(self.msg)
+        self.stats.compute(time.perf_counter() - started)
+        self.state_pub.publish(stamp, {**self.ctrl.state, 'setpoint_matched': float(matched)})
+
+    def run(self, executor) -> None:
+        while c.running():
+            deadline = self.pairer.deadline()
+            timeout = 0.05 if deadline is None else max(0.0, (deadline - time.monotonic_ns()) * 1e-9)
+            executor.spin_once(timeout_sec=timeout)
+            if deadline is not None:
+                self.compute(self.pairer.flush(time.monotonic_ns()))
+            self.diag.maybe_publish()
+
+
+def main(args=None) -> int:
+    return c.run_node(LowLevelController, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,52 @@
+# Parameters of the four cdsm_ros nodes, in the standard ROS 2 form:
+#   <exe> --ros-args --params-file config/nodes.yaml
+# Every parameter is listed with its default.  Floats must be written with a decimal point
+# (ROS parameters are typed: `0.1`, not `1`), and out-of-range values are refused at start,
+# naming the parameter, before anything moves.  Config-file paths: '' means
+# share/cdsm_ros/config/<file> of the installed package (else the source tree's config/).
+trajectory_publisher:
+  ros__parameters:
+    robot_config: ''
+    experiment_config: ''          # experiment.yaml: the path, its timing, the initial offset
+    period: 0.004                  # spacing of the reference points [s]
+    lead_time: 0.02                # publish each point 20 ms (5 cycles) before its time [s]
+    start_delay: 0.1               # experiment time 0 is 0.1 s after the graph is ready [s]
+    wait_for_nodes: [hardware_node, high_level_controller, low_level_controller]
+    min_reference_subscribers: 1   # the high level (bring-up sets 2: + the recorder)
+    ready_timeout: 120.0           # [s]; exit code 3 if the graph is not ready by then
+    frame_id: base
+    diagnostics_period: 1.0        # [s]
+
+high_level_controller:
+  ros__parameters:
+    law: theorem1                  # theorem1 | theorem2 | pid
+    robot_config: ''
+    controller_config: ''          # controllers.yaml (gains of every law + tension distribution)
+    period: 0.004                  # nominal period, for the statistics only [s]
+    max_extrapolation: 0.05        # longest extrapolation past the newest reference point [s]
+    diagnostics_period: 1.0
+
+low_level_controller:
+  ros__parameters:
+    robot_config: ''
+    controller_config: ''          # controllers.yaml, section low_level (Theorem 3)
+    period: 0.004
+    setpoint_wait: 0.002           # wait up to 2 ms for the set-point carrying a sample's stamp [s]
+    setpoint_max_age: 0.05         # never extrapolate a set-point older than this [s]
+    diagnostics_period: 1.0
+
+hardware_node:
+  ros__parameters:
+    robot_config: ''               # nominal model: kinematics of end_effector and the markers
+    plant_config: ''               # plant.yaml: the simulated truth, sensors, integration
+    experiment_config: ''          # q(0) = q_d(0) + initial_offset
+    period: 0.004                  # sample period [s] (the paper's 4 ms)
+    seed: -1                       # sensor-noise seed; -1 = plant.seed of plant_config
+    watchdog_timeout: 0.1          # [s], like fieldbus drives: a short VM stall must not trip it
+    torque_limit: 0.0              # [N m]; 0 = the drive's rated torque (robot.yaml)
+    tension_limit: 0.0             # [N]; 0 = 1.25 x tension_bounds.max = 1000 N
+    hold_stiffness: 0.05           # quick-stop hold: motor angle stiffness [N m/rad]
+    hold_damping: 0.005            # quick-stop hold: motor damping [N m s/rad] (B dt / J_rotor = 1.2 < 2)
+    marker_rate: 10.0              # robot_markers [Hz]; 0 = off
+    frame_id: base
+    diagnostics_period: 1.0

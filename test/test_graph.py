@@ -1,0 +1,260 @@
+"""The ROS graph with real processes (each its own ROS_DOMAIN_ID, localhost discovery).
+
+One graph (hardware, both controllers, trajectory publisher) is started for the module;
+the tests run in file order against it: a short run (rates, stamps, latency), the e-stop
+and its reset, then the watchdog (the low-level controller is killed).  A second, tiny
+graph (the hardware alone) takes bad motor commands.  Keep it short: 2 shared cores."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PERIOD = 0.004
+NODES = ('hardware_node', 'low_level_controller', 'high_level_controller', 'trajectory_publisher')
+
+
+def ros_env(domain: int) -> dict:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    return env
+
+
+def start(name: str, domain: int, *params: str) -> subprocess.Popen:
+    cmd = [sys.executable, '-m', f'cdsm_ros.{name}', '--ros-args', '--params-file',
+           str(ROOT / 'config' / 'nodes.yaml'), *params]
+    return subprocess.Popen(cmd, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            cwd=ROOT, start_new_session=True)
+
+
+def stop(procs) -> None:
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    for proc in procs:
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+class Probe:
+    """A node in the test process, in its own rclpy Context on the test's domain."""
+
+    def __init__(self, domain: int):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.experimental import EventsExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node('test_probe', context=self.context)
+        self.rx = defaultdict(list)     # topic -> [(stamp ns, receive ns, msg)]
+        self.diagnostics = {}
+        reliable = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+        topics = [('joint_states', JointState), ('cable_tensions', JointState), ('motor_states', JointState),
+                  ('motor_command', JointState), ('tension_setpoint', JointTrajectory),
+                  ('joint_reference', JointTrajectory), ('hardware_node/state', JointState),
+                  ('high_level_controller/state', JointState), ('low_level_controller/state', JointState)]
+        for topic, kind in topics:
+            self.node.create_subscription(kind, topic, self._callback(topic), reliable)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 50)
+        self.executor = EventsExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _callback(self, topic):
+        def callback(msg):
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            self.rx[topic].append((stamp, time.time_ns(), msg))
+        return callback
+
+    def _diag(self, msg):
+        for status in msg.status:
+            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+
+    def spin(self, seconds: float, until=None) -> bool:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+            if until is not None and until():
+                return True
+        return until is None
+
+    def hardware_state(self):
+        """[(stamp, state code)] from hardware_node/state."""
+        out = []
+        for stamp, _, msg in self.rx['hardware_node/state']:
+            out.append((stamp, msg.position[list(msg.name).index('state')]))
+        return out
+
+    def call(self, service: str, timeout: float = 5.0):
+        from std_srvs.srv import Trigger
+        client = self.node.create_client(Trigger, service)
+        assert client.wait_for_service(timeout_sec=timeout), service
+        future = client.call_async(Trigger.Request())
+        end = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+        return future.result()
+
+    def close(self):
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.fixture(scope='module')
+def graph():
+    domain = 71
+    procs = {name: start(name, domain) for name in NODES}
+    probe = Probe(domain)
+    try:
+        started = probe.spin(60, until=lambda: len(probe.rx['motor_command']) > 10)
+        if not started:
+            stop(procs.values())
+            logs = {n: p.stdout.read().decode(errors='replace')[-2000:] for n, p in procs.items()}
+            pytest.fail(f'graph did not start: {logs}')
+        yield probe, procs
+    finally:
+        stop(procs.values())
+        probe.close()
+
+
+def test_full_graph_runs_at_250_hz_and_commands_carry_sample_stamps(graph):
+    probe, procs = graph
+    probe.rx.clear()
+    probe.spin(3.0)
+    samples = probe.rx['cable_tensions']
+    stamps = np.array([s for s, _, _ in samples])
+    for topic in ('joint_states', 'cable_tensions', 'motor_states', 'motor_command', 'tension_setpoint',
+                  'joint_reference', 'high_level_controller/state'):
+        s = np.array(sorted(st for st, _, _ in probe.rx[topic]))
+        rate = (len(s) - 1) / ((s[-1] - s[0]) * 1e-9)
+        assert abs(rate - 250.0) < 250.0 * 0.03, (topic, rate)
+    # the hardware stamps on its 4 ms grid
+    assert np.allclose(np.diff(stamps) * 1e-9, PERIOD, atol=1e-6)
+    # every command carries the stamp of a hardware sample, and almost every sample gets one
+    commands = {s: r for s, r, _ in probe.rx['motor_command']}
+    assert {s for s in commands if s >= stamps[0]} <= set(stamps.tolist())
+    window = [(s, r) for s, r, _ in samples if s <= max(commands)]
+    hit = [s for s, _ in window if s in commands]
+    assert len(hit) >= 0.97 * len(window), (len(hit), len(window))
+    latency = np.array([commands[s] - s for s in hit]) * 1e-9
+    print(f'\nsample -> motor command latency: p50 {np.median(latency) * 1e3:.2f} ms, '
+          f'p99 {np.percentile(latency, 99) * 1e3:.2f} ms, max {latency.max() * 1e3:.2f} ms; '
+          f'{len(hit)}/{len(window)} samples commanded')
+    assert np.median(latency) < 0.004          # the cascade completes within its cycle
+    setpoints = {s for s, _, _ in probe.rx['tension_setpoint']}
+    assert len(setpoints & set(hit)) >= 0.97 * len(hit)
+    assert 'status' in probe.rx['high_level_controller/state'][-1][2].name
+    assert probe.hardware_state()[-1][1] == 1.0               # running
+    hw = probe.diagnostics.get('/hardware_node: loop')
+    assert hw is not None and hw['state'] == 'running' and int(hw['rejected_total']) == 0
+    for node in ('/high_level_controller: loop', '/low_level_controller: loop', '/trajectory_publisher: loop'):
+        assert node in probe.diagnostics, probe.diagnostics.keys()
+
+
+def test_watchdog_trips_within_one_cycle_after_timeout(graph):
+    probe, procs = graph
+    probe.rx.clear()
+    probe.spin(0.3)
+    procs['low_level_controller'].send_signal(signal.SIGKILL)
+    procs['low_level_controller'].wait(5)
+    probe.spin(1.0)
+    commands = [s for s, _, _ in probe.rx['motor_command']]
+    states = probe.hardware_state()
+    tripped = [stamp for stamp, code in states if code == 2.0]
+    assert tripped, 'the hardware never entered its safe state'
+    last_command = max(commands)
+    delay = (tripped[0] - last_command) * 1e-9
+    # command for sample s arrives in tick s; trip at the first tick more than 0.1 s later
+    assert 0.1 <= delay <= 0.1 + 2 * PERIOD + 1e-6, delay
+    after = [m for s, _, m in probe.rx['joint_states'] if s >= tripped[0]]
+    q = np.array([m.position for m in after])
+    assert len(after) > 100 and np.ptp(q, axis=0).max() < 0.05      # the hold keeps the arm still
+    tension = np.array([m.effort for s, _, m in probe.rx['cable_tensions'] if s >= tripped[0]])
+    assert tension.min() > 0.0 and tension.max() < 1000.0
+    hw = probe.diagnostics['/hardware_node: loop']
+    assert hw['state'] == 'safe' and 'watchdog' in hw['reason']
+
+
+def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph):
+    """After the watchdog test: hardware safe, low level dead.  E-stop latches over safe;
+    reset -> waiting (holding); a restarted low level's first command -> running."""
+    probe, procs = graph
+    response = probe.call('/hardware_node/estop')
+    assert response.success
+    probe.rx.clear()
+    probe.spin(0.5)
+    states = [code for _, code in probe.hardware_state()]
+    assert states and all(code == 3.0 for code in states), states
+    q = np.array([m.position for _, _, m in probe.rx['joint_states']])
+    assert np.ptp(q, axis=0).max() < 0.05                              # holding, not falling
+    tension = np.array([m.effort for _, _, m in probe.rx['cable_tensions']])
+    assert tension.min() > 0.0
+    response = probe.call('/hardware_node/reset')
+    assert response.success and 'reset' in response.message
+    probe.rx.clear()
+    probe.spin(0.3)
+    assert all(code == 0.0 for _, code in probe.hardware_state())      # waiting: no command yet
+    procs['low_level_controller'] = start('low_level_controller', 71)
+    assert probe.spin(30.0, until=lambda: any(code == 1.0 for _, code in probe.hardware_state()))
+    probe.rx.clear()
+    probe.spin(0.5)
+    assert all(code == 1.0 for _, code in probe.hardware_state())
+    tension = np.array([m.effort for _, _, m in probe.rx['cable_tensions']])
+    assert tension.min() > 0.0 and tension.max() < 1000.0              # bumpless restart
+
+
+def test_bad_motor_commands_are_rejected_counted_and_never_applied():
+    import rclpy
+    from sensor_msgs.msg import JointState
+    domain = 72
+    hardware = start('hardware_node', domain, '-p', 'diagnostics_period:=0.2')
+    probe = Probe(domain)
+    try:
+        pub = probe.node.create_publisher(JointState, 'motor_command', 10)
+        assert probe.spin(30, until=lambda: len(probe.rx['joint_states']) > 5 and pub.get_subscription_count() > 0)
+        probe.spin(0.3)
+        names = [f'motor_{i}' for i in range(1, 7)]
+        now = time.time_ns()
+        bad = [(names, [0.1] * 5, now), (names, [0.1, float('nan'), 0.1, 0.1, 0.1, 0.1], now + 1),
+               (names, [0.1] * 5 + [float('inf')], now + 2), (names[::-1], [0.1] * 6, now + 3),
+               (names, [0.1] * 6, 0)]
+        for msg_names, effort, stamp in bad:
+            msg = JointState(name=msg_names, effort=effort)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
+            pub.publish(msg)
+            probe.spin(0.05)
+        good = JointState(name=names, effort=[0.05] * 6)
+        good.header.stamp.sec, good.header.stamp.nanosec = divmod(now + 10, 10**9)
+        backwards = JointState(name=names, effort=[0.05] * 6)
+        backwards.header.stamp.sec, backwards.header.stamp.nanosec = divmod(now + 5, 10**9)
+        probe.rx.clear()
+        probe.spin(0.3)
+        assert all(code == 0.0 for _, code in probe.hardware_state())     # still waiting: nothing applied
+        pub.publish(good)
+        probe.spin(0.1)
+        pub.publish(backwards)
+        probe.spin(0.6)
+        diag = probe.diagnostics['/hardware_node: loop']
+        assert diag['rejected.motor_command.length'] == '1'
+        assert diag['rejected.motor_command.nonfinite'] == '2'
+        assert diag['rejected.motor_command.names'] == '1'
+        assert diag['rejected.motor_command.stamp'] == '2'             # unstamped + backwards
+        assert diag['accepted.motor_command'] == '1'
+        out = hardware.stdout
+    finally:
+        stop([hardware])
+        probe.close()
+    log = out.read().decode(errors='replace')
+    assert 'rejected a message on motor_command' in log

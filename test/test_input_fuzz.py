@@ -1,0 +1,188 @@
+"""Property-based fuzzing (hypothesis) of every subscriber's input handling (cdsm_ros.common).
+
+Each node subscriber is ``InputGuard(parse_joint_state | parse_trajectory_point)``; what a
+guard accepts is the only thing that reaches a controller or a motor.  The properties:
+a message is accepted iff its stamp advances, its names match (or are empty for
+JointState), every required field has exactly the expected length and is finite;
+otherwise it is counted under the right reason and nothing is passed on."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cdsm_ros import common as c
+
+FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
+NAMES = ['motor_1', 'motor_2', 'motor_3', 'motor_4', 'motor_5', 'motor_6']
+
+# (topic, expected names, required fields) for every JointState subscriber in the graph
+JOINT_STATE_SUBSCRIBERS = [
+    ('hardware_node/motor_command', NAMES, ('effort',)),
+    ('high_level_controller/joint_states', ['joint_1', 'joint_2', 'joint_3'], ('position', 'velocity')),
+    ('low_level_controller/joint_states', ['joint_1', 'joint_2', 'joint_3'], ('position', 'velocity')),
+    ('low_level_controller/motor_states', NAMES, ('position', 'velocity')),
+    ('low_level_controller/cable_tensions', [f'cable_{i}' for i in range(1, 7)], ('effort',)),
+]
+TRAJECTORY_SUBSCRIBERS = [
+    ('high_level_controller/joint_reference', ['joint_1', 'joint_2', 'joint_3'],
+     ('positions', 'velocities', 'accelerations')),
+    ('low_level_controller/tension_setpoint', [f'cable_{i}' for i in range(1, 7)], ('positions', 'velocities')),
+]
+
+
+def vectors(max_len=8):
+    return st.lists(st.one_of(FLOATS, st.floats(-1e3, 1e3)), max_size=max_len)
+
+
+def expected_reason(stamp, last, names, expected, fields, required, allow_empty_names=True):
+    if stamp <= 0 or (last is not None and stamp <= last):
+        return 'stamp'
+    if not ((allow_empty_names and len(names) == 0) or list(names) == expected):
+        return 'names'
+    for key in required:
+        if len(fields[key]) != len(expected):
+            return 'length'
+        if not all(math.isfinite(v) for v in fields[key]):
+            return 'nonfinite'
+    return None
+
+
+@pytest.mark.parametrize('topic, expected, required', JOINT_STATE_SUBSCRIBERS)
+@settings(max_examples=300, deadline=None)
+@given(data=st.data())
+def test_joint_state_validation(topic, expected, required, data):
+    guard = c.InputGuard(topic)
+    last = None
+    for _ in range(data.draw(st.integers(1, 6))):
+        stamp = data.draw(st.one_of(st.integers(-5, 10), st.integers(0, 2**62)))
+        names = data.draw(st.sampled_from([[], expected, expected[::-1], expected[:-1], ['x'] * len(expected)]))
+        fields = {key: data.draw(st.one_of(vectors(), st.lists(st.floats(-1e3, 1e3), min_size=len(expected),
+                                                                max_size=len(expected))))
+                  for key in ('position', 'velocity', 'effort')}
+        reason = expected_reason(stamp, last, names, expected, fields, required)
+        if names == expected[::-1] and len(expected) > 1 and expected != expected[::-1]:
+            assert reason in ('stamp', 'names')
+        before = dict(guard.rejected)
+        out = guard(c.parse_joint_state, stamp, names, fields, expected, required)
+        if reason is None:
+            assert out is not None and out['stamp'] == stamp
+            for key in required:
+                assert out[key].shape == (len(expected),) and np.all(np.isfinite(out[key]))
+                assert np.array_equal(out[key], np.array(fields[key], float))
+            last = stamp
+        else:
+            assert out is None
+            assert guard.rejected.get(reason, 0) == before.get(reason, 0) + 1
+        assert guard.last_ns == last
+    assert guard.accepted + guard.rejected_total == guard.accepted + sum(guard.rejected.values())
+
+
+class _Point:
+    def __init__(self, **fields):
+        from builtin_interfaces.msg import Duration
+        self.time_from_start = Duration(sec=1, nanosec=5)
+        for key, value in fields.items():
+            setattr(self, key, value)
+
+
+@pytest.mark.parametrize('topic, expected, required', TRAJECTORY_SUBSCRIBERS)
+@settings(max_examples=300, deadline=None)
+@given(data=st.data())
+def test_trajectory_validation(topic, expected, required, data):
+    guard = c.InputGuard(topic)
+    last = None
+    for _ in range(data.draw(st.integers(1, 5))):
+        stamp = data.draw(st.integers(-3, 2**62))
+        names = data.draw(st.sampled_from([expected, [], expected[:-1]]))
+        n_points = data.draw(st.sampled_from([1, 1, 1, 0, 2]))
+        fields = {key: data.draw(st.one_of(vectors(), st.lists(st.floats(-1e4, 1e4), min_size=len(expected),
+                                                                max_size=len(expected))))
+                  for key in ('positions', 'velocities', 'accelerations')}
+        points = [_Point(**fields) for _ in range(n_points)]
+        # checked in this order: stamp, names, number of points, then the point's fields
+        reason = expected_reason(stamp, last, names, expected, {k: [] for k in fields}, (),
+                                 allow_empty_names=False)
+        if reason is None:
+            reason = 'length' if n_points != 1 else expected_reason(
+                stamp, last, names, expected, fields, required, allow_empty_names=False)
+        out = guard(c.parse_trajectory_point, stamp, names, points, expected, required)
+        if reason is None:
+            assert out is not None and out['time_from_start'] == pytest.approx(1.0 + 5e-9)
+            last = stamp
+        else:
+            assert out is None and guard.rejected.get(reason, 0) >= 1, (reason, guard.rejected)
+        assert guard.last_ns == last
+
+
+@settings(max_examples=200, deadline=None)
+@given(commands=st.lists(st.lists(st.one_of(FLOATS, st.floats(-50, 50)), min_size=6, max_size=6), max_size=20),
+       gaps=st.lists(st.integers(1, 40), min_size=20, max_size=20))
+def test_supervisor_never_passes_an_unsafe_torque(commands, gaps):
+    """Whatever the commands (already validated or not), the applied torque is finite and in limits,
+    and a gap longer than the watchdog puts the drives in the safe hold."""
+    limit = np.full(6, 1.27)
+    lead = np.full(6, 0.6366e-3)
+    sup = c.Supervisor(0.1, limit, 1000.0, lead, 0.05, 1e-3, np.zeros(6), np.full(6, 100.0))
+    tick = 0
+    for command, gap in zip(commands, gaps):
+        tau = np.array(command)
+        if np.all(np.isfinite(tau)):          # what a guard lets through
+            sup.command_received(tau, tick)
+        tick += gap * 4_000_000
+        applied = sup.torque(tick, np.zeros(6), np.zeros(6), np.full(6, 100.0))
+        assert np.all(np.isfinite(applied))
+        assert np.all(applied <= np.minimum(limit, lead * 1000.0) + 1e-12) and np.all(applied >= -limit)
+        if sup.command_tick_ns is not None and sup.state != c.RUNNING:
+            assert sup.state == c.SAFE
+    if sup.state == c.SAFE:
+        assert 'watchdog' in sup.reason
+
+
+@settings(max_examples=200, deadline=None)
+@given(stamps=st.lists(st.integers(0, 10_000), min_size=1, max_size=40, unique=True),
+       setpoint_every=st.integers(1, 3), lost=st.sets(st.integers(0, 39)))
+def test_pairer_gives_each_sample_one_command_with_its_stamp(stamps, setpoint_every, lost):
+    """Samples in order; set-points for some of them (others lost): every sample is computed
+    at most once, with its own stamp, in order, and with its own set-point when it came."""
+    pairer = c.SamplePairer(wait=0.002, max_age=1.0)
+    stamps = sorted(stamps)
+    out = []
+    for k, stamp in enumerate(stamps):
+        ns = stamp * 4_000_000
+        out += pairer.add_sample(ns, k, now_ns=k * 4_000_000)
+        if k % setpoint_every == 0 and k not in lost:
+            out += pairer.add_setpoint({'stamp': ns, 'positions': np.full(2, float(k)),
+                                        'velocities': np.ones(2), 'time_from_start': 0.0})
+    out += pairer.flush(force=True)
+    computed = [sample[0] for sample, _, _ in out]
+    assert computed == sorted(set(computed))
+    for sample, setpoint, matched in out:
+        assert matched == (setpoint['stamp'] == sample[0])
+        if not matched:    # extrapolated from an older set-point to the sample's stamp
+            assert setpoint['stamp'] < sample[0]
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=st.integers(2, 30), offset=st.floats(-0.01, 0.2))
+def test_reference_buffer_interpolates_a_cubic_exactly(n, offset):
+    """Hermite interpolation reproduces a cubic q(t) and q'(t) exactly between points."""
+    a = np.array([0.3, -1.0, 0.5])
+    buffer = c.ReferenceBuffer(max_extrapolation=0.05)
+    t0 = 10**18
+    q = lambda t: a * t ** 3 + 0.2 * t      # noqa: E731
+    dq = lambda t: 3 * a * t ** 2 + 0.2     # noqa: E731
+    for k in range(n):
+        t = 0.004 * k
+        buffer.add(t0 + k * 4_000_000, t, q(t), dq(t), 6 * a * t)
+    ns = t0 + int(offset * 1e9)
+    got = buffer.at(ns)
+    t = (ns - t0) * 1e-9
+    if t < 0 or t > 0.004 * (n - 1) + 0.05:
+        assert got is None
+    elif t <= 0.004 * (n - 1):
+        assert got[0] == pytest.approx(t, abs=1e-9)
+        assert np.allclose(got[1], q(t), atol=1e-9) and np.allclose(got[2], dq(t), atol=1e-7)
+    else:
+        assert got is not None and np.all(np.isfinite(got[1]))

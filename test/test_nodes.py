@@ -1,0 +1,106 @@
+"""Node start-up and pieces that need no running graph: parameter files, markers, the safe hold."""
+import copy
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+NODES = ('trajectory_publisher', 'high_level_controller', 'low_level_controller', 'hardware_node')
+
+
+def run_node(name, params: dict, domain: int, timeout: float = 60.0):
+    path = Path(os.environ.get('TMPDIR', '/tmp')) / f'cdsm_params_{name}_{domain}.yaml'
+    path.write_text(yaml.safe_dump(params))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONPATH=str(ROOT))
+    proc = subprocess.run([sys.executable, '-m', f'cdsm_ros.{name}', '--ros-args', '--params-file', str(path)],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    path.unlink()
+    return proc
+
+
+def test_nodes_yaml_lists_every_node_in_the_standard_form():
+    data = yaml.safe_load((ROOT / 'config' / 'nodes.yaml').read_text())
+    assert set(data) == set(NODES)
+    for name in NODES:
+        assert isinstance(data[name]['ros__parameters'], dict)
+    assert data['high_level_controller']['ros__parameters']['law'] in ('theorem1', 'theorem2', 'pid')
+    assert data['hardware_node']['ros__parameters']['watchdog_timeout'] == 0.1
+
+
+@pytest.mark.parametrize('node, key, value, words', [
+    ('hardware_node', 'watchdog_timeout', 'fast', ['watchdog_timeout', 'wrong type']),
+    ('hardware_node', 'period', 5.0, ['period', 'out of range']),
+    ('hardware_node', 'watchdog_timeout', 1, ['watchdog_timeout', 'wrong type']),   # int for a double
+    ('high_level_controller', 'law', 'theorem7', ['law', 'theorem1']),
+    ('low_level_controller', 'controller_config', '/nonexistent.yaml', ['controller_config', 'no such file']),
+    ('trajectory_publisher', 'lead_time', -1.0, ['lead_time', 'out of range']),
+])
+def test_malformed_parameter_file_fails_before_any_motion_naming_the_parameter(node, key, value, words):
+    data = yaml.safe_load((ROOT / 'config' / 'nodes.yaml').read_text())
+    params = copy.deepcopy(data)
+    params[node]['ros__parameters'][key] = value
+    proc = run_node(node, {node: params[node]}, domain=73)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    message = proc.stderr
+    for word in words:
+        assert word in message, message
+    assert 'ready' not in proc.stdout + proc.stderr      # never got as far as building / publishing
+
+
+def test_markers_colour_cables_by_tension():
+    from visualization_msgs.msg import Marker
+
+    from cdsm_core.robot import load_robot
+    from cdsm_core.trajectory import load_path
+    from cdsm_ros.markers import MarkerBuilder, tension_colour
+    robot = load_robot(ROOT / 'config' / 'robot.yaml')
+    q = load_path(ROOT / 'config' / 'experiment.yaml', robot).q0
+    low, high = robot.cables.tension_min, robot.cables.tension_max
+    array = MarkerBuilder(robot, 'base').build(123, q, np.array([low, high, low, high, 0.5 * (low + high), high]))
+    links, joints, cables = array.markers
+    assert links.type == Marker.LINE_STRIP and len(links.points) == robot.n + 2
+    assert cables.type == Marker.LINE_LIST and len(cables.points) == 2 * robot.cables.n_segments
+    assert len(cables.colors) == len(cables.points)
+    first = cables.colors[0]                  # cable 1 leaves its drive at tau_min: blue
+    assert (first.r, first.g, first.b) == pytest.approx((0.0, 0.0, 1.0))
+    tip = robot.end_effector_placement(q).translation
+    assert (links.points[-1].x, links.points[-1].z) == pytest.approx((tip[0], tip[2]))
+    assert all(m.header.stamp.nanosec == 123 for m in array.markers)
+    colours = tension_colour(np.array([low, high, 1e9, -5.0]), low, high)
+    assert np.allclose(colours[:, :3], [[0, 0, 1], [1, 0, 0], [1, 0, 0], [0, 0, 1]])
+
+
+def test_quick_stop_hold_keeps_the_plant_still():
+    """The safe state on the real plant model: from static balance the hold keeps q within
+    1 mrad and every cable taut for 1 s; an arm moving at 0.3 rad/s per joint stops within
+    0.1 rad and comes to rest (a cable may go slack for a moment during that abrupt stop)."""
+    from cdsm_core.config import load_yaml
+    from cdsm_core.plant import Plant
+    from cdsm_core.robot import robot_from_dict
+    from cdsm_core.trajectory import load_path
+    from cdsm_ros import common as c
+    data = load_yaml(ROOT / 'config' / 'robot.yaml')
+    robot = robot_from_dict(data)
+    q0 = load_path(ROOT / 'config' / 'experiment.yaml', robot).q0
+    plant = Plant.from_config(data, load_yaml(ROOT / 'config' / 'plant.yaml'))
+    for dq0, tolerance in ((np.zeros(3), 1e-3), (np.array([0.3, -0.3, 0.3]), 0.1)):
+        plant.reset(q0, dq0)
+        m = plant.measure()
+        sup = c.Supervisor(0.1, robot.drive.torque_limit, 1000.0, robot.drive.lead, 0.05, 5e-3,
+                           m.motor_position, m.tau0)
+        q = []
+        for _ in range(250):
+            m = plant.measure()
+            plant.step(sup.torque(0, m.motor_position, m.motor_velocity, m.tau0), 0.004)
+            q.append(plant.state.q)
+            assert plant.state.tau0.max() < 1000.0
+            if not dq0.any():
+                assert plant.state.tau0.min() > 0.0
+        assert np.ptp(np.array(q), axis=0).max() < tolerance
+        assert np.abs(plant.state.dq).max() < 0.05 and plant.state.tau0.min() > 0.0
