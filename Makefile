@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv run test bench report clean-venv
+.PHONY: venv install-self run sim test bench report reference-bags clean-venv
 
 venv: $(STAMP)
 
@@ -23,8 +23,14 @@ install-self: $(STAMP)
 report: install-self
 	$(PY) -m cdsm_core.cli report
 
+# The paper's experiment through the ROS 2 graph (four nodes + recorder), all three laws:
+# bags in bags/latest/<law>, comparison table printed, figures in bags/latest/figures.
 run: install-self
-	$(PY) -m cdsm_core.cli report
+	$(VENV)/bin/cdsm run --law all --out bags/latest
+
+# The same experiment headless (one process, ~1 s per law): bags and figures in bags/sim.
+sim: install-self
+	$(VENV)/bin/cdsm sim --law all --out bags/sim --figures
 
 test: install-self
 	$(PY) -m pytest -q

@@ -28,13 +28,22 @@ def median_us(function, repeat: int, inner: int = 20) -> float:
 
 def bench(robot, repeat: int) -> dict:
     rng = np.random.default_rng(0)
-    q, dq, dq_r, ddq_r = (rng.uniform(-0.5, 0.5, robot.n) for _ in range(4))
+    # A fresh configuration every call, as in a control loop (J caches the last q's kinematics).
+    states = [tuple(rng.uniform(-0.5, 0.5, robot.n) for _ in range(4)) for _ in range(64)]
+    counter = iter(range(10 ** 12))
+
+    def state():
+        return states[next(counter) % len(states)]
+
+    def regressor():
+        q, dq, dq_r, ddq_r = state()
+        return robot.regressor(q, dq, dq_r, ddq_r)
     return {
-        'M': median_us(lambda: robot.mass_matrix(q), repeat),
-        'C': median_us(lambda: robot.coriolis_matrix(q, dq), repeat),
-        'g': median_us(lambda: robot.gravity(q), repeat),
-        'Phi': median_us(lambda: robot.regressor(q, dq, dq_r, ddq_r), repeat),
-        'J': median_us(lambda: robot.structure_matrix(q), repeat),
+        'M': median_us(lambda: robot.mass_matrix(state()[0]), repeat),
+        'C': median_us(lambda: robot.coriolis_matrix(*state()[:2]), repeat),
+        'g': median_us(lambda: robot.gravity(state()[0]), repeat),
+        'Phi': median_us(regressor, repeat),
+        'J': median_us(lambda: robot.structure_matrix(state()[0]), repeat),
     }
 
 

@@ -86,6 +86,7 @@ class CableModel:
         self._point_pick = (np.arange(self.n_points)[:, None] * 4 * bodies
                             + 4 * self.point_body[:, None] + np.arange(3)).ravel()
         self._model = None
+        self._cached_q = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -171,10 +172,16 @@ class CableModel:
     def structure_matrix(self, model: pin.Model, data: pin.Data, q: np.ndarray,
                          mu: float | None = None) -> np.ndarray:
         """J = -(V W)^T L (3), computed through the world-frame Jacobian (no V, W formed)."""
-        pin.computeJointJacobians(model, data, q)
-        homogeneous = np.array([placement.homogeneous for placement in data.oMi])
+        # Controllers ask for J at one q with two mu (the distribution's and mu = 0 for the
+        # cable rate): keep the kinematics of the last q (copies: other calls reuse `data`).
+        if self._cached_q is None or not np.array_equal(q, self._cached_q):
+            pin.computeJointJacobians(model, data, q)
+            self._cached_homogeneous = np.array([placement.homogeneous for placement in data.oMi])
+            self._cached_jacobian = data.J.reshape(6, -1).copy()
+            self._cached_q = np.array(q, dtype=float)
+        homogeneous, jacobian = self._cached_homogeneous, self._cached_jacobian
         J = np.empty((model.nv, self.m))
-        if not structure_matrix_kernel(homogeneous, data.J.reshape(6, -1), self.point_body, self.point_local,
+        if not structure_matrix_kernel(homogeneous, jacobian, self.point_body, self.point_local,
                                        self.segment_a, self.segment_cable, self.segment_has_bend,
                                        self._support_diff, float(self.mu if mu is None else mu), J):
             raise ValueError('a cable segment has zero length: two consecutive attachment points coincide')

@@ -22,7 +22,7 @@ from .trajectory import load_path
 
 LAWS = ('theorem1', 'theorem2', 'pid')
 SAMPLE_TIME = 0.004  # the paper's 4 ms control cycle (section 6.1)
-FRAME = 'base_link'  # frame of the end-effector poses, as the hardware node publishes them
+FRAME = 'base'  # frame of the end-effector poses, as the hardware node publishes them (frame_id)
 
 
 @dataclass
