@@ -1,4 +1,4 @@
-"""`cdsm` command line: report | sim | analyze | run.
+"""`cdsm` command line: report | sim | analyze | run | recover.
 
 `run` drives the ROS graph; it starts processes (cdsm_ros.bringup) and never
 imports ROS here, so cdsm_core stays ROS-free.
@@ -38,6 +38,17 @@ def _sim(args) -> int:
     return sim_main(args)
 
 
+def _recover(args) -> int:
+    from .bag import BagError, recover_bag
+    try:
+        count = recover_bag(args.bag)
+    except BagError as exc:
+        print(f'cdsm recover: {exc}', file=sys.stderr)
+        return 2
+    print(f'{args.bag}: recovered {count} messages')
+    return 0
+
+
 def _analyze(argv) -> int:
     from .analysis import analyze_main
     return analyze_main(argv)
@@ -66,11 +77,13 @@ def main(argv=None) -> int:
     sim.add_argument('--seed', type=int, default=None, help='plant seed (default: config)')
     sim.add_argument('--duration', type=float, default=None, help='seconds (default: the trajectory)')
     sim.add_argument('--figures', action='store_true', help='also write the figures')
+    recover = sub.add_parser('recover', help='rebuild a bag whose recorder was killed (SIGKILL)')
+    recover.add_argument('bag')
     sub.add_parser('analyze', help='metrics and figures of bags: cdsm analyze BAG... [--out DIR]')
     sub.add_parser('run', help='run the experiment through the ROS 2 graph (see cdsm run --help)')
     args = parser.parse_args(argv)
     try:
-        return {'report': _report, 'sim': _sim}[args.command](args)
+        return {'report': _report, 'sim': _sim, 'recover': _recover}[args.command](args)
     except ConfigError as exc:
         print(f'cdsm: configuration error: {exc}', file=sys.stderr)
         return 2
