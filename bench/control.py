@@ -104,9 +104,15 @@ def core_cases(repeat: int):
         counter[0] += 1
         ctrl.tension.solve(J, mu)
     cases.append(('tension distribution solve (m=6)', tension_call))
-    q0 = states[0][0]
-    cases.append(('  for reference: structure_matrix J(q)', lambda: robot.structure_matrix(q0)))
-    cases.append(('  for reference: regressor Phi', lambda: robot.regressor(q0, q0, q0, q0)))
+    # a new q every call: J reuses the kinematics of a repeated q
+    configurations = [state[0] for state in states]
+    turn = [0]
+
+    def next_q():
+        turn[0] += 1
+        return configurations[turn[0] % len(configurations)]
+    cases.append(('  for reference: structure_matrix J(q)', lambda: robot.structure_matrix(next_q())))
+    cases.append(('  for reference: regressor Phi', lambda: robot.regressor(*(next_q(),) * 4)))
 
     low = TensionController.from_config(robot, load_gains(CONFIG, 'low_level'))
     rng = np.random.default_rng(2)

@@ -1,10 +1,12 @@
-"""Compiled inner loop of the structure matrix J (3), the per-cycle hot path.
+"""Compiled cable kinematics, the per-cycle hot path of the controllers and the plant.
 
-One pass over the segments: attachment points from the body placements, the
-unit vector, the capstan factor exp(-mu * accumulated contact angle) (A4)-(5),
-and the line wrench [u; p x u] mapped to joint torques by the world-frame
-Jacobian.  cables.py computes the same J with numpy through V, W and L; the
-tests hold the two to 1e-12.
+One pass over the segments gives l(q), dl/dq and J(q) = -(V W)^T L of (3): body
+placements by forward kinematics of the revolute chain (x, y or z joints, as
+`Robot` builds them), attachment points, unit vectors, the capstan factor
+exp(-mu * accumulated contact angle) (A4)-(5), and each segment's length rate
+per joint.  cables.py forms V, W and L explicitly with numpy and Pinocchio; the
+tests hold the two together to 1e-12 and J(mu = 0) to -(dl/dq)^T by finite
+differences.
 """
 import math
 
@@ -12,24 +14,55 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, fastmath=False)
-def structure_matrix_kernel(homogeneous, jacobian, point_body, point_local, segment_a, segment_cable,
-                            segment_has_bend, support_diff, mu, out):
-    n = jacobian.shape[1]
-    out[:, :] = 0.0
+@njit(cache=True)
+def forward_kinematics(q, placements, axes, parents, out):
+    """Body placements T_k = T_parent(k) * placement_k * Rot(axis_k, q_k); body 0 is the base."""
+    out[0, :, :] = 0.0
+    for r in range(4):
+        out[0, r, r] = 1.0
+    for k in range(1, placements.shape[0]):
+        c = math.cos(q[k - 1])
+        s = math.sin(q[k - 1])
+        rot = np.eye(4)
+        a = axes[k]
+        if a == 0:
+            rot[1, 1] = c; rot[1, 2] = -s; rot[2, 1] = s; rot[2, 2] = c
+        elif a == 1:
+            rot[0, 0] = c; rot[0, 2] = s; rot[2, 0] = -s; rot[2, 2] = c
+        else:
+            rot[0, 0] = c; rot[0, 1] = -s; rot[1, 0] = s; rot[1, 1] = c
+        out[k] = out[parents[k]] @ placements[k] @ rot
+
+
+@njit(cache=True)
+def cable_terms(q, placements, axes, parents, support, point_body, point_local, segment_a,
+                 segment_cable, segment_has_bend, mu, lengths, dl, J):
+    """l(q), dl/dq (m x n) and J_mu(q) (n x m) of (3)-(5) in one pass over the segments.
+
+    dl_s/dq_j = u_s . (dp_b/dq_j - dp_a/dq_j) with dp/dq_j = w_j x (p - o_j) when joint
+    j carries the point's body.  J_mu = -sum_s exp(-mu phi_s) (dl_s/dq)^T: the capstan
+    factor (A4)-(5) of segment s times its line wrench; with mu = 0, J = -(dl/dq)^T.
+    Returns False if a segment has zero length."""
+    nb = placements.shape[0]
+    n = q.shape[0]
+    T = np.empty((nb, 4, 4))
+    forward_kinematics(q, placements, axes, parents, T)
+    lengths[:] = 0.0
+    dl[:, :] = 0.0
+    J[:, :] = 0.0
+    pa = np.empty(3)
+    pb = np.empty(3)
     prev = np.zeros(3)
-    pa = np.zeros(3)
-    pb = np.zeros(3)
     cumulative = 0.0
     for s in range(segment_a.shape[0]):
         a = segment_a[s]
-        ha = homogeneous[point_body[a]]
-        hb = homogeneous[point_body[a + 1]]
+        ba = point_body[a]
+        bb = point_body[a + 1]
         for r in range(3):
-            pa[r] = (ha[r, 0] * point_local[a, 0] + ha[r, 1] * point_local[a, 1]
-                     + ha[r, 2] * point_local[a, 2] + ha[r, 3])
-            pb[r] = (hb[r, 0] * point_local[a + 1, 0] + hb[r, 1] * point_local[a + 1, 1]
-                     + hb[r, 2] * point_local[a + 1, 2] + hb[r, 3])
+            pa[r] = (T[ba, r, 0] * point_local[a, 0] + T[ba, r, 1] * point_local[a, 1]
+                     + T[ba, r, 2] * point_local[a, 2] + T[ba, r, 3])
+            pb[r] = (T[bb, r, 0] * point_local[a + 1, 0] + T[bb, r, 1] * point_local[a + 1, 1]
+                     + T[bb, r, 2] * point_local[a + 1, 2] + T[bb, r, 3])
         u0 = pb[0] - pa[0]
         u1 = pb[1] - pa[1]
         u2 = pb[2] - pa[2]
@@ -40,8 +73,7 @@ def structure_matrix_kernel(homogeneous, jacobian, point_body, point_local, segm
         u1 /= length
         u2 /= length
         if segment_has_bend[s]:
-            c = prev[0] * u0 + prev[1] * u1 + prev[2] * u2
-            c = min(1.0, max(-1.0, c))
+            c = min(1.0, max(-1.0, prev[0] * u0 + prev[1] * u1 + prev[2] * u2))
             cumulative += math.acos(c)
         else:
             cumulative = 0.0
@@ -49,14 +81,27 @@ def structure_matrix_kernel(homogeneous, jacobian, point_body, point_local, segm
         prev[1] = u1
         prev[2] = u2
         factor = math.exp(-mu * cumulative)
-        m0 = pa[1] * u2 - pa[2] * u1
-        m1 = pa[2] * u0 - pa[0] * u2
-        m2 = pa[0] * u1 - pa[1] * u0
         cable = segment_cable[s]
+        lengths[cable] += length
         for j in range(n):
-            sign = support_diff[j, s]
-            if sign != 0.0:
-                out[j, cable] += factor * sign * (jacobian[0, j] * u0 + jacobian[1, j] * u1
-                                                  + jacobian[2, j] * u2 + jacobian[3, j] * m0
-                                                  + jacobian[4, j] * m1 + jacobian[5, j] * m2)
+            sa = support[ba, j]
+            sb = support[bb, j]
+            if sa == sb:
+                continue  # both ends ride on joint j (or neither): its rotation keeps the length
+            k = j + 1
+            w0 = T[k, 0, axes[k]]
+            w1 = T[k, 1, axes[k]]
+            w2 = T[k, 2, axes[k]]
+            # u . (w x (p - o)) = (p - o) . (u x w): only the moving end contributes.
+            if sb != 0.0:
+                d0 = pb[0] - T[k, 0, 3]; d1 = pb[1] - T[k, 1, 3]; d2 = pb[2] - T[k, 2, 3]
+                sign = 1.0
+            else:
+                d0 = pa[0] - T[k, 0, 3]; d1 = pa[1] - T[k, 1, 3]; d2 = pa[2] - T[k, 2, 3]
+                sign = -1.0
+            g = sign * (d0 * (u1 * w2 - u2 * w1) + d1 * (u2 * w0 - u0 * w2) + d2 * (u0 * w1 - u1 * w0))
+            dl[cable, j] += g
+            J[j, cable] -= factor * g
     return True
+
+

@@ -17,8 +17,8 @@ frame origin O_k, and W stacks Pinocchio's LOCAL_WORLD_ALIGNED joint Jacobians.
 The paper expresses them in link frames; J is the same either way.
 
 The capstan law assumes, as the paper does, that the drive pulls the cable in, so
-tension falls away from the drive.  The hot path (:meth:`structure_matrix`)
-computes J in one compiled pass without forming V and W (``_cable_kernel``);
+tension falls away from the drive.  The hot path (:meth:`structure_matrix`, :meth:`cable_terms`)
+computes l, dl/dq and J in one compiled pass without forming V and W (``_cable_kernel``);
 :meth:`geometry` forms V, W and L with numpy, and the tests hold the two
 together and against virtual work.
 """
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ._cable_kernel import structure_matrix_kernel
+from ._cable_kernel import cable_terms
 from .config import Fields
 
 
@@ -86,7 +86,6 @@ class CableModel:
         self._point_pick = (np.arange(self.n_points)[:, None] * 4 * bodies
                             + 4 * self.point_body[:, None] + np.arange(3)).ravel()
         self._model = None
-        self._cached_q = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -129,6 +128,12 @@ class CableModel:
             for joint_id in model.supports[body][1:]:
                 support[body, model.joints[joint_id].idx_v] = 1.0
         self._support = support
+        # The revolute chain for the compiled kernel: joint placements, axis index, parent.
+        axis_of = {'JointModelRX': 0, 'JointModelRY': 1, 'JointModelRZ': 2}
+        self._placements = np.array([model.jointPlacements[k].homogeneous for k in range(model.njoints)])
+        self._axes = np.array([0] + [axis_of[model.joints[k].shortname()] for k in range(1, model.njoints)],
+                              dtype=np.int64)
+        self._parents = np.array(list(model.parents), dtype=np.int64)
         # +1 where only the first end's body moves with the joint, -1 where only the second's.
         self._support_diff = (support[self.point_body[self.segment_a]]
                               - support[self.point_body[self.segment_b]]).T  # (n, S)
@@ -165,27 +170,25 @@ class CableModel:
 
     def lengths(self, model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
         """l(q): cable lengths between first and last attachment points."""
-        pin.forwardKinematics(model, data, q)
-        _, segment_lengths, _ = self._segments(self._points(data))
-        return np.add.reduceat(segment_lengths, self.segment_first)
+        return self.cable_terms(q, 0.0)[0]
+
+    def cable_terms(self, q: np.ndarray, mu: float | None = None):
+        """(l(q), dl/dq (m x n), J(q) (n x m)) in one compiled pass (``_cable_kernel``)."""
+        n = len(self._parents) - 1
+        lengths = np.empty(self.m)
+        dl = np.empty((self.m, n))
+        J = np.empty((n, self.m))
+        if not cable_terms(np.asarray(q, dtype=float), self._placements, self._axes, self._parents,
+                           self._support, self.point_body, self.point_local, self.segment_a,
+                           self.segment_cable, self.segment_has_bend,
+                           float(self.mu if mu is None else mu), lengths, dl, J):
+            raise ValueError('a cable segment has zero length: two consecutive attachment points coincide')
+        return lengths, dl, J
 
     def structure_matrix(self, model: pin.Model, data: pin.Data, q: np.ndarray,
                          mu: float | None = None) -> np.ndarray:
-        """J = -(V W)^T L (3), computed through the world-frame Jacobian (no V, W formed)."""
-        # Controllers ask for J at one q with two mu (the distribution's and mu = 0 for the
-        # cable rate): keep the kinematics of the last q (copies: other calls reuse `data`).
-        if self._cached_q is None or not np.array_equal(q, self._cached_q):
-            pin.computeJointJacobians(model, data, q)
-            self._cached_homogeneous = np.array([placement.homogeneous for placement in data.oMi])
-            self._cached_jacobian = data.J.reshape(6, -1).copy()
-            self._cached_q = np.array(q, dtype=float)
-        homogeneous, jacobian = self._cached_homogeneous, self._cached_jacobian
-        J = np.empty((model.nv, self.m))
-        if not structure_matrix_kernel(homogeneous, jacobian, self.point_body, self.point_local,
-                                       self.segment_a, self.segment_cable, self.segment_has_bend,
-                                       self._support_diff, float(self.mu if mu is None else mu), J):
-            raise ValueError('a cable segment has zero length: two consecutive attachment points coincide')
-        return J
+        """J = -(V W)^T L (3), compiled (no V, W formed; see :meth:`geometry` for those)."""
+        return self.cable_terms(q, mu)[2]
 
     def _structure_from_data(self, data: pin.Data, mu: float):
         points = self._points(data)

@@ -161,7 +161,7 @@ class TensionController:
             tau_m = tau_m - self.D * self.active_damping * elongation_rate
 
         saturated = np.abs(tau_m) > self.torque_limit
-        tau_m = np.clip(tau_m, -self.torque_limit, self.torque_limit)
+        tau_m = np.minimum(np.maximum(tau_m, -self.torque_limit), self.torque_limit)
         # anti-windup: hold both integrators of a clipped channel
         self._I = np.where(saturated, self._I, I_new)
         self._Z = np.where(saturated, self._Z, Z_new)

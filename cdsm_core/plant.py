@@ -69,6 +69,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from ._cable_kernel import cable_terms as _cable_terms
 from .config import ConfigError, Fields, load_yaml
 from .robot import AXES, Robot, robot_from_dict
 
@@ -76,97 +77,6 @@ _AXIS_INDEX = {name: i for i, name in enumerate(AXES)}
 
 
 # ---------------------------------------------------------------------- compiled kernels
-@njit(cache=True)
-def _forward_kinematics(q, placements, axes, parents, out):
-    """Body placements T_k = T_parent(k) * placement_k * Rot(axis_k, q_k); body 0 is the base."""
-    out[0, :, :] = 0.0
-    for r in range(4):
-        out[0, r, r] = 1.0
-    for k in range(1, placements.shape[0]):
-        c = math.cos(q[k - 1])
-        s = math.sin(q[k - 1])
-        rot = np.eye(4)
-        a = axes[k]
-        if a == 0:
-            rot[1, 1] = c; rot[1, 2] = -s; rot[2, 1] = s; rot[2, 2] = c
-        elif a == 1:
-            rot[0, 0] = c; rot[0, 2] = s; rot[2, 0] = -s; rot[2, 2] = c
-        else:
-            rot[0, 0] = c; rot[0, 1] = -s; rot[1, 0] = s; rot[1, 1] = c
-        out[k] = out[parents[k]] @ placements[k] @ rot
-
-
-@njit(cache=True)
-def _cable_terms(q, placements, axes, parents, support, point_body, point_local, segment_a,
-                 segment_cable, segment_has_bend, mu, lengths, dl, J):
-    """l(q), dl/dq (m x n) and J_mu(q) (n x m) of (3)-(5) in one pass over the segments.
-
-    dl_s/dq_j = u_s . (dp_b/dq_j - dp_a/dq_j) with dp/dq_j = w_j x (p - o_j) when joint
-    j carries the point's body.  J_mu = -sum_s exp(-mu phi_s) (dl_s/dq)^T: the capstan
-    factor (A4)-(5) of segment s times its line wrench; with mu = 0, J = -(dl/dq)^T.
-    Returns False if a segment has zero length."""
-    nb = placements.shape[0]
-    n = q.shape[0]
-    T = np.empty((nb, 4, 4))
-    _forward_kinematics(q, placements, axes, parents, T)
-    lengths[:] = 0.0
-    dl[:, :] = 0.0
-    J[:, :] = 0.0
-    pa = np.empty(3)
-    pb = np.empty(3)
-    prev = np.zeros(3)
-    cumulative = 0.0
-    for s in range(segment_a.shape[0]):
-        a = segment_a[s]
-        ba = point_body[a]
-        bb = point_body[a + 1]
-        for r in range(3):
-            pa[r] = (T[ba, r, 0] * point_local[a, 0] + T[ba, r, 1] * point_local[a, 1]
-                     + T[ba, r, 2] * point_local[a, 2] + T[ba, r, 3])
-            pb[r] = (T[bb, r, 0] * point_local[a + 1, 0] + T[bb, r, 1] * point_local[a + 1, 1]
-                     + T[bb, r, 2] * point_local[a + 1, 2] + T[bb, r, 3])
-        u0 = pb[0] - pa[0]
-        u1 = pb[1] - pa[1]
-        u2 = pb[2] - pa[2]
-        length = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-        if length < 1e-12:
-            return False
-        u0 /= length
-        u1 /= length
-        u2 /= length
-        if segment_has_bend[s]:
-            c = min(1.0, max(-1.0, prev[0] * u0 + prev[1] * u1 + prev[2] * u2))
-            cumulative += math.acos(c)
-        else:
-            cumulative = 0.0
-        prev[0] = u0
-        prev[1] = u1
-        prev[2] = u2
-        factor = math.exp(-mu * cumulative)
-        cable = segment_cable[s]
-        lengths[cable] += length
-        for j in range(n):
-            sa = support[ba, j]
-            sb = support[bb, j]
-            if sa == sb:
-                continue  # both ends ride on joint j (or neither): its rotation keeps the length
-            k = j + 1
-            w0 = T[k, 0, axes[k]]
-            w1 = T[k, 1, axes[k]]
-            w2 = T[k, 2, axes[k]]
-            # u . (w x (p - o)) = (p - o) . (u x w): only the moving end contributes.
-            if sb != 0.0:
-                d0 = pb[0] - T[k, 0, 3]; d1 = pb[1] - T[k, 1, 3]; d2 = pb[2] - T[k, 2, 3]
-                sign = 1.0
-            else:
-                d0 = pa[0] - T[k, 0, 3]; d1 = pa[1] - T[k, 1, 3]; d2 = pa[2] - T[k, 2, 3]
-                sign = -1.0
-            g = sign * (d0 * (u1 * w2 - u2 * w1) + d1 * (u2 * w0 - u0 * w2) + d2 * (u0 * w1 - u1 * w0))
-            dl[cable, j] += g
-            J[j, cable] -= factor * g
-    return True
-
-
 @njit(cache=True)
 def _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, qref, lref, dl, J, dx, tension):
     """Right-hand side of the frozen-coefficient model: (1), the cables, (8)-(9).

@@ -129,7 +129,7 @@ class TensionDistribution:
         self._lower[self.m:] = mu
         x, _, exitflag, info = daqp.solve(self._H, self._f, J, self._upper, self._lower, self._sense)
         if exitflag in _DAQP_OPTIMAL:
-            tau0 = np.clip(x, self.tension_min, self.tension_max)  # strip solver tolerance
+            tau0 = np.minimum(np.maximum(x, self.tension_min), self.tension_max)  # strip solver tolerance
             residual = float(np.linalg.norm(J @ tau0 - mu))
             scale = 1.0 + float(np.linalg.norm(mu))
             if residual <= self.equality_tolerance * scale:
