@@ -94,7 +94,7 @@ theorem2:
 pid:
   # Section 6.2.4 gives no gains ("a well-tuned PID").  These come from the documented search
   # bench/tune_pid.py on the *nominal* plant (truth = the controllers' model: PID at its best),
-  # 48 + 36 + 27 runs, grid K_P = s_p base, K_D = s_d base, K_I = r_i K_P around the base
+  # 105 distinct runs in three passes, grid K_P = s_p base, K_D = s_d base, K_I = r_i K_P around the base
   # K_P = [150, 30, 3], K_D = [20, 4, 0.3]: the best run that keeps every cable inside
   # [20, 800] N is s_p = 1, s_d = 4, r_i = 8 1/s with RMS ||q~|| = 0.081 rad over the run.
   # Stiffer PIDs (s_p >= 1.5) reach 0.05-0.07 rad but slacken a cable in the first 0.5 s
