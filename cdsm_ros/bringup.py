@@ -79,6 +79,26 @@ class Monitor:
             rclpy.shutdown()
 
 
+# Real-time scheduling (--realtime, on by default): SCHED_FIFO priorities in the order of the
+# cascade's urgency -- the drive tick first, then the low level (the motor command is the
+# deadline), then the high level -- all pinned to --control-cpus; the recorder (its receive
+# times are the bag's latency measurement) gets a lower real-time priority and, with the
+# trajectory publisher (points go out 20 ms ahead) and this process, --other-cpus.
+PRIORITIES = {'hardware_node': 80, 'low_level_controller': 70, 'high_level_controller': 60,
+              'recorder': 40, 'trajectory_publisher': 0}
+CONTROL = ('hardware_node', 'low_level_controller', 'high_level_controller')
+
+
+def scheduling(args) -> dict[str, list[str]]:
+    """Per node, the ``-p`` arguments of its realtime_priority and cpu_affinity parameters."""
+    out = {}
+    for name, priority in PRIORITIES.items():
+        cpus = args.control_cpus if name in CONTROL else args.other_cpus
+        out[name] = ['-p', f'realtime_priority:={priority if args.realtime else 0}',
+                     '-p', f"cpu_affinity:='{cpus}'"]
+    return out
+
+
 def run_law(law: str, bag: Path, args, monitor: Monitor) -> bool:
     logs = Path(args.out) / 'logs' / law
     logs.mkdir(parents=True, exist_ok=True)
@@ -91,6 +111,8 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> bool:
              'trajectory_publisher': ['-p', 'wait_for_nodes:=[hardware_node, high_level_controller, '
                                       'low_level_controller, recorder]', '-p', 'min_reference_subscribers:=2',
                                       '-p', 'start_delay:=0.5']}
+    for name, sched in scheduling(args).items():
+        extra.setdefault(name, []).extend(sched)
     procs: dict[str, subprocess.Popen] = {}
     ok = False
     try:
@@ -144,7 +166,19 @@ def main(argv=None) -> int:
     parser.add_argument('--params', default=c.config_path('nodes.yaml'), help='node parameter file')
     parser.add_argument('--ready-timeout', type=float, default=60.0)
     parser.add_argument('--no-analysis', action='store_true')
+    parser.add_argument('--realtime', action=argparse.BooleanOptionalAction, default=True,
+                        help='SCHED_FIFO for the control nodes and the recorder (default on; '
+                        'needs root or CAP_SYS_NICE, else a warning and the normal scheduler)')
+    parser.add_argument('--control-cpus', default='1' if (os.cpu_count() or 1) > 1 else '',
+                        help="CPUs of hardware, low and high level ('' = any; default 1)")
+    parser.add_argument('--other-cpus', default='0' if (os.cpu_count() or 1) > 1 else '',
+                        help="CPUs of recorder, trajectory publisher and this monitor ('' = any; default 0)")
     args = parser.parse_args(argv)
+    if args.other_cpus:
+        try:
+            os.sched_setaffinity(0, c.parse_cpus(args.other_cpus))
+        except (OSError, ValueError) as exc:
+            print(f'warning: --other-cpus {args.other_cpus!r} not applied ({exc})', flush=True)
     if args.duration is None:
         from cdsm_core.robot import load_robot
         from cdsm_core.trajectory import load_path

@@ -309,11 +309,29 @@ class Supervisor:
     its angle where the hold began, with the static torque of the tension it had then, so
     the sliders stand still and the elastic cables keep the arm where it was, taut.  While
     waiting at start this is the static balance of the initial pose.  Every torque is then
-    clipped to +-torque_limit and, upwards, to D tension_limit."""
+    clipped to +-torque_limit and, upwards, to D tension_limit.
+
+    *Stale commands* (a machine stall shorter than the watchdog): a command is for the sample
+    whose stamp it carries and is applied over the following period.  When, at a tick, the
+    newest command is for a sample more than ``stale_timeout`` old (default 10 ms: one late
+    command is still bridged by holding the last torque, the third tick without one is not),
+    the drives hold the motor angle of that tick with the tension measured then (the same
+    servo hold as the quick stop, but not latched and not a trip) until a command for a
+    sample younger than ``stale_timeout`` arrives; then they resume it at once.  A torque
+    held open-loop over a stall lets the 5-6 Hz slider-cable mode ring up without the low
+    level's active damping -- that is what tripped a Theorem 1 run at 20-45 ms of late
+    commands.  ``stale_events`` / ``stale_ticks`` count it."""
 
     def __init__(self, watchdog_timeout: float, torque_limit, tension_limit: float, lead,
-                 hold_stiffness: float, hold_damping: float, motor_position, tension):
+                 hold_stiffness: float, hold_damping: float, motor_position, tension,
+                 stale_timeout: float = 0.010):
         self.watchdog_ns = int(watchdog_timeout * 1e9)
+        self.stale_ns = int(stale_timeout * 1e9)
+        self.command_stamp_ns = None
+        self.stale = False
+        self.stale_hold = None
+        self.stale_events = 0
+        self.stale_ticks = 0
         self.torque_limit = np.asarray(torque_limit, float)
         self.tension_limit = float(tension_limit)
         self.lead = np.asarray(lead, float)
@@ -328,12 +346,14 @@ class Supervisor:
         self.trips = 0
         self.torque_clipped = 0
 
-    def command_received(self, tau_m: np.ndarray, tick_ns: int) -> bool:
-        """A validated command; False if ignored (safe or e-stop latched)."""
+    def command_received(self, tau_m: np.ndarray, tick_ns: int, stamp_ns: int | None = None) -> bool:
+        """A validated command for the sample stamped ``stamp_ns`` (None: the current tick's);
+        False if ignored (safe or e-stop latched)."""
         if self.state in (SAFE, ESTOP):
             return False
         self.command = tau_m
         self.command_tick_ns = tick_ns
+        self.command_stamp_ns = tick_ns if stamp_ns is None else stamp_ns
         if self.state == WAITING:
             self.state, self.reason = RUNNING, 'commanded'
         return True
@@ -351,7 +371,8 @@ class Supervisor:
             return False, f'nothing to reset (state {self.state})'
         previous = self.reason
         self.state, self.reason = WAITING, 'reset: holding, waiting for a fresh motor command'
-        self.command = self.command_tick_ns = None
+        self.command = self.command_tick_ns = self.command_stamp_ns = None
+        self.stale = False
         return True, f'reset from {previous!r}; holding until a fresh motor command'
 
     def torque(self, tick_ns: int, motor_position, motor_velocity, tension) -> np.ndarray:
@@ -365,15 +386,23 @@ class Supervisor:
                                 f'{(tick_ns - self.command_tick_ns) * 1e-6:.0f} ms',
                           motor_position, tension)
         if self.state == RUNNING:
-            raw = self.command
+            if tick_ns - self.command_stamp_ns > self.stale_ns:
+                if not self.stale:           # hold from here, where the stall found the arm
+                    self.stale, self.stale_events = True, self.stale_events + 1
+                    self.stale_hold = (np.array(motor_position, float), np.array(tension, float))
+                self.stale_ticks += 1
+                raw = self.hold_torque(motor_position, motor_velocity, self.stale_hold)
+            else:
+                self.stale = False
+                raw = self.command
         else:
             raw = self.hold_torque(motor_position, motor_velocity)
         limited = np.clip(raw, -self.torque_limit, self.upper)
         self.torque_clipped += int(np.any(limited != raw))
         return limited
 
-    def hold_torque(self, motor_position, motor_velocity) -> np.ndarray:
-        angle, tension = self.hold
+    def hold_torque(self, motor_position, motor_velocity, hold=None) -> np.ndarray:
+        angle, tension = self.hold if hold is None else hold
         return (self.lead * tension + self.hold_stiffness * (angle - np.asarray(motor_position))
                 - self.hold_damping * np.asarray(motor_velocity))
 
@@ -560,6 +589,74 @@ class StatePublisher:
         self.pub.publish(self.msg)
 
 
+def parse_cpus(text: str) -> set[int]:
+    """'1' or '0,1' or '0-1' -> {cpus}; '' -> set() (no affinity change)."""
+    cpus: set[int] = set()
+    for part in str(text).replace(' ', '').split(','):
+        if not part:
+            continue
+        lo, _, hi = part.partition('-')
+        cpus.update(range(int(lo), int(hi or lo) + 1))
+    return cpus
+
+
+def apply_realtime(priority: int, cpus: set[int], logger=None) -> str:
+    """SCHED_FIFO at ``priority`` (0: leave the policy alone) and CPU affinity ``cpus``
+    (empty: leave it) for *every thread* of this process -- the scheduler works per thread,
+    and the DDS receive threads wake the executor -- and, by inheritance, for threads made
+    later.  Without permission (not root, no CAP_SYS_NICE, RT throttled in a container) it
+    warns and carries on with the normal scheduler.  Returns a one-line summary."""
+    done = []
+    tids = [int(t) for t in os.listdir('/proc/self/task')] if os.path.isdir('/proc/self/task') else [0]
+    if cpus:
+        try:
+            valid = cpus & set(range(os.cpu_count() or 1))
+            if not valid:
+                raise OSError(f'none of cpus {sorted(cpus)} is available')
+            for tid in tids:
+                os.sched_setaffinity(tid, valid)
+            done.append(f'cpus {sorted(valid)}')
+        except (OSError, AttributeError) as exc:
+            if logger is not None:
+                logger.warning(f'cpu affinity {sorted(cpus)} not applied ({exc}); running unpinned')
+    if priority > 0:
+        try:
+            for tid in tids:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+            done.append(f'SCHED_FIFO {priority}')
+        except (OSError, AttributeError) as exc:
+            if logger is not None:
+                logger.warning(f'real-time priority SCHED_FIFO {priority} not permitted ({exc}); '
+                               'running with the normal scheduler: expect more latency')
+    return ', '.join(done) or 'normal scheduler'
+
+
+def declare_realtime(node) -> tuple[int, set[int]]:
+    """The two scheduling parameters every node has (the bring-up sets them; default off)."""
+    priority = declare(node, 'realtime_priority', 0, 'SCHED_FIFO priority of every thread of this '
+                       'node (1-98; 0 = normal scheduler). Needs root or CAP_SYS_NICE; '
+                       'falls back with a warning', 0, 98)
+    cpus = declare(node, 'cpu_affinity', '', "CPUs this node's threads may run on, e.g. '1' or "
+                   "'0-1'; '' = any")
+    try:
+        return priority, parse_cpus(cpus)
+    except ValueError:
+        raise ParameterError(f'{node.get_fully_qualified_name()}: parameter \'cpu_affinity\': '
+                             f'{cpus!r} is not a CPU list like 1 or 0,1 or 0-1') from None
+
+
+def prepare_loop(node) -> None:
+    """Right before a node's loop: scheduling (its parameters), then ``gc.freeze()`` so the
+    objects built at start (models, compiled kernels, messages) never get scanned again by
+    a full garbage collection in the middle of a cycle."""
+    import gc
+    priority, cpus = declare_realtime(node)
+    summary = apply_realtime(priority, cpus, node.get_logger())
+    gc.collect()
+    gc.freeze()
+    node.get_logger().info(f'scheduling: {summary}')
+
+
 def run_node(make_node, args=None) -> int:
     """rclpy.init, build the node (a ParameterError/ConfigError exits 2 before any motion),
     spin it with its own ``run(executor)`` loop, shut down cleanly on SIGINT/SIGTERM."""
@@ -575,6 +672,7 @@ def run_node(make_node, args=None) -> int:
         node = make_node()
         executor = EventsExecutor()
         executor.add_node(node)
+        prepare_loop(node)
         node.run(executor)
     except (ParameterError, ConfigError) as exc:
         print(f'[FATAL] {exc}', file=sys.stderr, flush=True)

@@ -50,6 +50,9 @@ class HardwareNode(Node):
                               '[N m/rad]', 0.0, 10.0)
         damping = c.declare(self, 'hold_damping', 5.0e-3, 'Quick-stop hold: motor damping [N m s/rad]',
                             0.0, 1.0)
+        stale = c.declare(self, 'stale_timeout', 0.010, 'A motor command for a sample older than '
+                          'this at a tick is stale: hold the motor angle (servo hold) until a fresh '
+                          'one arrives, instead of applying it open-loop [s]', 0.004, 10.0)
         marker_rate = c.declare(self, 'marker_rate', 10.0, 'robot_markers MarkerArray rate [Hz]; 0 = off',
                                 0.0, 50.0)
         self.frame_id = c.declare(self, 'frame_id', 'base', 'Frame of end_effector and the markers')
@@ -67,7 +70,7 @@ class HardwareNode(Node):
         self.supervisor = c.Supervisor(
             timeout, drive.torque_limit if torque_limit == 0.0 else np.full(self.robot.m, torque_limit),
             tension_limit or 1.25 * self.robot.cables.tension_max, drive.lead, stiffness, damping,
-            meas.motor_position, self.plant.holding_torque / drive.lead)
+            meas.motor_position, self.plant.holding_torque / drive.lead, stale)
 
         qos = c.qos_profiles()
         self.motors = [f'motor_{i + 1}' for i in range(self.robot.m)]
@@ -93,6 +96,7 @@ class HardwareNode(Node):
         self.sample_ns = 0          # stamp of the last published sample
         self.fresh = 0              # ticks whose previous sample got its own command
         self.publish_delay = []
+        self.latency = 0.0          # of the newest command: its arrival here - its sample's stamp
         self.get_logger().info(f'hardware ready: q(0) = {np.round(self.q0, 4).tolist()} rad, '
                                f'{1 / self.period:.0f} Hz, watchdog {timeout * 1e3:.0f} ms')
 
@@ -102,9 +106,10 @@ class HardwareNode(Node):
         parsed = self.guard(c.parse_joint_state, stamp, names, fields, self.motors, ('effort',))
         if parsed is None:
             return
-        if self.supervisor.command_received(parsed['effort'], self.tick_ns):
+        if self.supervisor.command_received(parsed['effort'], self.tick_ns, stamp):
             self.fresh += stamp == self.sample_ns
-            self.stats.extra.append((time.time_ns() - stamp) * 1e-9)   # sample -> command
+            self.latency = (time.time_ns() - stamp) * 1e-9             # sample -> command
+            self.stats.extra.append(self.latency)
 
     def on_estop(self, request, response):
         m = self.plant.measure()
@@ -139,7 +144,8 @@ class HardwareNode(Node):
         sup = self.supervisor
         self.state_pub.publish(stamp, {'state': c.STATE_CODES[sup.state], 'trips': sup.trips,
                                        'torque_clipped': sup.torque_clipped, 'fresh_commands': self.fresh,
-                                       'applied_torque': tau})
+                                       'stale': int(sup.stale), 'stale_events': sup.stale_events,
+                                       'command_latency': self.latency, 'applied_torque': tau})
         self.stats.compute(time.perf_counter() - started)
 
     def publish_pose(self, stamp: int, q) -> None:
@@ -154,6 +160,7 @@ class HardwareNode(Node):
         sup = self.supervisor
         values = {'state': sup.state, 'reason': sup.reason, 'trips': sup.trips,
                   'torque_clipped': sup.torque_clipped, 'fresh_commands': self.fresh,
+                  'stale_events': sup.stale_events, 'stale_ticks': sup.stale_ticks,
                   'note': 'latency_* = sample stamp -> motor_command received here'}
         if self.publish_delay:
             values['publish_delay_p99_ms'] = 1e3 * float(np.percentile(self.publish_delay, 99))

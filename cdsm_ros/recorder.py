@@ -33,7 +33,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from cdsm_core.bag import flush_writer, typestore
-from cdsm_ros.common import ParameterError, declare
+from cdsm_ros.common import ParameterError, declare, prepare_loop
 
 DEFAULT_EXCLUDE = ['/rosout', '/parameter_events']
 
@@ -167,6 +167,7 @@ def main(args=None) -> int:
         from rclpy.experimental import EventsExecutor   # 3-4x less CPU than SingleThreadedExecutor
         executor = EventsExecutor()
         executor.add_node(node)
+        prepare_loop(node)
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
     except ParameterError as err:

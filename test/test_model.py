@@ -199,10 +199,14 @@ def test_generated_family_up_to_24():
 
 
 def test_import_loads_no_ros():
-    code = ('import sys, cdsm_core, cdsm_core.trajectory, cdsm_core.closure; '
-            'bad = [m for m in sys.modules if m.split(".")[0] in ('
-            '"rclpy", "rcl_interfaces", "sensor_msgs", "std_msgs", "trajectory_msgs", '
-            '"geometry_msgs", "builtin_interfaces", "diagnostic_msgs", "rosidl_runtime_py")]; '
+    # `import cdsm_core` alone, then every module of the package: none may pull in ROS.
+    code = ('import sys, importlib, pkgutil, cdsm_core; '
+            'ros = ("rclpy", "rcl_interfaces", "sensor_msgs", "std_msgs", "trajectory_msgs", '
+            '"geometry_msgs", "builtin_interfaces", "diagnostic_msgs", "visualization_msgs", '
+            '"rosidl_runtime_py", "rpyutils"); '
+            'bad = [m for m in sys.modules if m.split(".")[0] in ros]; '
+            '[importlib.import_module("cdsm_core." + m.name) for m in pkgutil.iter_modules(cdsm_core.__path__)]; '
+            'bad += [m for m in sys.modules if m.split(".")[0] in ros]; '
             'print(bad); sys.exit(1 if bad else 0)')
     result = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
