@@ -187,6 +187,19 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
                   frame_id=FRAME)
         bag.joint_states('/high_level_controller/state', t, rec.high_state_names, a['high_state'])
         bag.joint_states('/low_level_controller/state', t, rec.low_state_names, a['low_state'])
+        # /diagnostics at 1 Hz, as the nodes publish it: the controllers' compute time.
+        compute = a['compute_time']
+        status = a['high_state'][:, rec.high_state_names.index('status')]
+        for second in range(int(t[-1]) + 1):
+            window = (t > second - 1.0) & (t <= second)
+            if not window.any():
+                continue
+            bag.diagnostics(float(t[window][-1]), [{
+                'name': f'headless/{rec.law}', 'message': 'headless simulation',
+                'values': {'samples': int(window.sum()),
+                           'compute_time_p50_us': float(np.median(compute[window]) * 1e6),
+                           'compute_time_max_us': float(compute[window].max() * 1e6),
+                           'infeasible_cycles': int((status[window] != 0).sum())}}])
     return path
 
 

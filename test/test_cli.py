@@ -29,7 +29,7 @@ def test_sim_writes_bags_with_the_design_topics(tmp_path):
     topics = read_bag(tmp_path / 'theorem1')
     expected = {'/joint_states', '/cable_tensions', '/motor_states', '/joint_reference',
                 '/tension_setpoint', '/motor_command', '/end_effector', '/end_effector_reference',
-                '/high_level_controller/state', '/low_level_controller/state'}
+                '/high_level_controller/state', '/low_level_controller/state', '/diagnostics'}
     assert expected <= set(topics)
     joints = topics['/joint_states']
     assert len(joints.stamp) == 251                          # 0 .. 1 s every 4 ms
