@@ -35,9 +35,17 @@ sim: install-self
 test: install-self
 	$(PY) -m pytest -q
 
+# The small reference runs kept in git (bags/reference/<law>, compressed, the metric topics
+# only; under 5 MB for all three); test/test_reference_bags.py reads them.
+reference-bags: install-self
+	rm -rf bags/reference
+	$(PY) -m cdsm_ros.bringup --law all --out bags/reference --reference --no-analysis
+	rm -rf bags/reference/logs
+
 bench: install-self
 	$(PY) bench/model.py
 	$(PY) bench/control.py
+	$(PY) bench/latency.py
 
 clean-venv:
 	rm -rf $(VENV)

@@ -89,6 +89,13 @@ PRIORITIES = {'hardware_node': 80, 'low_level_controller': 70, 'high_level_contr
 CONTROL = ('hardware_node', 'low_level_controller', 'high_level_controller')
 
 
+# A reference bag (--reference): the topics of the comparison metrics, zstd-compressed --
+# ~1.3 MB per 10 s law (3.9 MB for the three).  Left out: motor_states and the controllers' ~/state (so the
+# reference table has no final ||pi~|| / zeta_hat), diagnostics, markers.
+REFERENCE_TOPICS = ('/joint_states', '/cable_tensions', '/joint_reference', '/tension_setpoint',
+                    '/motor_command', '/end_effector', '/end_effector_reference')
+
+
 def scheduling(args) -> dict[str, list[str]]:
     """Per node, the ``-p`` arguments of its realtime_priority and cpu_affinity parameters."""
     out = {}
@@ -106,7 +113,10 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> bool:
         print(f'replacing {bag}', flush=True)
         shutil.rmtree(bag)
     common = ['--ros-args', '--params-file', args.params]
-    extra = {'recorder': ['-p', f'output:={bag}'],
+    recorder = ['-p', f'output:={bag}']
+    if args.reference:       # small: compressed, the analysed topics only
+        recorder += ['-p', 'compress:=true', '-p', 'topics:=[' + ', '.join(REFERENCE_TOPICS) + ']']
+    extra = {'recorder': recorder,
              'high_level_controller': ['-p', f'law:={law}'],
              'trajectory_publisher': ['-p', 'wait_for_nodes:=[hardware_node, high_level_controller, '
                                       'low_level_controller, recorder]', '-p', 'min_reference_subscribers:=2',
@@ -166,13 +176,16 @@ def main(argv=None) -> int:
     parser.add_argument('--params', default=c.config_path('nodes.yaml'), help='node parameter file')
     parser.add_argument('--ready-timeout', type=float, default=60.0)
     parser.add_argument('--no-analysis', action='store_true')
+    parser.add_argument('--reference', action='store_true',
+                        help='small reference bags: zstd-compressed, only the analysed topics '
+                        '(use with --out bags/reference)')
     parser.add_argument('--realtime', action=argparse.BooleanOptionalAction, default=True,
                         help='SCHED_FIFO for the control nodes and the recorder (default on; '
                         'needs root or CAP_SYS_NICE, else a warning and the normal scheduler)')
-    parser.add_argument('--control-cpus', default='1' if (os.cpu_count() or 1) > 1 else '',
-                        help="CPUs of hardware, low and high level ('' = any; default 1)")
-    parser.add_argument('--other-cpus', default='0' if (os.cpu_count() or 1) > 1 else '',
-                        help="CPUs of recorder, trajectory publisher and this monitor ('' = any; default 0)")
+    parser.add_argument('--control-cpus', default='',
+                        help="CPUs of hardware, low and high level, e.g. 1 ('' = any, the default: measured better than pinning the cascade to one core)")
+    parser.add_argument('--other-cpus', default='',
+                        help="CPUs of recorder, trajectory publisher and this monitor, e.g. 0 ('' = any, the default)")
     args = parser.parse_args(argv)
     if args.other_cpus:
         try:

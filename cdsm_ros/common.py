@@ -256,8 +256,13 @@ class SamplePairer:
         return []
 
     def deadline(self) -> int | None:
-        """Monotonic ns by which the pending sample is computed without its own set-point."""
-        return None if self.sample is None else self.sample[1] + self.wait_ns
+        """Monotonic ns by which the pending sample is computed without its own set-point;
+        None while there is nothing it could be computed with (no set-point yet: before the
+        start the low level must block, not spin -- at real-time priority a spin starves
+        the core)."""
+        if self.sample is None or self.setpoint is None:
+            return None
+        return self.sample[1] + self.wait_ns
 
     def flush(self, now_ns: int | None = None, force: bool = False) -> list:
         """The pending sample with the newest set-point, if forced or past its deadline."""
@@ -313,8 +318,8 @@ class Supervisor:
 
     *Stale commands* (a machine stall shorter than the watchdog): a command is for the sample
     whose stamp it carries and is applied over the following period.  When, at a tick, the
-    newest command is for a sample more than ``stale_timeout`` old (default 10 ms: one late
-    command is still bridged by holding the last torque, the third tick without one is not),
+    newest command is for a sample more than ``stale_timeout`` old (default 20 ms: up to four late
+    commands -- ordinary jitter -- are bridged by holding the last torque, a stall is not),
     the drives hold the motor angle of that tick with the tension measured then (the same
     servo hold as the quick stop, but not latched and not a trip) until a command for a
     sample younger than ``stale_timeout`` arrives; then they resume it at once.  A torque
@@ -324,7 +329,7 @@ class Supervisor:
 
     def __init__(self, watchdog_timeout: float, torque_limit, tension_limit: float, lead,
                  hold_stiffness: float, hold_damping: float, motor_position, tension,
-                 stale_timeout: float = 0.010):
+                 stale_timeout: float = 0.020):
         self.watchdog_ns = int(watchdog_timeout * 1e9)
         self.stale_ns = int(stale_timeout * 1e9)
         self.command_stamp_ns = None

@@ -50,7 +50,7 @@ class HardwareNode(Node):
                               '[N m/rad]', 0.0, 10.0)
         damping = c.declare(self, 'hold_damping', 5.0e-3, 'Quick-stop hold: motor damping [N m s/rad]',
                             0.0, 1.0)
-        stale = c.declare(self, 'stale_timeout', 0.010, 'A motor command for a sample older than '
+        stale = c.declare(self, 'stale_timeout', 0.020, 'A motor command for a sample older than '
                           'this at a tick is stale: hold the motor angle (servo hold) until a fresh '
                           'one arrives, instead of applying it open-loop [s]', 0.004, 10.0)
         marker_rate = c.declare(self, 'marker_rate', 10.0, 'robot_markers MarkerArray rate [Hz]; 0 = off',
@@ -96,6 +96,7 @@ class HardwareNode(Node):
         self.sample_ns = 0          # stamp of the last published sample
         self.fresh = 0              # ticks whose previous sample got its own command
         self.publish_delay = []
+        self.clock = c.Clock()      # stamps: wall time at start + monotonic time since
         self.latency = 0.0          # of the newest command: its arrival here - its sample's stamp
         self.get_logger().info(f'hardware ready: q(0) = {np.round(self.q0, 4).tolist()} rad, '
                                f'{1 / self.period:.0f} Hz, watchdog {timeout * 1e3:.0f} ms')
@@ -108,7 +109,9 @@ class HardwareNode(Node):
             return
         if self.supervisor.command_received(parsed['effort'], self.tick_ns, stamp):
             self.fresh += stamp == self.sample_ns
-            self.latency = (time.time_ns() - stamp) * 1e-9             # sample -> command
+            # sample -> command on the drive's own time base (a VM stall can step the wall
+            # clock against the monotonic one: measured 298 ms once), like the stamps
+            self.latency = (self.clock.wall(time.monotonic_ns()) - stamp) * 1e-9
             self.stats.extra.append(self.latency)
 
     def on_estop(self, request, response):
@@ -124,7 +127,8 @@ class HardwareNode(Node):
         return response
 
     # ------------------------------------------------------------------ the 4 ms tick
-    def tick(self, stamp: int) -> None:
+    def tick(self, stamp: int, late_ns: int = 0) -> None:
+        """One cycle for the sample stamped ``stamp``; ``late_ns``: how late the loop woke."""
         started = time.perf_counter()
         self.tick_ns = stamp
         m = self.plant.measure()
@@ -139,13 +143,14 @@ class HardwareNode(Node):
                 self.publish_pose(stamp, m.q)
             c.fill_joint_state(self.msgs[name], stamp, *arrays)
             self.pubs[name].publish(self.msgs[name])
-        self.publish_delay.append((time.time_ns() - stamp) * 1e-9)
+        self.publish_delay.append((self.clock.wall(time.monotonic_ns()) - stamp) * 1e-9)
         del self.publish_delay[:-2500]
         sup = self.supervisor
         self.state_pub.publish(stamp, {'state': c.STATE_CODES[sup.state], 'trips': sup.trips,
                                        'torque_clipped': sup.torque_clipped, 'fresh_commands': self.fresh,
                                        'stale': int(sup.stale), 'stale_events': sup.stale_events,
-                                       'command_latency': self.latency, 'applied_torque': tau})
+                                       'command_latency': self.latency, 'tick_late': late_ns * 1e-9,
+                                       'applied_torque': tau})
         self.stats.compute(time.perf_counter() - started)
 
     def publish_pose(self, stamp: int, q) -> None:
@@ -168,7 +173,7 @@ class HardwareNode(Node):
         return values, level, f'{sup.state}: {sup.reason}'
 
     def run(self, executor) -> None:
-        clock = c.Clock()
+        clock = self.clock
         period_ns = int(self.period * 1e9)
         deadline = time.monotonic_ns()
         next_marker = deadline
@@ -181,7 +186,7 @@ class HardwareNode(Node):
                 self.get_logger().warning(f'loop stalled {(now - deadline) * 1e-6:.0f} ms: skipping ahead')
                 deadline = now
             self.stats.tick(now)
-            self.tick(clock.wall(deadline))
+            self.tick(clock.wall(deadline), now - deadline)
             deadline += period_ns
             if self.markers is not None and now >= next_marker and deadline - time.monotonic_ns() > 1_000_000:
                 next_marker = now + self.marker_period_ns

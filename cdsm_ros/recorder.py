@@ -30,7 +30,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
 from cdsm_core.bag import flush_writer, typestore
 from cdsm_ros.common import ParameterError, declare, prepare_loop
@@ -85,11 +85,15 @@ class Recorder(Node):
                         'lose (recover with cdsm_core.bag.recover_bag)', 0.05, 600.0)
         self.depth = declare(self, 'queue_depth', 1000, 'keep-last depth of each subscription '
                              '(rides out machine stalls)', 1, 100000)
+        compress = declare(self, 'compress', False, 'zstd-compress the MCAP chunks (~3x smaller; '
+                           'every MCAP reader handles it)', read_only=True)
         if self.output.exists():
             raise ParameterError(f'{self.get_fully_qualified_name()}: parameter \'output\': {self.output} '
                                  'exists already; a bag is never overwritten')
         self.output.parent.mkdir(parents=True, exist_ok=True)
         self.writer = Writer(self.output, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compress:
+            self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
         self.clock = self.get_clock()
         self.counts: dict[str, int] = {}

@@ -15,7 +15,9 @@ trajectory_publisher:
     min_reference_subscribers: 1   # the high level (bring-up sets 2: + the recorder)
     ready_timeout: 120.0           # [s]; exit code 3 if the graph is not ready by then
     frame_id: base
-    diagnostics_period: 1.0        # [s]
+    diagnostics_period: 1.0
+    realtime_priority: 0           # SCHED_FIFO priority, 0 = normal scheduler (cdsm run sets them)
+    cpu_affinity: ''               # e.g. '1'; '' = any CPU        # [s]
 
 high_level_controller:
   ros__parameters:
@@ -25,6 +27,8 @@ high_level_controller:
     period: 0.004                  # nominal period, for the statistics only [s]
     max_extrapolation: 0.05        # longest extrapolation past the newest reference point [s]
     diagnostics_period: 1.0
+    realtime_priority: 0           # SCHED_FIFO priority, 0 = normal scheduler (cdsm run sets them)
+    cpu_affinity: ''               # e.g. '1'; '' = any CPU
 
 low_level_controller:
   ros__parameters:
@@ -34,6 +38,8 @@ low_level_controller:
     setpoint_wait: 0.002           # wait up to 2 ms for the set-point carrying a sample's stamp [s]
     setpoint_max_age: 0.05         # never extrapolate a set-point older than this [s]
     diagnostics_period: 1.0
+    realtime_priority: 0           # SCHED_FIFO priority, 0 = normal scheduler (cdsm run sets them)
+    cpu_affinity: ''               # e.g. '1'; '' = any CPU
 
 hardware_node:
   ros__parameters:
@@ -43,6 +49,7 @@ hardware_node:
     period: 0.004                  # sample period [s] (the paper's 4 ms)
     seed: -1                       # sensor-noise seed; -1 = plant.seed of plant_config
     watchdog_timeout: 0.1          # [s], like fieldbus drives: a short VM stall must not trip it
+    stale_timeout: 0.02            # [s] command older than this at a tick: servo hold until a fresh one
     torque_limit: 0.0              # [N m]; 0 = the drive's rated torque (robot.yaml)
     tension_limit: 0.0             # [N]; 0 = 1.25 x tension_bounds.max = 1000 N
     hold_stiffness: 0.05           # quick-stop hold: motor angle stiffness [N m/rad]
@@ -50,3 +57,5 @@ hardware_node:
     marker_rate: 10.0              # robot_markers [Hz]; 0 = off
     frame_id: base
     diagnostics_period: 1.0
+    realtime_priority: 0           # SCHED_FIFO priority, 0 = normal scheduler (cdsm run sets them)
+    cpu_affinity: ''               # e.g. '1'; '' = any CPU

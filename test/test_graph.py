@@ -163,6 +163,33 @@ def test_full_graph_runs_at_250_hz_and_commands_carry_sample_stamps(graph):
         assert node in probe.diagnostics, probe.diagnostics.keys()
 
 
+def test_a_60_ms_stall_of_the_low_level_holds_the_drives_and_resumes(graph):
+    """SIGSTOP the low level for ~60 ms (a machine stall shorter than the watchdog): the
+    drives hold (stale_timeout 10 ms) instead of applying the last torque open-loop, nothing
+    trips, and commands carrying fresh stamps take over again right after SIGCONT."""
+    probe, procs = graph
+    probe.rx.clear()
+    probe.spin(0.3)
+    low = procs['low_level_controller']
+    low.send_signal(signal.SIGSTOP)
+    time.sleep(0.06)
+    low.send_signal(signal.SIGCONT)
+    probe.spin(0.7)
+    names = list(probe.rx['hardware_node/state'][-1][2].name)
+    rows = [(s, dict(zip(names, m.position))) for s, _, m in probe.rx['hardware_node/state']]
+    assert all(r['state'] == 1.0 for _, r in rows), 'a 60 ms stall must not trip the drives'
+    held = [s for s, r in rows if r['stale'] == 1.0]
+    assert held, 'the drives never held during the stall'
+    assert rows[-1][1]['stale_events'] > rows[0][1]['stale_events']
+    assert (max(held) - min(held)) * 1e-9 < 0.3        # one stretch: the stall and the catching up
+    commands = sorted(s for s, _, _ in probe.rx['motor_command'])
+    resumed = [s for s in commands if s > max(held)]
+    assert len(resumed) > 100                                          # running again, at 250 Hz
+    assert rows[-1][1]['stale'] == 0.0
+    tension = np.array([m.effort for _, _, m in probe.rx['cable_tensions']])
+    assert tension.min() > 0.0 and tension.max() < 1000.0
+
+
 def test_watchdog_trips_within_one_cycle_after_timeout(graph):
     probe, procs = graph
     probe.rx.clear()
