@@ -150,7 +150,7 @@ def extra_cases(repeat: int):
     return [('plant step + measure (4 ms, n=3)', step)]
 
 
-def whole_runs(runs: int = 3) -> list[tuple[str, float, float]]:
+def whole_runs(runs: int = 5) -> list[tuple[str, float, float]]:
     """Headless experiment (10 s simulated) per law: median wall time and sim/wall ratio."""
     from cdsm_core import experiment
 
@@ -178,7 +178,7 @@ def main(argv=None) -> None:
     print(f'{"case":<{width}}  median [us]')
     for label, fn in rows:
         print(f'{label:<{width}}  {median_us(fn, args.repeat):10.1f}')
-    print('\nheadless experiment, 10 s simulated (median of 3 runs; bag writing excluded)')
+    print('\nheadless experiment, 10 s simulated (median of 5 runs; planning the reference and writing the bag excluded)')
     print(f'{"law":<10s} {"wall [s]":>9s} {"sim/wall":>9s}')
     for law, wall, ratio in whole_runs():
         print(f'{law:<10s} {wall:9.2f} {ratio:8.1f}x')

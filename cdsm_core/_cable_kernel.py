@@ -105,3 +105,22 @@ def cable_terms(q, placements, axes, parents, support, point_body, point_local, 
     return True
 
 
+
+
+def chain_arrays(model):
+    """The revolute chain of a Pinocchio model for :func:`forward_kinematics`:
+    joint placements (njoints, 4, 4), axis index per joint (0/1/2 for x/y/z), parents."""
+    axis_of = {'JointModelRX': 0, 'JointModelRY': 1, 'JointModelRZ': 2}
+    placements = np.array([model.jointPlacements[k].homogeneous for k in range(model.njoints)])
+    axes = np.array([0] + [axis_of[model.joints[k].shortname()] for k in range(1, model.njoints)],
+                    dtype=np.int64)
+    return placements, axes, np.array(list(model.parents), dtype=np.int64)
+
+
+@njit(cache=True)
+def frame_placements(Q, placements, axes, parents, body, local, out):
+    """Homogeneous placement of a frame fixed on `body` (offset `local`, 4x4) for every row of Q."""
+    T = np.empty((placements.shape[0], 4, 4))
+    for i in range(Q.shape[0]):
+        forward_kinematics(Q[i], placements, axes, parents, T)
+        out[i] = T[body] @ local

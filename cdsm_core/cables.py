@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ._cable_kernel import cable_terms
+from ._cable_kernel import cable_terms, chain_arrays
 from .config import Fields
 
 
@@ -86,6 +86,8 @@ class CableModel:
         self._point_pick = (np.arange(self.n_points)[:, None] * 4 * bodies
                             + 4 * self.point_body[:, None] + np.arange(3)).ravel()
         self._model = None
+        self._last_key = None
+        self._last_terms = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -129,11 +131,7 @@ class CableModel:
                 support[body, model.joints[joint_id].idx_v] = 1.0
         self._support = support
         # The revolute chain for the compiled kernel: joint placements, axis index, parent.
-        axis_of = {'JointModelRX': 0, 'JointModelRY': 1, 'JointModelRZ': 2}
-        self._placements = np.array([model.jointPlacements[k].homogeneous for k in range(model.njoints)])
-        self._axes = np.array([0] + [axis_of[model.joints[k].shortname()] for k in range(1, model.njoints)],
-                              dtype=np.int64)
-        self._parents = np.array(list(model.parents), dtype=np.int64)
+        self._placements, self._axes, self._parents = chain_arrays(model)
         # +1 where only the first end's body moves with the joint, -1 where only the second's.
         self._support_diff = (support[self.point_body[self.segment_a]]
                               - support[self.point_body[self.segment_b]]).T  # (n, S)
@@ -173,17 +171,26 @@ class CableModel:
         return self.cable_terms(q, 0.0)[0]
 
     def cable_terms(self, q: np.ndarray, mu: float | None = None):
-        """(l(q), dl/dq (m x n), J(q) (n x m)) in one compiled pass (``_cable_kernel``)."""
+        """(l(q), dl/dq (m x n), J(q) (n x m)) in one compiled pass (``_cable_kernel``).
+
+        A control cycle asks for them several times at one q (J for the tension
+        distribution, dl/dq for the cable rate), so the last result is kept and handed
+        out again (as copies: callers may modify what they get)."""
+        q = np.asarray(q, dtype=float)
+        mu = float(self.mu if mu is None else mu)
+        key = (q.tobytes(), mu)
+        if self._last_key == key:
+            return tuple(array.copy() for array in self._last_terms)
         n = len(self._parents) - 1
         lengths = np.empty(self.m)
         dl = np.empty((self.m, n))
         J = np.empty((n, self.m))
-        if not cable_terms(np.asarray(q, dtype=float), self._placements, self._axes, self._parents,
+        if not cable_terms(q, self._placements, self._axes, self._parents,
                            self._support, self.point_body, self.point_local, self.segment_a,
-                           self.segment_cable, self.segment_has_bend,
-                           float(self.mu if mu is None else mu), lengths, dl, J):
+                           self.segment_cable, self.segment_has_bend, mu, lengths, dl, J):
             raise ValueError('a cable segment has zero length: two consecutive attachment points coincide')
-        return lengths, dl, J
+        self._last_key, self._last_terms = key, (lengths, dl, J)
+        return lengths.copy(), dl.copy(), J.copy()
 
     def structure_matrix(self, model: pin.Model, data: pin.Data, q: np.ndarray,
                          mu: float | None = None) -> np.ndarray:

@@ -9,6 +9,7 @@ hold) over the next 4 ms.  Every quantity is recorded and written to a rosbag2
 """
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -66,12 +67,6 @@ class Recording:
         return {k: np.asarray(v) for k, v in self.__dict__.items() if isinstance(v, list)}
 
 
-def _pose7(placement) -> np.ndarray:
-    import pinocchio as pin
-    quaternion = pin.Quaternion(placement.rotation)
-    return np.array([*placement.translation, quaternion.x, quaternion.y, quaternion.z, quaternion.w])
-
-
 def reference_table(files: ExperimentFiles) -> dict:
     """q_d, q_d', q_d'' on the 4 ms grid, planned once before any run (as a robot would)."""
     robot = load_robot(files.robot)
@@ -114,44 +109,52 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
 
     rec = Recording(law, list(robot.joint_names), list(robot.cable_names))
     start = time.perf_counter()
-    for k in range(steps):
-        t = k * dt
-        measurement = plant.measure()
-        q_d, dq_d, ddq_d = reference['q'][k], reference['dq'][k], reference['ddq'][k]
-        tic = time.perf_counter()
-        out = high.update(t, dt, measurement.q, measurement.dq, q_d, dq_d, ddq_d)
-        # Rate at which the arm pulls each cable out of its drive, J(q; mu=0)^T q' = -l'
-        # (virtual work): the low level damps the slider against it.
-        cable_rate = robot.structure_matrix(measurement.q, mu=0.0).T @ measurement.dq
-        tau_m = low.update(t, dt, measurement.tau0, out.tau0_d, out.dtau0_d,
-                           measurement.motor_velocity, cable_rate)
-        rec.compute_time.append(time.perf_counter() - tic)
+    # No cyclic garbage is made in the loop; the collector would only pause it (as the
+    # nodes do with gc.freeze()).
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        for k in range(steps):
+            t = k * dt
+            measurement = plant.measure()
+            q_d, dq_d, ddq_d = reference['q'][k], reference['dq'][k], reference['ddq'][k]
+            tic = time.perf_counter()
+            out = high.update(t, dt, measurement.q, measurement.dq, q_d, dq_d, ddq_d)
+            # Rate at which the arm pulls each cable out of its drive, J(q; mu=0)^T q' = -l'
+            # (virtual work): the low level damps the slider against it.  dl/dq does not
+            # depend on mu: the high level's call at this q already computed it.
+            cable_rate = -(robot.cable_terms(measurement.q)[1] @ measurement.dq)
+            tau_m = low.update(t, dt, measurement.tau0, out.tau0_d, out.dtau0_d,
+                               measurement.motor_velocity, cable_rate)
+            rec.compute_time.append(time.perf_counter() - tic)
 
-        rec.t.append(t)
-        rec.q.append(measurement.q)
-        rec.dq.append(measurement.dq)
-        rec.tau0.append(measurement.tau0)
-        rec.motor_position.append(measurement.motor_position)
-        rec.motor_velocity.append(measurement.motor_velocity)
-        rec.motor_effort.append(measurement.motor_effort)
-        rec.q_d.append(q_d)
-        rec.dq_d.append(dq_d)
-        rec.ddq_d.append(ddq_d)
-        rec.tau0_d.append(out.tau0_d)
-        rec.dtau0_d.append(out.dtau0_d)
-        rec.tau_m.append(np.asarray(tau_m, float).copy())
-        high_state = {**out.state, 'status': int(out.status)}
-        if k == 0:
-            rec.high_state_names = flatten_state(high_state)[0]
-            rec.low_state_names = flatten_state(low.state)[0]
-        rec.high_state.append(_flat_values(high_state))
-        rec.low_state.append(_flat_values(low.state))
-        if k < steps - 1:
-            plant.step(tau_m, dt)
+            rec.t.append(t)
+            rec.q.append(measurement.q)
+            rec.dq.append(measurement.dq)
+            rec.tau0.append(measurement.tau0)
+            rec.motor_position.append(measurement.motor_position)
+            rec.motor_velocity.append(measurement.motor_velocity)
+            rec.motor_effort.append(measurement.motor_effort)
+            rec.q_d.append(q_d)
+            rec.dq_d.append(dq_d)
+            rec.ddq_d.append(ddq_d)
+            rec.tau0_d.append(out.tau0_d)
+            rec.dtau0_d.append(out.dtau0_d)
+            rec.tau_m.append(np.asarray(tau_m, float).copy())
+            high_state = {**out.state, 'status': int(out.status)}
+            if k == 0:
+                rec.high_state_names = flatten_state(high_state)[0]
+                rec.low_state_names = flatten_state(low.state)[0]
+            rec.high_state.append(_flat_values(high_state))
+            rec.low_state.append(_flat_values(low.state))
+            if k < steps - 1:
+                plant.step(tau_m, dt)
+    finally:
+        if collecting:
+            gc.enable()
     # The poses are for the record only: computed after the loop, still inside the timing.
-    for q, q_d in zip(rec.q, rec.q_d):
-        rec.ee_pose.append(_pose7(robot.end_effector_placement(q)))
-        rec.ee_reference.append(_pose7(robot.end_effector_placement(q_d)))
+    rec.ee_pose = list(robot.end_effector_poses(np.array(rec.q)))
+    rec.ee_reference = list(robot.end_effector_poses(np.array(rec.q_d)))
     rec.wall_time = time.perf_counter() - start
     return rec
 

@@ -462,7 +462,8 @@ class Plant:
         array = np.array(value, dtype=float)   # a copy: the caller's array is never clipped in place
         if array.shape != (length,):
             raise ValueError(f'{name}: expected {length} values, got shape {array.shape}')
-        if not np.all(np.isfinite(array)):
+        # a finite sum means finite entries (cheap, every cycle); else check them one by one
+        if not math.isfinite(sum(array.tolist())) and not np.all(np.isfinite(array)):
             raise ValueError(f'{name}: must be finite, got {array.tolist()}')
         return array
 
@@ -501,12 +502,12 @@ class Plant:
         dt = float(dt)
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f'dt: must be positive and finite, got {dt}')
-        np.clip(tau, -self.torque_limit, self.torque_limit, out=tau)
+        np.minimum(np.maximum(tau, -self.torque_limit, out=tau), self.torque_limit, out=tau)
         cfg = self.config
         n, m = self.n, self.m
         # Enough intervals that none is longer than max_interval nor lets a joint turn more
         # than max_angle (the freezing error grows with (q' h)^2: a fast fall gets finer steps).
-        speed = float(np.max(np.abs(self._x[n:2 * n])))
+        speed = max(abs(v) for v in self._x[n:2 * n].tolist())
         intervals = max(1, math.ceil(dt / cfg.max_interval - 1e-9),
                         math.ceil(dt * speed / cfg.max_angle - 1e-9))
         span = dt / intervals
@@ -530,7 +531,7 @@ class Plant:
                               self._segment_cable, self._segment_has_bend, self.capstan_friction,
                               self._x_snap, self._tension):
                 raise ValueError('a cable segment has zero length: two consecutive attachment points coincide')
-        if not np.all(np.isfinite(x)):
+        if not math.isfinite(sum(x.tolist())):
             raise FloatingPointError(f'plant state diverged at t = {self._t + dt:.4f} s')
         self._t += dt
         self._torque = tau

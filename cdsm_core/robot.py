@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ._cable_kernel import chain_arrays, frame_placements
 from .ball_screw import BallScrewDrive
 from .cables import CableModel
 from .config import ConfigError, Fields, load_yaml
@@ -109,6 +110,7 @@ class Robot:
         self.model = model
         self.data = model.createData()
         self._lower = np.tril_indices(self.n, -1)
+        self._chain = None
         self.cables.bind(model)
 
         self._planar_axis = self._common_axis()
@@ -275,6 +277,12 @@ class Robot:
         ``mu`` overrides the capstan friction coefficient of the config (A4)."""
         return self.cables.structure_matrix(self.model, self.data, np.asarray(q, float), mu)
 
+    def cable_terms(self, q, mu: float | None = None):
+        """(l(q), dl/dq, J(q)) in one pass: lengths (m,), their Jacobian (m x n) and J (n x m).
+
+        With mu = 0, J = -(dl/dq)^T (virtual work)."""
+        return self.cables.cable_terms(q, mu)
+
     def cable_geometry(self, q, mu: float | None = None):
         """All per-configuration cable quantities (segment vectors, V, W, L, angles, J)."""
         return self.cables.geometry(self.model, self.data, np.asarray(q, float), mu)
@@ -283,6 +291,20 @@ class Robot:
     def end_effector_placement(self, q) -> pin.SE3:
         pin.framesForwardKinematics(self.model, self.data, np.asarray(q, float))
         return self.data.oMf[self._ee_frame].copy()
+
+    def end_effector_poses(self, Q) -> np.ndarray:
+        """Plug poses for many configurations at once: rows (x, y, z, qx, qy, qz, qw).
+
+        One compiled forward-kinematics pass per row (for recording whole runs); equal to
+        :meth:`end_effector_placement` (tested)."""
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
+        if self._chain is None:
+            self._chain = chain_arrays(self.model)
+        local = np.eye(4)
+        local[:3, 3] = self.end_effector.xyz
+        out = np.empty((Q.shape[0], 4, 4))
+        frame_placements(Q, *self._chain, self.end_effector.link, local, out)
+        return np.hstack([out[:, :3, 3], rotation_to_quaternion(out[:, :3, :3])])
 
     def end_effector_planar(self, q) -> np.ndarray:
         """(x, z, phi): tool point in the plane of motion and the plug axis angle to horizontal.
@@ -314,6 +336,41 @@ class Robot:
 
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
         return rng.uniform(-np.pi, np.pi, self.n)
+
+
+def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
+    """Unit quaternions (x, y, z, w) of rotation matrices R (N, 3, 3), w >= 0.
+
+    Shepperd's method: each row uses the largest of w, x, y, z as the pivot, so no
+    division by a small number."""
+    R = np.asarray(R, float)
+    trace = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
+    diag = np.stack([trace, R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
+    pivot = np.argmax(diag, axis=1)
+    q = np.empty((R.shape[0], 4))   # (x, y, z, w)
+    for case in range(4):
+        rows = pivot == case
+        if not rows.any():
+            continue
+        r = R[rows]
+        if case == 0:
+            s = 2.0 * np.sqrt(1.0 + trace[rows])
+            q[rows] = np.stack([(r[:, 2, 1] - r[:, 1, 2]) / s, (r[:, 0, 2] - r[:, 2, 0]) / s,
+                                (r[:, 1, 0] - r[:, 0, 1]) / s, 0.25 * s], axis=1)
+        elif case == 1:
+            s = 2.0 * np.sqrt(1.0 + r[:, 0, 0] - r[:, 1, 1] - r[:, 2, 2])
+            q[rows] = np.stack([0.25 * s, (r[:, 0, 1] + r[:, 1, 0]) / s, (r[:, 0, 2] + r[:, 2, 0]) / s,
+                                (r[:, 2, 1] - r[:, 1, 2]) / s], axis=1)
+        elif case == 2:
+            s = 2.0 * np.sqrt(1.0 + r[:, 1, 1] - r[:, 0, 0] - r[:, 2, 2])
+            q[rows] = np.stack([(r[:, 0, 1] + r[:, 1, 0]) / s, 0.25 * s, (r[:, 1, 2] + r[:, 2, 1]) / s,
+                                (r[:, 0, 2] - r[:, 2, 0]) / s], axis=1)
+        else:
+            s = 2.0 * np.sqrt(1.0 + r[:, 2, 2] - r[:, 0, 0] - r[:, 1, 1])
+            q[rows] = np.stack([(r[:, 0, 2] + r[:, 2, 0]) / s, (r[:, 1, 2] + r[:, 2, 1]) / s, 0.25 * s,
+                                (r[:, 1, 0] - r[:, 0, 1]) / s], axis=1)
+    q[q[:, 3] < 0.0] *= -1.0
+    return q
 
 
 # ---------------------------------------------------------------------- loading

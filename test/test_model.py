@@ -210,3 +210,29 @@ def test_import_loads_no_ros():
             'print(bad); sys.exit(1 if bad else 0)')
     result = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_end_effector_poses_match_pinocchio(robot):
+    rng = np.random.default_rng(5)
+    Q = rng.uniform(-np.pi, np.pi, (50, robot.n))
+    poses = robot.end_effector_poses(Q)
+    for q, pose in zip(Q, poses):
+        placement = robot.end_effector_placement(q)
+        quaternion = pin.Quaternion(placement.rotation)
+        expected = np.array([quaternion.x, quaternion.y, quaternion.z, quaternion.w])
+        expected *= np.sign(expected[3]) or 1.0
+        assert np.allclose(pose[:3], placement.translation, atol=1e-12)
+        assert np.allclose(pose[3:], expected, atol=1e-12)
+
+
+def test_rotation_to_quaternion_every_pivot():
+    from cdsm_core.robot import rotation_to_quaternion
+    rng = np.random.default_rng(6)
+    quaternions = [pin.Quaternion(*rng.normal(size=4)).normalized() for _ in range(200)]
+    # include rotations by ~pi about each axis, where w is small and x, y or z pivots
+    quaternions += [pin.Quaternion(0.01, *axis).normalized() for axis in np.eye(3)]
+    R = np.array([q.toRotationMatrix() for q in quaternions])
+    back = rotation_to_quaternion(R)
+    for rotation, quaternion in zip(R, back):
+        assert np.allclose(pin.Quaternion(quaternion[3], *quaternion[:3]).toRotationMatrix(), rotation,
+                           atol=1e-12)
