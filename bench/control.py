@@ -173,6 +173,9 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeat', type=int, default=3000, help='timed calls per row')
     args = parser.parse_args(argv)
+    # Whole runs first, in a fresh process: after the micro-benchmarks below have built
+    # the n = 24 arm and cycled thousands of states, the same runs measure ~15 % slower.
+    whole = whole_runs()
     rows = core_cases(args.repeat) + extra_cases(args.repeat)
     width = max(len(label) for label, _ in rows)
     print(f'{"case":<{width}}  median [us]')
@@ -180,7 +183,7 @@ def main(argv=None) -> None:
         print(f'{label:<{width}}  {median_us(fn, args.repeat):10.1f}')
     print('\nheadless experiment, 10 s simulated (median of 5 runs; planning the reference and writing the bag excluded)')
     print(f'{"law":<10s} {"wall [s]":>9s} {"sim/wall":>9s}')
-    for law, wall, ratio in whole_runs():
+    for law, wall, ratio in whole:
         print(f'{law:<10s} {wall:9.2f} {ratio:8.1f}x')
 
 
