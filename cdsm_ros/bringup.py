@@ -153,7 +153,7 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> bool:
                 hw = monitor.hardware
                 t = 'waiting for the graph' if monitor.t is None else f't = {monitor.t:5.2f} / {args.duration:.2f} s'
                 print(f'[{law}] {t} | hardware {hw.get("state", "?")}, {hw.get("rate_hz", "?")} Hz, '
-                      f'sample->command p99 {hw.get("latency_p99_ms", "?")} ms', flush=True)
+                      f'command arrival at the drives p99 {hw.get("latency_p99_ms", "?")} ms', flush=True)
             if monitor.t is not None and monitor.t >= args.duration:
                 ok = True
                 break
