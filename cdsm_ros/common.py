@@ -662,6 +662,19 @@ def prepare_loop(node) -> None:
     node.get_logger().info(f'scheduling: {summary}')
 
 
+def close_node(node) -> None:
+    """The end of every node's main(): close what it holds (bag, plant), destroy it, and
+    shut rclpy down if still up."""
+    import rclpy
+    if node is not None:
+        close = getattr(node, 'close', None)
+        if close is not None:
+            close()
+        node.destroy_node()
+    if rclpy.ok():
+        rclpy.shutdown()
+
+
 def run_node(make_node, args=None) -> int:
     """rclpy.init, build the node (a ParameterError/ConfigError exits 2 before any motion),
     spin it with its own ``run(executor)`` loop, shut down cleanly on SIGINT/SIGTERM."""

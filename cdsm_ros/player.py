@@ -23,7 +23,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 from rclpy.signals import SignalHandlerOptions
 
 from cdsm_core.bag import BagError, open_reader
-from cdsm_ros.common import ParameterError, declare
+from cdsm_ros.common import ParameterError, close_node, declare
 from cdsm_ros.recorder import message_class
 
 
@@ -147,11 +147,7 @@ def main(args=None) -> int:
         print(f'[FATAL] {err}', file=sys.stderr, flush=True)
         code = 2
     finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        close_node(node)
     return code
 
 

@@ -33,7 +33,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
 from cdsm_core.bag import flush_writer, typestore
-from cdsm_ros.common import ParameterError, declare, prepare_loop
+from cdsm_ros.common import ParameterError, close_node, declare, prepare_loop
 
 DEFAULT_EXCLUDE = ['/rosout', '/parameter_events']
 
@@ -178,11 +178,7 @@ def main(args=None) -> int:
         print(f'[FATAL] {err}', file=sys.stderr, flush=True)
         code = 2
     finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        close_node(node)
     return code
 
 
