@@ -484,6 +484,9 @@ class Plant:
         self._tension = tau0.copy()
         self._torque = self.lead * tau0
         self._t = 0.0
+        # Every reset restarts the sensor-noise stream: a run after reset(q0) is the same
+        # whatever was simulated before (the hardware node steps once to compile, then resets).
+        self._rng = np.random.default_rng(np.random.SeedSequence(self.seed).spawn(2)[1])
         self.holding_torque = self._torque.copy()
         self._last_q_meas = np.zeros(self.n)
         self._x_snap[:] = self._x

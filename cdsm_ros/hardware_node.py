@@ -64,6 +64,10 @@ class HardwareNode(Node):
         plant_cfg = load_yaml(plant_path)
         self.plant = Plant.from_config(robot_data, plant_cfg, seed=None if seed < 0 else seed)
         self.q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
+        # One throw-away step compiles (or loads) the plant's numba kernels now, not in the
+        # first 4 ms tick: after a fresh install that takes seconds.
+        self.plant.reset(self.q0)
+        self.plant.step(self.plant.holding_torque, 0.004)
         self.plant.reset(self.q0)
         meas = self.plant.measure()
         drive = self.robot.drive

@@ -354,9 +354,13 @@ def test_motor_velocity_tracks_true_velocity(q_start):
 
 
 def test_same_seed_same_run_different_seed_differs(q_start):
-    def run(seed):
+    def run(seed, warm_up=0):
         plant = make_plant(seed=seed)
         plant.reset(q_start)
+        for _ in range(warm_up):                    # what ran before a reset does not matter
+            plant.step(plant.holding_torque, DT)
+        if warm_up:
+            plant.reset(q_start)
         rng = np.random.default_rng(42)
         out = []
         for _ in range(50):
@@ -365,7 +369,7 @@ def test_same_seed_same_run_different_seed_differs(q_start):
             out.append(np.concatenate([m.q, m.dq, m.tau0, m.motor_position, m.motor_velocity]))
         return np.array(out), plant.state.q
     a, qa = run(5)
-    b, qb = run(5)
+    b, qb = run(5, warm_up=3)
     c, qc = run(6)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
