@@ -17,7 +17,7 @@ trajectory_publisher:
     frame_id: base
     diagnostics_period: 1.0
     realtime_priority: 0           # SCHED_FIFO priority, 0 = normal scheduler (cdsm run sets them)
-    cpu_affinity: ''               # e.g. '1'; '' = any CPU        # [s]
+    cpu_affinity: ''               # e.g. '1'; '' = any CPU
 
 high_level_controller:
   ros__parameters:

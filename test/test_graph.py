@@ -115,7 +115,11 @@ class Probe:
 @pytest.fixture(scope='module')
 def graph():
     domain = 71
-    procs = {name: start(name, domain) for name in NODES}
+    # As `cdsm run` starts them: the control processes on SCHED_FIFO (a node that may not
+    # falls back to the normal scheduler with a warning).
+    from cdsm_ros.bringup import PRIORITIES
+    procs = {name: start(name, domain, '-p', f'realtime_priority:={PRIORITIES.get(name, 0)}')
+             for name in NODES}
     probe = Probe(domain)
     try:
         started = probe.spin(60, until=lambda: len(probe.rx['motor_command']) > 10)
