@@ -164,6 +164,14 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> bool:
                 if code not in (0, -signal.SIGINT):
                     print(f'  {name} exited with {code}', flush=True)
         monitor.t = None
+        if bag.is_dir() and not (bag / 'metadata.yaml').exists():
+            # The recorder did not close its bag (killed): rebuild it from its flushed chunks.
+            from cdsm_core.bag import BagError, recover_bag
+            try:
+                print(f'  {bag}: recorder did not close the bag; recovered '
+                      f'{recover_bag(bag)} messages', flush=True)
+            except BagError as exc:
+                print(f'  {bag}: {exc}', flush=True)
     return ok
 
 
