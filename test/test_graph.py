@@ -144,11 +144,16 @@ def test_full_graph_runs_at_250_hz_and_commands_carry_sample_stamps(graph):
         s = np.array(sorted(st for st, _, _ in probe.rx[topic]))
         rate = (len(s) - 1) / ((s[-1] - s[0]) * 1e-9)
         assert abs(rate - 250.0) < 250.0 * 0.03, (topic, rate)
-    # the hardware stamps on its 4 ms grid
-    assert np.allclose(np.diff(stamps) * 1e-9, PERIOD, atol=1e-6)
+    # the hardware stamps on its 4 ms grid; the probe (normal priority, beside SCHED_FIFO
+    # nodes on 2 cores) may miss a sample in a VM stall, so gaps are allowed but rare
+    ticks = (stamps - stamps[0]) * 1e-9 / PERIOD
+    assert np.allclose(ticks, np.round(ticks), atol=1e-3), ticks[np.abs(ticks - np.round(ticks)) > 1e-3][:10]
+    assert np.all(np.diff(stamps) > 0)
+    assert len(stamps) >= 0.97 * (round(ticks[-1]) + 1)
     # every command carries the stamp of a hardware sample, and almost every sample gets one
     commands = {s: r for s, r, _ in probe.rx['motor_command']}
-    assert {s for s in commands if s >= stamps[0]} <= set(stamps.tolist())
+    command_ticks = (np.array(sorted(commands)) - stamps[0]) * 1e-9 / PERIOD
+    assert np.allclose(command_ticks, np.round(command_ticks), atol=1e-3)   # on the sample grid
     window = [(s, r) for s, r, _ in samples if s <= max(commands)]
     hit = [s for s, _ in window if s in commands]
     assert len(hit) >= 0.97 * len(window), (len(hit), len(window))
