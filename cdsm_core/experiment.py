@@ -120,10 +120,7 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
             q_d, dq_d, ddq_d = reference['q'][k], reference['dq'][k], reference['ddq'][k]
             tic = time.perf_counter()
             out = high.update(t, dt, measurement.q, measurement.dq, q_d, dq_d, ddq_d)
-            # Rate at which the arm pulls each cable out of its drive, J(q; mu=0)^T q' = -l'
-            # (virtual work): the low level damps the slider against it.  dl/dq does not
-            # depend on mu: the high level's call at this q already computed it.
-            cable_rate = -(robot.cable_terms(measurement.q)[1] @ measurement.dq)
+            cable_rate = robot.cable_rate(measurement.q, measurement.dq)   # J(q; 0)^T q' = -l'
             tau_m = low.update(t, dt, measurement.tau0, out.tau0_d, out.dtau0_d,
                                measurement.motor_velocity, cable_rate)
             rec.compute_time.append(time.perf_counter() - tic)

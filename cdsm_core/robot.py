@@ -283,6 +283,13 @@ class Robot:
         With mu = 0, J = -(dl/dq)^T (virtual work)."""
         return self.cables.cable_terms(q, mu)
 
+    def cable_rate(self, q, dq) -> np.ndarray:
+        """J(q; mu = 0)^T q' = -l' [m/s]: how fast the arm pulls each cable out of its drive.
+
+        The low level damps the slider against it (cdsm_core/low_level.py); dl/dq does
+        not depend on mu, so this reuses the cycle's cable terms at q."""
+        return -(self.cables.cable_terms(q)[1] @ np.asarray(dq, float))
+
     def cable_geometry(self, q, mu: float | None = None):
         """All per-configuration cable quantities (segment vectors, V, W, L, angles, J)."""
         return self.cables.geometry(self.model, self.data, np.asarray(q, float), mu)

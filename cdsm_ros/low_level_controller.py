@@ -42,7 +42,7 @@ class LowLevelController(Node):
         m, zero = self.robot.m, np.zeros(self.robot.n)   # warm-up: compile the numba paths now
         self.ctrl.reset(0.0, np.full(m, 100.0), np.zeros(m))
         self.ctrl.update(0.0, period, np.full(m, 100.0), np.full(m, 100.0), np.zeros(m), np.zeros(m),
-                         c.cable_rate(self.robot, zero, zero))
+                         self.robot.cable_rate(zero, zero))
         self.latest = {'joint_states': None, 'motor_states': None}
         self.last_ns = None
         self.aux_stale = 0
@@ -103,7 +103,7 @@ class LowLevelController(Node):
             if self.last_ns is None:
                 self.ctrl.reset(t, tau0, motors['velocity'])
             dt = self.stats.nominal if self.last_ns is None else (stamp - self.last_ns) * 1e-9
-            rate = c.cable_rate(self.robot, joints['position'], joints['velocity'])
+            rate = self.robot.cable_rate(joints['position'], joints['velocity'])
             tau_m = self.ctrl.update(t, dt, tau0, setpoint['positions'], setpoint['velocities'],
                                      motors['velocity'], rate)
         except ValueError as exc:

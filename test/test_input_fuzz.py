@@ -1,4 +1,4 @@
-"""Property-based fuzzing (hypothesis) of every subscriber's input handling (cdsm_ros.common).
+"""Property-based fuzzing (hypothesis) of every subscriber's input handling (cdsm_core.input_checks, drive_supervisor, sample_pairing, reference_buffer).
 
 Each node subscriber is ``InputGuard(parse_joint_state | parse_trajectory_point)``; what a
 guard accepts is the only thing that reaches a controller or a motor.  The properties:
@@ -12,7 +12,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cdsm_ros import common as c
+from cdsm_core import drive_supervisor, input_checks
+from cdsm_core.reference_buffer import ReferenceBuffer
+from cdsm_core.sample_pairing import SamplePairer
 
 FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
 NAMES = ['motor_1', 'motor_2', 'motor_3', 'motor_4', 'motor_5', 'motor_6']
@@ -53,7 +55,7 @@ def expected_reason(stamp, last, names, expected, fields, required, allow_empty_
 @settings(max_examples=300, deadline=None)
 @given(data=st.data())
 def test_joint_state_validation(topic, expected, required, data):
-    guard = c.InputGuard(topic)
+    guard = input_checks.InputGuard(topic)
     last = None
     for _ in range(data.draw(st.integers(1, 6))):
         stamp = data.draw(st.one_of(st.integers(-5, 10), st.integers(0, 2**62)))
@@ -65,7 +67,7 @@ def test_joint_state_validation(topic, expected, required, data):
         if names == expected[::-1] and len(expected) > 1 and expected != expected[::-1]:
             assert reason in ('stamp', 'names')
         before = dict(guard.rejected)
-        out = guard(c.parse_joint_state, stamp, names, fields, expected, required)
+        out = guard(input_checks.parse_joint_state, stamp, names, fields, expected, required)
         if reason is None:
             assert out is not None and out['stamp'] == stamp
             for key in required:
@@ -91,7 +93,7 @@ class _Point:
 @settings(max_examples=300, deadline=None)
 @given(data=st.data())
 def test_trajectory_validation(topic, expected, required, data):
-    guard = c.InputGuard(topic)
+    guard = input_checks.InputGuard(topic)
     last = None
     for _ in range(data.draw(st.integers(1, 5))):
         stamp = data.draw(st.integers(-3, 2**62))
@@ -107,7 +109,7 @@ def test_trajectory_validation(topic, expected, required, data):
         if reason is None:
             reason = 'length' if n_points != 1 else expected_reason(
                 stamp, last, names, expected, fields, required, allow_empty_names=False)
-        out = guard(c.parse_trajectory_point, stamp, names, points, expected, required)
+        out = guard(input_checks.parse_trajectory_point, stamp, names, points, expected, required)
         if reason is None:
             assert out is not None and out['time_from_start'] == pytest.approx(1.0 + 5e-9)
             last = stamp
@@ -124,7 +126,7 @@ def test_supervisor_never_passes_an_unsafe_torque(commands, gaps):
     and a gap longer than the watchdog puts the drives in the safe hold."""
     limit = np.full(6, 1.27)
     lead = np.full(6, 0.6366e-3)
-    sup = c.Supervisor(0.1, limit, 1000.0, lead, 0.05, 1e-3, np.zeros(6), np.full(6, 100.0))
+    sup = drive_supervisor.Supervisor(0.1, limit, 1000.0, lead, 0.05, 1e-3, np.zeros(6), np.full(6, 100.0))
     tick = 0
     for command, gap in zip(commands, gaps):
         tau = np.array(command)
@@ -134,9 +136,9 @@ def test_supervisor_never_passes_an_unsafe_torque(commands, gaps):
         applied = sup.torque(tick, np.zeros(6), np.zeros(6), np.full(6, 100.0))
         assert np.all(np.isfinite(applied))
         assert np.all(applied <= np.minimum(limit, lead * 1000.0) + 1e-12) and np.all(applied >= -limit)
-        if sup.command_tick_ns is not None and sup.state != c.RUNNING:
-            assert sup.state == c.SAFE
-    if sup.state == c.SAFE:
+        if sup.command_tick_ns is not None and sup.state != drive_supervisor.RUNNING:
+            assert sup.state == drive_supervisor.SAFE
+    if sup.state == drive_supervisor.SAFE:
         assert 'watchdog' in sup.reason
 
 
@@ -146,7 +148,7 @@ def test_supervisor_never_passes_an_unsafe_torque(commands, gaps):
 def test_pairer_gives_each_sample_one_command_with_its_stamp(stamps, setpoint_every, lost):
     """Samples in order; set-points for some of them (others lost): every sample is computed
     at most once, with its own stamp, in order, and with its own set-point when it came."""
-    pairer = c.SamplePairer(wait=0.002, max_age=1.0)
+    pairer = SamplePairer(wait=0.002, max_age=1.0)
     stamps = sorted(stamps)
     out = []
     for k, stamp in enumerate(stamps):
@@ -169,7 +171,7 @@ def test_pairer_gives_each_sample_one_command_with_its_stamp(stamps, setpoint_ev
 def test_reference_buffer_interpolates_a_cubic_exactly(n, offset):
     """Hermite interpolation reproduces a cubic q(t) and q'(t) exactly between points."""
     a = np.array([0.3, -1.0, 0.5])
-    buffer = c.ReferenceBuffer(max_extrapolation=0.05)
+    buffer = ReferenceBuffer(max_extrapolation=0.05)
     t0 = 10**18
     q = lambda t: a * t ** 3 + 0.2 * t      # noqa: E731
     dq = lambda t: 3 * a * t ** 2 + 0.2     # noqa: E731

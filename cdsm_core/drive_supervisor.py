@@ -1,0 +1,122 @@
+"""The drives' safety logic: watchdog, stale-command hold, limits, e-stop (ROS-free).
+
+A real driver can reuse it as is; the hardware node wraps it around the plant."""
+from __future__ import annotations
+
+import numpy as np
+
+
+RUNNING, WAITING, SAFE, ESTOP = 'running', 'waiting', 'safe', 'estop'
+STATE_CODES = {WAITING: 0, RUNNING: 1, SAFE: 2, ESTOP: 3}
+
+
+class Supervisor:
+    """The hardware's drive supervisor: watchdog, limits, e-stop.
+
+    States: ``waiting`` (from start, and after a reset) -> ``running`` on the first valid
+    motor command; ``running`` -> ``safe`` when no fresh command arrived for longer than
+    ``watchdog_timeout`` (counted on the drive's own ticks, so a stall of the whole machine
+    that also stops the drive loop is not taken for a lost controller) or a measured
+    tension exceeds ``tension_limit``; any state -> ``estop`` on the e-stop service.
+    ``safe`` and ``estop`` latch until the reset service; commands are ignored meanwhile.
+
+    Outside ``running`` the drives *quick-stop and hold* (``hold_torque``): each motor holds
+    its angle where the hold began, with the static torque of the tension it had then, so
+    the sliders stand still and the elastic cables keep the arm where it was, taut.  While
+    waiting at start this is the static balance of the initial pose.  Every torque is then
+    clipped to +-torque_limit and, upwards, to D tension_limit.
+
+    *Stale commands* (a machine stall shorter than the watchdog): a command is for the sample
+    whose stamp it carries and is applied over the following period.  When, at a tick, the
+    newest command is for a sample more than ``stale_timeout`` old (default 20 ms: up to four late
+    commands -- ordinary jitter -- are bridged by holding the last torque, a stall is not),
+    the drives hold the motor angle of that tick with the tension measured then (the same
+    servo hold as the quick stop, but not latched and not a trip) until a command for a
+    sample younger than ``stale_timeout`` arrives; then they resume it at once.  A torque
+    held open-loop over a stall lets the 5-6 Hz slider-cable mode ring up without the low
+    level's active damping -- that is what tripped a Theorem 1 run at 20-45 ms of late
+    commands.  ``stale_events`` / ``stale_ticks`` count it."""
+
+    def __init__(self, watchdog_timeout: float, torque_limit, tension_limit: float, lead,
+                 hold_stiffness: float, hold_damping: float, motor_position, tension,
+                 stale_timeout: float = 0.020):
+        self.watchdog_ns = int(watchdog_timeout * 1e9)
+        self.stale_ns = int(stale_timeout * 1e9)
+        self.command_stamp_ns = None
+        self.stale = False
+        self.stale_hold = None
+        self.stale_events = 0
+        self.stale_ticks = 0
+        self.torque_limit = np.asarray(torque_limit, float)
+        self.tension_limit = float(tension_limit)
+        self.lead = np.asarray(lead, float)
+        self.upper = np.minimum(self.torque_limit, self.lead * self.tension_limit)
+        self.hold_stiffness = hold_stiffness
+        self.hold_damping = hold_damping
+        self.state = WAITING
+        self.reason = 'waiting for the first motor command (holding the initial pose)'
+        self.command = None
+        self.command_tick_ns = None
+        self.hold = (np.array(motor_position, float), np.array(tension, float))
+        self.trips = 0
+        self.torque_clipped = 0
+
+    def command_received(self, tau_m: np.ndarray, tick_ns: int, stamp_ns: int | None = None) -> bool:
+        """A validated command for the sample stamped ``stamp_ns`` (None: the current tick's);
+        False if ignored (safe or e-stop latched)."""
+        if self.state in (SAFE, ESTOP):
+            return False
+        self.command = tau_m
+        self.command_tick_ns = tick_ns
+        self.command_stamp_ns = tick_ns if stamp_ns is None else stamp_ns
+        if self.state == WAITING:
+            self.state, self.reason = RUNNING, 'commanded'
+        return True
+
+    def trip(self, state: str, reason: str, motor_position, tension) -> None:
+        if self.state == state or (self.state == ESTOP and state == SAFE):
+            return
+        if self.state == RUNNING:  # hold where the motion stopped
+            self.hold = (np.array(motor_position, float), np.array(tension, float))
+        self.trips += 1
+        self.state, self.reason = state, reason
+
+    def reset(self) -> tuple[bool, str]:
+        if self.state not in (SAFE, ESTOP):
+            return False, f'nothing to reset (state {self.state})'
+        previous = self.reason
+        self.state, self.reason = WAITING, 'reset: holding, waiting for a fresh motor command'
+        self.command = self.command_tick_ns = self.command_stamp_ns = None
+        self.stale = False
+        return True, f'reset from {previous!r}; holding until a fresh motor command'
+
+    def torque(self, tick_ns: int, motor_position, motor_velocity, tension) -> np.ndarray:
+        """Motor torques to apply from this tick on."""
+        if self.state == RUNNING:
+            if np.max(tension) > self.tension_limit:
+                self.trip(SAFE, f'tension {np.max(tension):.1f} N over the limit '
+                                f'{self.tension_limit:.1f} N', motor_position, tension)
+            elif tick_ns - self.command_tick_ns > self.watchdog_ns:
+                self.trip(SAFE, f'watchdog: no motor command for '
+                                f'{(tick_ns - self.command_tick_ns) * 1e-6:.0f} ms',
+                          motor_position, tension)
+        if self.state == RUNNING:
+            if tick_ns - self.command_stamp_ns > self.stale_ns:
+                if not self.stale:           # hold from here, where the stall found the arm
+                    self.stale, self.stale_events = True, self.stale_events + 1
+                    self.stale_hold = (np.array(motor_position, float), np.array(tension, float))
+                self.stale_ticks += 1
+                raw = self.hold_torque(motor_position, motor_velocity, self.stale_hold)
+            else:
+                self.stale = False
+                raw = self.command
+        else:
+            raw = self.hold_torque(motor_position, motor_velocity)
+        limited = np.clip(raw, -self.torque_limit, self.upper)
+        self.torque_clipped += int(np.any(limited != raw))
+        return limited
+
+    def hold_torque(self, motor_position, motor_velocity, hold=None) -> np.ndarray:
+        angle, tension = self.hold if hold is None else hold
+        return (self.lead * tension + self.hold_stiffness * (angle - np.asarray(motor_position))
+                - self.hold_damping * np.asarray(motor_velocity))

@@ -1,0 +1,129 @@
+"""Validation of incoming samples and commands: reject and count, never pass on.
+
+ROS-free (the nodes hand in message fields; hypothesis fuzzes these directly): a sample
+of the wrong length, with non-finite values, wrong names, or a stamp that does not
+advance raises :class:`Rejected` with a reason; :class:`InputGuard` counts the reasons
+and rate-limits the log line.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+
+def stamp_ns(stamp) -> int:
+    """A builtin_interfaces/Time (or anything with sec, nanosec) in integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+class Rejected(ValueError):
+    """An input message that must not reach a controller or a motor; ``reason`` says why."""
+
+    def __init__(self, reason: str, detail: str):
+        self.reason = reason  # short key counted in /diagnostics: length, nonfinite, stamp, names
+        super().__init__(detail)
+
+
+def check_stamp(ns: int, last_ns: int | None) -> int:
+    """A sample's stamp must be set and strictly newer than the last accepted one."""
+    if ns <= 0:
+        raise Rejected('stamp', 'header.stamp is zero (unstamped)')
+    if last_ns is not None and ns <= last_ns:
+        raise Rejected('stamp', f'stamp goes backwards: {ns} ns after {last_ns} ns '
+                                f'({(ns - last_ns) * 1e-6:+.3f} ms)')
+    return ns
+
+
+def check_vector(values, length: int, name: str, optional: bool = False) -> np.ndarray | None:
+    """``values`` as a float array of exactly ``length`` finite entries (or empty if optional)."""
+    if optional and len(values) == 0:
+        return None
+    if len(values) != length:
+        raise Rejected('length', f'{name} has {len(values)} entries, expected {length}')
+    array = np.array(values, dtype=float)
+    if not np.all(np.isfinite(array)):
+        bad = int(np.flatnonzero(~np.isfinite(array))[0])
+        raise Rejected('nonfinite', f'{name}[{bad}] is {array[bad]}')
+    return array
+
+
+def check_names(names, expected: list[str], what: str) -> None:
+    """Names may be left empty (order as documented) but, if given, must match exactly."""
+    if len(names) and list(names) != expected:
+        raise Rejected('names', f'{what} names {list(names)[:8]} != expected {expected}')
+
+
+def parse_joint_state(ns: int, names, fields: dict, expected: list[str], required: tuple,
+                      last_ns: int | None, optional: tuple = ()) -> dict:
+    """Validate a JointState's stamp, names and the listed fields (position/velocity/effort)."""
+    check_stamp(ns, last_ns)
+    check_names(names, expected, 'joint')
+    out = {'stamp': ns}
+    for key in required:
+        out[key] = check_vector(fields[key], len(expected), key)
+    for key in optional:
+        out[key] = check_vector(fields[key], len(expected), key, optional=True)
+    return out
+
+
+def parse_trajectory_point(ns: int, names, points: list, expected: list[str], required: tuple,
+                           last_ns: int | None) -> dict:
+    """Validate a one-point JointTrajectory: stamp, joint names, the point's listed fields."""
+    check_stamp(ns, last_ns)
+    if list(names) != expected:
+        raise Rejected('names', f'joint_names {list(names)[:8]} != expected {expected}')
+    if len(points) != 1:
+        raise Rejected('length', f'{len(points)} points, expected exactly 1')
+    point = points[0]
+    out = {'stamp': ns, 'time_from_start': stamp_ns(point.time_from_start) * 1e-9}
+    if not math.isfinite(out['time_from_start']):
+        raise Rejected('nonfinite', 'time_from_start is not finite')
+    for key in required:
+        out[key] = check_vector(getattr(point, key), len(expected), key)
+    return out
+
+
+def joint_state_fields(msg) -> tuple[int, list, dict]:
+    """(stamp ns, names, {position, velocity, effort}) of a sensor_msgs/JointState."""
+    return (stamp_ns(msg.header.stamp), msg.name,
+            {'position': msg.position, 'velocity': msg.velocity, 'effort': msg.effort})
+
+
+class InputGuard:
+    """Counts rejected messages of one topic by reason and logs why, at most once a second."""
+
+    def __init__(self, topic: str, logger=None, log_period: float = 1.0):
+        self.topic = topic
+        self.logger = logger
+        self.log_period = log_period
+        self.accepted = 0
+        self.rejected: dict[str, int] = {}
+        self.last_ns: int | None = None
+        self._last_log = -math.inf
+
+    @property
+    def rejected_total(self) -> int:
+        return sum(self.rejected.values())
+
+    def reject(self, error: Rejected) -> None:
+        self.rejected[error.reason] = self.rejected.get(error.reason, 0) + 1
+        now = time.monotonic()
+        if self.logger is not None and now - self._last_log >= self.log_period:
+            self._last_log = now
+            self.logger.warning(f'rejected a message on {self.topic} ({error.reason}): {error} '
+                                f'[{self.rejected_total} rejected so far]')
+
+    def accept(self, parsed: dict) -> dict:
+        self.accepted += 1
+        self.last_ns = parsed['stamp']
+        return parsed
+
+    def __call__(self, parse, *args, **kwargs) -> dict | None:
+        """parse(*args, last_ns=..., **kwargs) -> dict, counting and logging a Rejected."""
+        try:
+            return self.accept(parse(*args, last_ns=self.last_ns, **kwargs))
+        except Rejected as error:
+            self.reject(error)
+            return None

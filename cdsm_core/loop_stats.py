@@ -1,0 +1,49 @@
+"""Loop period, compute time and overruns over a sliding window (numbers for /diagnostics)."""
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+
+class LoopStats:
+    """Period, compute time and overruns over a sliding window (numbers for /diagnostics)."""
+
+    def __init__(self, period: float, window: int = 2500):
+        self.nominal = period
+        self.periods = deque(maxlen=window)
+        self.computes = deque(maxlen=window)
+        self.extra = deque(maxlen=window)   # e.g. latency samples
+        self.cycles = 0
+        self.overruns = 0
+        self._last = None
+
+    def tick(self, now_ns: int) -> None:
+        """Start of a cycle (or arrival of the sample that triggers one)."""
+        if self._last is not None:
+            period = (now_ns - self._last) * 1e-9
+            self.periods.append(period)
+            self.overruns += period > 1.5 * self.nominal
+        self._last = now_ns
+        self.cycles += 1
+
+    def compute(self, seconds: float) -> None:
+        self.computes.append(seconds)
+        self.overruns += seconds > self.nominal
+
+    def values(self) -> dict[str, float]:
+        out = {'cycles': self.cycles, 'overruns': self.overruns}
+        if self.periods:
+            p = np.array(self.periods)
+            out.update(period_mean_ms=1e3 * p.mean(), jitter_std_ms=1e3 * p.std(),
+                       period_p99_ms=1e3 * np.percentile(p, 99), period_max_ms=1e3 * p.max(),
+                       rate_hz=1.0 / p.mean())
+        if self.computes:
+            c = np.array(self.computes)
+            out.update(compute_p50_us=1e6 * np.median(c), compute_p99_us=1e6 * np.percentile(c, 99),
+                       compute_max_us=1e6 * c.max())
+        if self.extra:
+            e = np.array(self.extra)
+            out.update(latency_p50_ms=1e3 * np.median(e), latency_p99_ms=1e3 * np.percentile(e, 99),
+                       latency_max_ms=1e3 * e.max())
+        return out
