@@ -269,3 +269,20 @@ def test_missing_gain_and_unknown_law(robot):
     with pytest.raises(ValueError, match='theorem3'):
         make_high_level('theorem3', robot, {})
     assert isinstance(build('theorem1', robot), Theorem1Controller)
+
+
+def test_printed_leakage_sign_diverges_and_ours_stays_bounded(robot, traj):
+    """(21) as printed, pi_hat' = ... + beta0 K_pi^-1 pi_hat, makes pi_hat grow exponentially
+    whenever sigma_q ~ 0 (nothing in the proof bounds it); the -beta0 of the proof decays."""
+    ctrl = build('theorem2', robot, projection={'enabled': False})
+    q_d, dq_d, ddq_d = traj.sample(1.0)
+    ctrl.reset(0.0, q_d, dq_d)
+    start = ctrl.pi_hat.copy()
+    printed = start.copy()
+    dt = 0.004
+    for k in range(2500):                               # 10 s on the reference: sigma_q = 0
+        ctrl.update(1.0 + k * dt, dt, q_d, dq_d, q_d, dq_d, ddq_d)
+        printed = printed + dt * ctrl.beta0 / ctrl.K_pi * printed
+    assert np.all(np.abs(ctrl.pi_hat) <= np.abs(start))
+    growth = np.abs(printed) / np.maximum(np.abs(start), 1e-12)
+    assert growth.max() > 10.0                          # e^(beta0 / K_pi * 10 s) for the smallest K_pi
