@@ -271,6 +271,20 @@ def prepare_loop(node) -> None:
     node.get_logger().info(f'scheduling: {summary}')
 
 
+def init_with_stop_flag(args=None) -> list[int]:
+    """rclpy.init without its signal handlers; SIGINT/SIGTERM only append to the returned
+    list, which the node's loop checks (an exception raised inside a write could corrupt
+    a bag chunk or leave a message half sent)."""
+    import signal
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    return stop
+
+
 def close_node(node) -> None:
     """The end of every node's main(): close what it holds (bag, plant), destroy it, and
     shut rclpy down if still up."""

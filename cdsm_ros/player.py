@@ -12,7 +12,6 @@ the first message; ``loop`` replays until stopped.
 """
 from __future__ import annotations
 
-import signal
 import sys
 import time
 
@@ -20,10 +19,9 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from cdsm_core.bag import BagError, open_reader
-from cdsm_ros.common import ParameterError, close_node, declare
+from cdsm_ros.common import ParameterError, close_node, declare, init_with_stop_flag
 from cdsm_ros.recorder import message_class
 
 
@@ -129,10 +127,7 @@ class Player(Node):
 
 def main(args=None) -> int:
     """Replay the bag once (or until SIGINT/SIGTERM with loop:=true); exit 0, or 2 on a bad parameter."""
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    stop = init_with_stop_flag(args)   # SIGINT/SIGTERM end the loop below, never mid-write
     node = None
     code = 0
     try:

@@ -19,7 +19,6 @@ most ``flush_period`` of the run is lost.
 from __future__ import annotations
 
 import importlib
-import signal
 import sys
 from datetime import datetime
 from functools import partial
@@ -28,12 +27,11 @@ from pathlib import Path
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
 from cdsm_core.bag import flush_writer, typestore
-from cdsm_ros.common import ParameterError, close_node, declare, prepare_loop
+from cdsm_ros.common import ParameterError, close_node, declare, init_with_stop_flag, prepare_loop
 
 DEFAULT_EXCLUDE = ['/rosout', '/parameter_events']
 
@@ -159,11 +157,7 @@ class Recorder(Node):
 
 def main(args=None) -> int:
     """Run the recorder until SIGINT or SIGTERM, then close the bag (exit 0; 2 on a bad parameter)."""
-    # Signals only set a flag: a KeyboardInterrupt raised inside a write could corrupt the chunk.
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    stop = init_with_stop_flag(args)   # SIGINT/SIGTERM end the loop below, never mid-write
     node = None
     code = 0
     try:
