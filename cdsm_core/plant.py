@@ -70,10 +70,10 @@ import pinocchio as pin
 from numba import njit
 
 from ._cable_kernel import cable_terms as _cable_terms
+from ._cable_kernel import chain_arrays
 from .config import ConfigError, Fields, load_yaml
-from .robot import AXES, Robot, robot_from_dict
+from .robot import Robot, robot_from_dict
 
-_AXIS_INDEX = {name: i for i, name in enumerate(AXES)}
 
 
 # ---------------------------------------------------------------------- compiled kernels
@@ -363,9 +363,7 @@ class Plant:
         self.capstan_friction = float(cables.mu)
         # Kinematic chain and routing for the compiled kernels.
         model = robot.model
-        self._placements = np.array([model.jointPlacements[k].homogeneous for k in range(model.njoints)])
-        self._axes = np.array([0] + [_AXIS_INDEX[link.axis] for link in robot.links], dtype=np.int64)
-        self._parents = np.array(list(model.parents), dtype=np.int64)
+        self._placements, self._axes, self._parents = chain_arrays(model)
         support = np.zeros((model.njoints, n))
         for body in range(1, model.njoints):
             for joint_id in model.supports[body][1:]:
