@@ -69,8 +69,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from ._cable_kernel import cable_terms as _cable_terms
-from ._cable_kernel import chain_arrays
+from ._cable_kernel import cable_terms as _cable_terms, chain_arrays
 from .config import ConfigError, Fields, load_yaml
 from .robot import Robot, robot_from_dict
 
