@@ -127,6 +127,9 @@ def graph():
             stop(procs.values())
             logs = {n: p.stdout.read().decode(errors='replace')[-2000:] for n, p in procs.items()}
             pytest.fail(f'graph did not start: {logs}')
+        # Let the nodes finish warming up (first cycles load compiled kernels at real-time
+        # priority and can starve this normal-priority probe) before anything is measured.
+        probe.spin(2.0)
         yield probe, procs
     finally:
         stop(procs.values())
