@@ -68,7 +68,7 @@ def main() -> None:
             rms = float(np.sqrt(np.mean(e ** 2)))
             t_min, t_max = float(a['tau0'].min()), float(a['tau0'].max())
             ok = t_min >= 20.0 and t_max <= 800.0
-        except (FloatingPointError, ValueError) as exc:
+        except (FloatingPointError, ValueError):
             rms, t_min, t_max, ok = float('inf'), float('nan'), float('nan'), False
         rows.append((not ok, rms, s_p, s_d, r_i, t_min, t_max))
         print(f's_p={s_p:4.1f} s_d={s_d:4.1f} K_I/K_P={r_i:4.1f}  RMS||q~|| {rms:8.4f} rad  '

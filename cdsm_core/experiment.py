@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import Fields, load_yaml
+from .config import load_yaml
 from .named_values import flatten_state
 from .robot import load_robot, robot_from_dict
 from .trajectory import load_path

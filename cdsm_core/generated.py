@@ -8,7 +8,6 @@ the arm is force-closed there.
 """
 from __future__ import annotations
 
-import numpy as np
 
 from .robot import Robot, robot_from_dict
 

@@ -10,7 +10,7 @@ Equation numbers refer to Lou et al., Sensors 2021, 21, 1623.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np

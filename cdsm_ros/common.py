@@ -79,21 +79,17 @@ def qos_profiles():
       no retransmission delays behind a stall (measured: reliable 3-hop p99 9-13 ms),
       a short queue so a descheduled reader still sees every sample it can catch up on.
     * ``reference``: joint_reference reliable, keep-last 50 (points arrive ahead of time).
-    * ``latched``: diagnostics-like, reliable keep-last 10."""
+    * ``status``: ~/state and diagnostics, reliable keep-last 10."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    def keep_last(depth: int, reliability) -> QoSProfile:
+        return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=reliability,
+                          durability=DurabilityPolicy.VOLATILE)
     return {
-        'stream_pub': QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                                 reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.VOLATILE),
-        'control_sub': QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST,
-                                  reliability=ReliabilityPolicy.BEST_EFFORT,
-                                  durability=DurabilityPolicy.VOLATILE),
-        'reference': QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST,
-                                reliability=ReliabilityPolicy.RELIABLE,
-                                durability=DurabilityPolicy.VOLATILE),
-        'status': QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.VOLATILE),
+        'stream_pub': keep_last(10, ReliabilityPolicy.RELIABLE),
+        'control_sub': keep_last(5, ReliabilityPolicy.BEST_EFFORT),
+        'reference': keep_last(50, ReliabilityPolicy.RELIABLE),
+        'status': keep_last(10, ReliabilityPolicy.RELIABLE),
     }
 
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState

@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-import rclpy
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node

@@ -255,7 +255,6 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph):
 
 
 def test_bad_motor_commands_are_rejected_counted_and_never_applied():
-    import rclpy
     from sensor_msgs.msg import JointState
     domain = 72
     hardware = start('hardware_node', domain, '-p', 'diagnostics_period:=0.2')

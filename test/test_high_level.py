@@ -170,7 +170,7 @@ def test_pid_integral_is_clamped_and_frozen_when_infeasible(robot, traj):
     ctrl.reset(0.0, q_d, dq_d)
     q = q_d - 0.02                                      # persistent error
     for k in range(1000):
-        out = ctrl.update(k * 0.004, 0.004, q, dq_d, q_d, dq_d, ddq_d)
+        ctrl.update(k * 0.004, 0.004, q, dq_d, q_d, dq_d, ddq_d)
     assert np.all(np.abs(ctrl.state['integral_term']) <= ctrl.integral_limit + 1e-12)
     assert np.allclose(np.abs(ctrl.state['integral_term']), ctrl.integral_limit)
     # an infeasible demand: huge error -> the integrator must not move on the next cycle
