@@ -14,19 +14,24 @@ comparison table printed.  Logs: DIR/logs/<law>/<node>.log.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shutil
 import signal
 import subprocess
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import common as c
 
 LAWS = ('theorem1', 'theorem2', 'pid')
-ORDER = ('trajectory_publisher', 'recorder', 'high_level_controller', 'low_level_controller',
-         'hardware_node')   # stop order; start order is the reverse
+# Stop order (start order is the reverse): the recorder closes its bag while the loop still
+# runs (so the bag ends on a running graph, not on its orderly stop); then the hardware, so its drives never see their controllers vanish (an orderly stop
+# is not a watchdog trip); then the controllers, which by then have nothing to do.
+ORDER = ('recorder', 'trajectory_publisher', 'hardware_node', 'high_level_controller',
+         'low_level_controller')
 
 
 def stop_process(name: str, proc: subprocess.Popen, timeout: float = 5.0) -> int:
@@ -43,31 +48,42 @@ def stop_process(name: str, proc: subprocess.Popen, timeout: float = 5.0) -> int
 
 
 class Monitor:
-    """A small rclpy node in the bring-up process: experiment time and hardware status."""
+    """A small rclpy node in the bring-up process: experiment time (from the start stamp of
+    the trajectory the high level holds, so it keeps counting if the trajectory publisher
+    dies) and the hardware's status."""
 
     def __init__(self):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.experimental import EventsExecutor
         from rclpy.signals import SignalHandlerOptions
-        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory
         rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('cdsm_bringup')
-        self.t = None
+        self.start_ns = None
         self.hardware = {}
-        self.node.create_subscription(JointState, 'trajectory_publisher/state', self.on_state, 10)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diag, 10)
+        self.hardware_message = ''
+        self.node.create_subscription(JointTrajectory, 'joint_trajectory', self.on_trajectory,
+                                      c.qos_profiles()['trajectory'])
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diag, 50)
         self.executor = EventsExecutor()
         self.executor.add_node(self.node)
 
-    def on_state(self, msg) -> None:
-        if 'experiment_time' in msg.name:
-            self.t = msg.position[list(msg.name).index('experiment_time')]
+    def reset(self) -> None:
+        self.start_ns, self.hardware, self.hardware_message = None, {}, ''
+
+    @property
+    def t(self) -> float | None:
+        return None if self.start_ns is None else (time.time_ns() - self.start_ns) * 1e-9
+
+    def on_trajectory(self, msg) -> None:
+        self.start_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
     def on_diag(self, msg) -> None:
         for status in msg.status:
             if 'hardware_node' in status.name:
                 self.hardware = {kv.key: kv.value for kv in status.values}
+                self.hardware_message = status.message
 
     def spin(self, seconds: float) -> None:
         c.spin_until(self.executor, self.node, time.monotonic_ns() + int(seconds * 1e9))
@@ -77,6 +93,10 @@ class Monitor:
         self.node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def exit_reason(code: int) -> str:
+    return f'killed by {signal.Signals(-code).name}' if code < 0 else f'exit code {code}'
 
 
 # Real-time scheduling (--realtime, on by default): SCHED_FIFO priorities in the order of the
@@ -96,38 +116,62 @@ REFERENCE_TOPICS = ('/joint_states', '/cable_tensions', '/joint_reference', '/te
                     '/motor_command', '/end_effector', '/end_effector_reference')
 
 
-def scheduling(args) -> dict[str, list[str]]:
-    """Per node, the ``-p`` arguments of its realtime_priority and cpu_affinity parameters."""
-    out = {}
+def overlay(law: str, args, path: Path) -> Path:
+    """A second parameter file, loaded after ``--params``: per node, its scheduling, the law
+    and the trajectory publisher's readiness gate -- per-node sections, so one file serves
+    separate processes and the composed one alike."""
+    import yaml
+    sections = {}
     for name, priority in PRIORITIES.items():
         cpus = args.control_cpus if name in CONTROL else args.other_cpus
-        out[name] = ['-p', f'realtime_priority:={priority if args.realtime else 0}',
-                     '-p', f"cpu_affinity:='{cpus}'"]
-    return out
+        sections[name] = {'realtime_priority': priority if args.realtime else 0, 'cpu_affinity': str(cpus)}
+    sections['high_level_controller']['law'] = law
+    sections['trajectory_publisher'].update(
+        wait_for_nodes=['hardware_node', 'high_level_controller', 'low_level_controller', 'recorder'],
+        min_subscribers=2)
+    path.write_text(yaml.safe_dump({name: {'ros__parameters': v} for name, v in sections.items()}))
+    return path
 
 
-def run_law(law: str, bag: Path, args, monitor: Monitor) -> bool:
+@dataclass
+class LawRun:
+    """What the bring-up saw of one law-run; ``problems`` are one-line reasons it is bad."""
+    law: str
+    bag: Path
+    completed: bool = False
+    problems: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+
+def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
+    """Start the graph for ``law``, run the experiment, stop it in order.
+
+    A dead process is reported, never hidden: the trajectory publisher after it sent the
+    trajectory is not fatal (the high level holds it; the run goes on and the loss is
+    noted); a dead controller is left for the hardware's watchdog to catch (the run goes
+    on ``--grace`` seconds so the trip is recorded), then everything stops; a dead hardware
+    node or recorder stops the run at once."""
+    result = LawRun(law, bag)
     logs = Path(args.out) / 'logs' / law
     logs.mkdir(parents=True, exist_ok=True)
     if bag.exists():
         print(f'replacing {bag}', flush=True)
         shutil.rmtree(bag)
-    common = ['--ros-args', '--params-file', args.params]
+    common = ['--ros-args', '--params-file', args.params, '--params-file',
+              str(overlay(law, args, logs / 'parameters.yaml'))]
     recorder = ['-p', f'output:={bag}']
     if args.reference:       # small: compressed, the analysed topics only
         recorder += ['-p', 'compress:=true', '-p', 'topics:=[' + ', '.join(REFERENCE_TOPICS) + ']']
-    extra = {'recorder': recorder,
-             'high_level_controller': ['-p', f'law:={law}'],
-             'trajectory_publisher': ['-p', 'wait_for_nodes:=[hardware_node, high_level_controller, '
-                                      'low_level_controller, recorder]', '-p', 'min_reference_subscribers:=2',
-                                      '-p', 'start_delay:=0.5']}
-    for name, sched in scheduling(args).items():
-        extra.setdefault(name, []).extend(sched)
+    processes = [n for n in reversed(ORDER) if args.deployment == 'processes' or n == 'recorder']
+    if args.deployment == 'composed':
+        processes.append('composed')
     procs: dict[str, subprocess.Popen] = {}
-    ok = False
+    deaths: dict[str, str] = {}
+    monitor.reset()
+    stop_at = None
     try:
-        for name in reversed(ORDER):
-            cmd = [sys.executable, '-m', f'cdsm_ros.{name}'] + common + extra.get(name, [])
+        for name in processes:
+            cmd = [sys.executable, '-m', f'cdsm_ros.{name}'] + common + (recorder if name == 'recorder' else [])
             procs[name] = subprocess.Popen(cmd, stdout=open(logs / f'{name}.log', 'w'),
                                            stderr=subprocess.STDOUT, start_new_session=True)
         print(f'[{law}] started {", ".join(f"{n} ({p.pid})" for n, p in procs.items())}; logs in {logs}',
@@ -137,33 +181,48 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> bool:
         while True:
             monitor.spin(0.1)
             if not c.running():
+                result.problems.append('interrupted')
                 print(f'[{law}] interrupted', flush=True)
                 break
-            dead = [n for n, p in procs.items() if p.poll() is not None]
-            if dead:
-                print(f'[{law}] {", ".join(dead)} exited early (code '
-                      f'{[procs[n].returncode for n in dead]}); see {logs}', flush=True)
-                break
+            t = monitor.t
+            for name, proc in procs.items():
+                if name in deaths or proc.poll() is None:
+                    continue
+                when = 'before the start' if t is None or t < 0 else f'at t = {t:.2f} s'
+                deaths[name] = f'{name} died {when} ({exit_reason(proc.returncode)}); log {logs / (name + ".log")}'
+                if name == 'trajectory_publisher' and monitor.start_ns is not None:
+                    result.notes.append(deaths[name] + '; the run went on with the trajectory the high '
+                                        'level holds')
+                else:
+                    result.problems.append(deaths[name])
+                print(f'[{law}] {deaths[name]}', flush=True)
+                if name in ('high_level_controller', 'low_level_controller') and monitor.start_ns is not None:
+                    stop_at = min(stop_at or math.inf, time.monotonic() + args.grace)
+                elif name != 'trajectory_publisher' or monitor.start_ns is None:
+                    stop_at = time.monotonic()
             now = time.monotonic()
-            if monitor.t is None and now - started > args.ready_timeout:
-                print(f'[{law}] the graph did not start within {args.ready_timeout:.0f} s', flush=True)
+            if stop_at is not None and now >= stop_at:
+                break
+            if monitor.start_ns is None and now - started > args.ready_timeout:
+                result.problems.append(f'the graph did not start within {args.ready_timeout:.0f} s')
+                print(f'[{law}] {result.problems[-1]}', flush=True)
                 break
             if now - last_print >= 1.0:
                 last_print = now
                 hw = monitor.hardware
-                t = 'waiting for the graph' if monitor.t is None else f't = {monitor.t:5.2f} / {args.duration:.2f} s'
-                print(f'[{law}] {t} | hardware {hw.get("state", "?")}, {hw.get("rate_hz", "?")} Hz, '
-                      f'command arrival at the drives p99 {hw.get("latency_p99_ms", "?")} ms', flush=True)
-            if monitor.t is not None and monitor.t >= args.duration:
-                ok = True
+                when = 'waiting for the graph' if t is None else f't = {t:5.2f} / {args.duration:.2f} s'
+                print(f'[{law}] {when} | hardware {monitor.hardware_message or "?"}, {hw.get("rate_hz", "?")} Hz, '
+                      f'command latency at the drives p99 {hw.get("latency_p99_ms", "?")} ms', flush=True)
+            if t is not None and t >= args.duration:
+                result.completed = stop_at is None
                 break
     finally:
-        for name in ORDER:
+        hardware_status = monitor.hardware_message
+        for name in ('recorder', 'trajectory_publisher', 'composed') + ORDER[2:]:
             if name in procs:
                 code = stop_process(name, procs[name])
-                if code not in (0, -signal.SIGINT):
+                if code not in (0, -signal.SIGINT) and name not in deaths:
                     print(f'  {name} exited with {code}', flush=True)
-        monitor.t = None
         if bag.is_dir() and not (bag / 'metadata.yaml').exists():
             # The recorder did not close its bag (killed): rebuild it from its flushed chunks.
             from cdsm_core.bag import BagError, recover_bag
@@ -171,8 +230,24 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> bool:
                 print(f'  {bag}: recorder did not close the bag; recovered '
                       f'{recover_bag(bag)} messages', flush=True)
             except BagError as exc:
-                print(f'  {bag}: {exc}', flush=True)
-    return ok
+                result.problems.append(f'bag unreadable: {exc}')
+    if hardware_status and not hardware_status.startswith(('running', 'waiting')):
+        result.problems.append(f'hardware {hardware_status}')
+    return result
+
+
+def headless_rms(laws, duration: float) -> dict[str, float]:
+    """RMS ||q~|| of each law's headless run (the modelled loop): what the graph must match."""
+    import numpy as np
+    from cdsm_core import experiment
+    files = experiment.ExperimentFiles(*(Path(c.config_path(name)) for name in (
+        'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml')))
+    reference = experiment.reference_table(files)
+    out = {}
+    for law in laws:
+        run = experiment.run_law(law, files, reference=reference, duration=duration).arrays()
+        out[law] = float(np.sqrt(np.mean(np.sum((run['q_d'] - run['q']) ** 2, axis=1))))
+    return out
 
 
 def main(argv=None) -> int:
@@ -194,6 +269,17 @@ def main(argv=None) -> int:
                         help="CPUs of hardware, low and high level, e.g. 1 ('' = any, the default: measured better than pinning the cascade to one core)")
     parser.add_argument('--other-cpus', default='',
                         help="CPUs of recorder, trajectory publisher and this monitor, e.g. 0 ('' = any, the default)")
+    parser.add_argument('--deployment', choices=('processes', 'composed'), default='processes',
+                        help='each node its own process, or the four nodes in one (cdsm_ros.composed); '
+                        'the recorder is always its own process')
+    parser.add_argument('--grace', type=float, default=1.0,
+                        help='after a controller dies, keep the graph up this long so the '
+                        "hardware's watchdog trip is recorded [s]")
+    parser.add_argument('--min-commanded', type=float, default=0.995,
+                        help='a law-run with fewer samples commanded at the hardware fails')
+    parser.add_argument('--rms-tolerance', type=float, default=0.10,
+                        help="a law-run whose RMS ||q~|| is further than this (relative) from "
+                        "the headless run's (the modelled loop) fails")
     args = parser.parse_args(argv)
     if args.other_cpus:
         try:
@@ -208,20 +294,50 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, lambda s, f: c._STOP.append(s))
     print(f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}', flush=True)
     monitor = Monitor()
-    bags = []
+    results: list[LawRun] = []
     try:
         for law in (LAWS if args.law == 'all' else (args.law,)):
-            bag = Path(args.out) / law
-            if not run_law(law, bag, args, monitor):
-                return 1
-            bags.append(bag)
+            results.append(run_law(law, Path(args.out) / law, args, monitor))
+            if 'interrupted' in results[-1].problems:
+                break
     finally:
         monitor.close()
-    if not args.no_analysis:
-        from cdsm_core.analysis import analyze_bags
-        analyze_bags(bags, robot_path=c.config_path('robot.yaml'), figures_dir=Path(args.out) / 'figures')
-    print(f'bags: {", ".join(str(b) for b in bags)}', flush=True)
-    return 0
+    metrics = {}
+    readable = [r for r in results if (r.bag / 'metadata.yaml').exists()]
+    if not args.no_analysis and readable:
+        from cdsm_core.analysis import analyze_bags, run_problems
+        analysed = analyze_bags([r.bag for r in readable], robot_path=c.config_path('robot.yaml'),
+                                figures_dir=Path(args.out) / 'figures')
+        reference = headless_rms([r.law for r in readable], args.duration)
+        for r, m in zip(readable, analysed):
+            metrics[r.law] = m
+            r.problems.extend(p for p in run_problems(m, min_commanded=args.min_commanded,
+                                                      reference_rms=reference[r.law],
+                                                      rms_tolerance=args.rms_tolerance)
+                              if p not in r.problems)
+            r.notes.append(f'RMS ||q~|| {m.q_rms:.4g} rad vs headless {reference[r.law]:.4g} rad')
+    write_summary(Path(args.out) / 'summary.json', results, metrics)
+    print(f'bags: {", ".join(str(r.bag) for r in results)}', flush=True)
+    bad = [r for r in results if r.problems or not r.completed]
+    for r in results:
+        for note in r.notes:
+            print(f'{r.law}: {note}', flush=True)
+    for r in bad:
+        reasons = r.problems or ['did not complete']
+        print(f'FAILED {r.law}: ' + '; '.join(reasons), file=sys.stderr, flush=True)
+    return 1 if bad else 0
+
+
+def write_summary(path: Path, results, metrics) -> None:
+    """OUT/summary.json: per law-run what the bring-up saw and the analysis measured."""
+    import json
+    path.parent.mkdir(parents=True, exist_ok=True)
+    out = []
+    for r in results:
+        m = metrics.get(r.law)
+        out.append({'law': r.law, 'bag': str(r.bag), 'completed': r.completed, 'problems': r.problems,
+                    'notes': r.notes, 'metrics': m.as_dict() if m is not None else None})
+    path.write_text(json.dumps(out, indent=1, default=lambda v: None if v != v else float(v)))
 
 
 if __name__ == '__main__':

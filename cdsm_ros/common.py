@@ -1,8 +1,8 @@
 """Shared utilities of the cdsm_ros nodes: parameters, QoS, diagnostics, the spin loop.
 
-The ROS-free logic the nodes run (input validation, the reference buffer, the low level's
+The ROS-free logic the nodes run (input validation, the held trajectory, the low level's
 sample pairing, the drives' safety supervisor, loop statistics) lives in cdsm_core
-(input_checks, reference_buffer, sample_pairing, drive_supervisor, loop_stats) and is
+(input_checks, held_trajectory, sample_pairing, drive_supervisor, loop_stats) and is
 re-exported here; what stays is what every node would otherwise repeat around rclpy.
 
 Time: every stamp is wall-clock (system) time in integer nanoseconds, the clock of
@@ -25,7 +25,7 @@ from cdsm_core.input_checks import (InputGuard, Rejected, joint_state_fields,  #
                                     parse_joint_state, parse_trajectory_point, stamp_ns)
 from cdsm_core.loop_stats import LoopStats  # noqa: F401
 from cdsm_core.named_values import flatten_state  # one flattening for bags and nodes
-from cdsm_core.reference_buffer import ReferenceBuffer  # noqa: F401
+from cdsm_core.held_trajectory import HeldTrajectory, parse_trajectory  # noqa: F401
 from cdsm_core.sample_pairing import SamplePairer  # noqa: F401
 
 PACKAGE = 'cdsm_ros'
@@ -78,17 +78,18 @@ def qos_profiles():
     * ``control_sub``: controllers and the hardware subscribe best effort, keep-last 5:
       no retransmission delays behind a stall (measured: reliable 3-hop p99 9-13 ms),
       a short queue so a descheduled reader still sees every sample it can catch up on.
-    * ``reference``: joint_reference reliable, keep-last 50 (points arrive ahead of time).
+    * ``trajectory``: joint_trajectory reliable, transient local, keep-last 1: the whole
+      trajectory, sent once ahead of time, reaches a subscriber that joins later too.
     * ``status``: ~/state and diagnostics, reliable keep-last 10."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    def keep_last(depth: int, reliability) -> QoSProfile:
+    def keep_last(depth: int, reliability, durability=DurabilityPolicy.VOLATILE) -> QoSProfile:
         return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=reliability,
-                          durability=DurabilityPolicy.VOLATILE)
+                          durability=durability)
     return {
         'stream_pub': keep_last(10, ReliabilityPolicy.RELIABLE),
         'control_sub': keep_last(5, ReliabilityPolicy.BEST_EFFORT),
-        'reference': keep_last(50, ReliabilityPolicy.RELIABLE),
+        'trajectory': keep_last(1, ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL),
         'status': keep_last(10, ReliabilityPolicy.RELIABLE),
     }
 
@@ -180,6 +181,24 @@ class Diagnostics:
         self.pub.publish(array)
 
 
+class EventLog:
+    """Health events of a node: counted by key, logged the moment the first one happens,
+    then at most once per ``period`` with the count (a stall can repeat one 250 times a second)."""
+
+    def __init__(self, logger, period: float = 1.0):
+        self.logger = logger
+        self.period_ns = int(period * 1e9)
+        self.counts: dict[str, int] = {}
+        self._last: dict[str, int] = {}
+
+    def __call__(self, key: str, message: str, level: str = 'warning') -> None:
+        count = self.counts[key] = self.counts.get(key, 0) + 1
+        now = time.monotonic_ns()
+        if count == 1 or now - self._last.get(key, 0) >= self.period_ns:
+            self._last[key] = now
+            getattr(self.logger, level)(f'{message} [{key}: {count} so far]')
+
+
 class StatePublisher:
     """~/state: sensor_msgs/JointState used as named values (name[i], value in position[i])."""
 
@@ -210,14 +229,18 @@ def parse_cpus(text: str) -> set[int]:
     return cpus
 
 
-def apply_realtime(priority: int, cpus: set[int], logger=None) -> str:
+def apply_realtime(priority: int, cpus: set[int], logger=None, this_thread_only: bool = False) -> str:
     """SCHED_FIFO at ``priority`` (0: leave the policy alone) and CPU affinity ``cpus``
     (empty: leave it) for *every thread* of this process -- the scheduler works per thread,
     and the DDS receive threads wake the executor -- and, by inheritance, for threads made
     later.  Without permission (not root, no CAP_SYS_NICE, RT throttled in a container) it
     warns and carries on with the normal scheduler.  Returns a one-line summary."""
     done = []
-    tids = [int(t) for t in os.listdir('/proc/self/task')] if os.path.isdir('/proc/self/task') else [0]
+    if this_thread_only:      # several nodes in one process (cdsm_ros.composed): one thread each
+        import threading
+        tids = [threading.get_native_id()]
+    else:
+        tids = [int(t) for t in os.listdir('/proc/self/task')] if os.path.isdir('/proc/self/task') else [0]
     if cpus:
         try:
             valid = cpus & set(range(os.cpu_count() or 1))
@@ -255,13 +278,13 @@ def declare_realtime(node) -> tuple[int, set[int]]:
                              f'{cpus!r} is not a CPU list like 1 or 0,1 or 0-1') from None
 
 
-def prepare_loop(node) -> None:
+def prepare_loop(node, this_thread_only: bool = False) -> None:
     """Right before a node's loop: scheduling (its parameters), then ``gc.freeze()`` so the
     objects built at start (models, compiled kernels, messages) never get scanned again by
     a full garbage collection in the middle of a cycle."""
     import gc
     priority, cpus = declare_realtime(node)
-    summary = apply_realtime(priority, cpus, node.get_logger())
+    summary = apply_realtime(priority, cpus, node.get_logger(), this_thread_only=this_thread_only)
     gc.collect()
     gc.freeze()
     node.get_logger().info(f'scheduling: {summary}')
@@ -302,7 +325,13 @@ def run_node(make_node, args=None) -> int:
     from rclpy.experimental import EventsExecutor
     from cdsm_core.config import ConfigError
 
-    rclpy.init(args=args if args is not None else sys.argv)
+    import signal
+    from rclpy.signals import SignalHandlerOptions
+    # SIGINT/SIGTERM only set the stop flag the loops check (c.running()): a signal never
+    # lands inside a callback halfway through a cycle or a publish.
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: _STOP.append(signum))
     node = None
     code = 0
     try:

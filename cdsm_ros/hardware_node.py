@@ -7,7 +7,15 @@ publish joint_states, motor_states, end_effector and, last, cable_tensions, all 
 the tick's scheduled time.  A real robot's driver replaces this node and speaks the same topics.
 
 Safety (cdsm_ros.common.Supervisor): watchdog, torque and tension limits, ~/estop and ~/reset
-(std_srvs/Trigger).  ~/state carries the supervisor state and the command latency.
+(std_srvs/Trigger).  ~/state carries the supervisor state and the command latency.  Every
+change of the supervisor's state (a trip, the e-stop, a reset, entering or leaving the
+stale-command hold) is logged the moment it happens and /diagnostics goes out at once.
+
+~/command_receipts, every tick: the motor commands that reached the drives since the
+previous tick, as the drives saw them -- one entry per command: position = latency [s]
+(arrival here - its sample's stamp), velocity = age of its sample at this tick [s] (one
+period: the command arrived in time, before the next tick).  Coverage and latency are
+measured from these, where the system feels them, not at a probe.
 """
 from __future__ import annotations
 
@@ -85,6 +93,9 @@ class HardwareNode(Node):
         self.pose_msg.header.frame_id = self.frame_id
         self.pose_pub = self.create_publisher(PoseStamped, 'end_effector', qos['stream_pub'])
         self.markers = MarkerBuilder(self.robot, self.frame_id) if marker_rate > 0 else None
+        if self.markers is not None:     # compiles the cable-geometry path now, not in the loop
+            self.markers.build(0, meas.q, meas.tau0)
+        self.robot.end_effector_placement(meas.q)
         self.marker_period_ns = int(1e9 / marker_rate) if marker_rate > 0 else 0
         self.marker_pub = self.create_publisher(MarkerArray, 'robot_markers', 1)
         self.state_pub = c.StatePublisher(self)
@@ -101,6 +112,12 @@ class HardwareNode(Node):
         self.publish_delay = []
         self.clock = c.Clock()      # stamps: wall time at start + monotonic time since
         self.latency = 0.0          # of the newest command: its arrival here - its sample's stamp
+        self.receipts: list[tuple[float, int]] = []    # (latency s, sample stamp) since the last tick
+        self.receipt_msg = JointState()
+        self.receipt_pub = self.create_publisher(JointState, '~/command_receipts', qos['stream_pub'])
+        self.receipt_names = [f'command_{i + 1}' for i in range(64)]
+        self.events = c.EventLog(self.get_logger())
+        self.last_state = (self.supervisor.state, self.supervisor.stale)
         self.get_logger().info(f'hardware ready: q(0) = {np.round(self.q0, 4).tolist()} rad, '
                                f'{1 / self.period:.0f} Hz, watchdog {timeout * 1e3:.0f} ms')
 
@@ -116,17 +133,18 @@ class HardwareNode(Node):
             # clock against the monotonic one: measured 298 ms once), like the stamps
             self.latency = (self.clock.wall(time.monotonic_ns()) - stamp) * 1e-9
             self.stats.extra.append(self.latency)
+            self.receipts.append((self.latency, stamp))
 
     def on_estop(self, request, response):
         m = self.plant.measure()
         self.supervisor.trip(c.ESTOP, 'e-stop service', m.motor_position, m.tau0)
-        self.get_logger().error('E-STOP: quick stop and hold')
         response.success, response.message = True, 'e-stop: drives quick-stopped and holding'
         return response
 
     def on_reset(self, request, response):
         response.success, response.message = self.supervisor.reset()
-        self.get_logger().warning(response.message)
+        if not response.success:
+            self.get_logger().warning(response.message)
         return response
 
     # ------------------------------------------------------------------ the 4 ms tick
@@ -148,13 +166,50 @@ class HardwareNode(Node):
             self.pubs[name].publish(self.msgs[name])
         self.publish_delay.append((self.clock.wall(time.monotonic_ns()) - stamp) * 1e-9)
         del self.publish_delay[:-2500]
+        self.publish_receipts(stamp)
         sup = self.supervisor
         self.state_pub.publish(stamp, {'state': c.STATE_CODES[sup.state], 'trips': sup.trips,
                                        'torque_clipped': sup.torque_clipped, 'fresh_commands': self.fresh,
                                        'stale': int(sup.stale), 'stale_events': sup.stale_events,
                                        'command_latency': self.latency, 'tick_late': late_ns * 1e-9,
                                        'applied_torque': tau})
-        self.stats.compute(time.perf_counter() - started)
+        elapsed = time.perf_counter() - started
+        self.stats.compute(elapsed)
+        if elapsed > self.period:
+            self.events('overrun', f'tick for sample {stamp * 1e-9:.3f} took {elapsed * 1e3:.1f} ms '
+                        f'(period {self.period * 1e3:.0f} ms)')
+        if (sup.state, sup.stale) != self.last_state:
+            self.state_changed(stamp)
+
+    def publish_receipts(self, stamp: int) -> None:
+        receipts, self.receipts = self.receipts[:len(self.receipt_names)], []
+        msg = self.receipt_msg
+        if receipts or msg.name:
+            msg.name = self.receipt_names[:len(receipts)]
+            msg.position = [latency for latency, _ in receipts]
+            msg.velocity = [(stamp - sample) * 1e-9 for _, sample in receipts]
+        c.set_stamp(msg.header.stamp, stamp)
+        self.receipt_pub.publish(msg)
+
+    def state_changed(self, stamp: int) -> None:
+        """Log a supervisor transition now and publish /diagnostics at once: loud, not hidden."""
+        sup = self.supervisor
+        (was, was_stale), self.last_state = self.last_state, (sup.state, sup.stale)
+        when = f'sample {stamp * 1e-9:.3f}'
+        if sup.state != was:
+            if sup.state in (c.SAFE, c.ESTOP):
+                self.get_logger().error(f'drives {sup.state.upper()} (quick stop and hold) at {when}: '
+                                        f'{sup.reason} [trips: {sup.trips}]')
+            else:
+                self.get_logger().warning(f'drives {sup.state} at {when}: {sup.reason}')
+        elif sup.stale != was_stale and sup.state == c.RUNNING:
+            if sup.stale:
+                self.events('stale_hold', f'no fresh motor command for {sup.stale_ns * 1e-6:.0f} ms at '
+                            f'{when}: drives holding their motor angles until one arrives')
+            else:
+                self.get_logger().info(f'fresh motor commands again at {when}: stale hold ended '
+                                       f'after {sup.stale_ticks} held ticks in all')
+        self.diag.publish()
 
     def publish_pose(self, stamp: int, q) -> None:
         placement = self.robot.end_effector_placement(q)

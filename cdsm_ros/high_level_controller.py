@@ -1,18 +1,26 @@
 """high_level_controller: Theorem 1 | Theorem 2 | PID (cdsm_core.high_level) + tension distribution (17).
 
-On every joint_states sample (stamp s) it evaluates the reference at s from its buffer of
-joint_reference points (published ahead of time, stamped with the time their q_d is for;
-Hermite interpolation, see common.ReferenceBuffer), runs ``update`` and publishes
-tension_setpoint stamped s (point.time_from_start = experiment time) and ~/state.
-Samples older than the first reference point (the experiment has not started) get no
-set-point: the hardware holds its initial pose until the cascade starts.
+It holds the trajectory (``joint_trajectory``, sent whole ahead of time; cdsm_core.held_trajectory)
+and, on every joint_states sample (stamp s), samples it at s itself, runs ``update`` and
+publishes tension_setpoint stamped s (its one point at time_from_start 0: the set-point for
+s, per the message's definition).  After that, off the critical path: ~/state,
+joint_reference (the point used, stamped s, for observers and the bag) and
+end_effector_reference (its pose).
+
+Across gaps: before the trajectory's start (or with no trajectory yet) a sample gets no
+set-point and the drives keep holding; past its end the last point is held with zero
+velocity and acceleration.  No input is needed from a non-real-time process during the
+run: if the trajectory publisher dies, its loss is logged and reported on /diagnostics
+and the run goes on.  If joint_states stop, nothing is computed and the hardware's
+watchdog acts.  After a gap in the samples the law sees dt = the gap (the laws clamp it;
+cdsm_core.high_level).
 """
 from __future__ import annotations
 
 import time
 
 import numpy as np
-from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -31,8 +39,7 @@ class HighLevelController(Node):
         gains_path = c.declare_config(self, 'controller_config', 'controllers.yaml', 'Controller gains')
         period = c.declare(self, 'period', 0.004, 'Nominal sample period [s] (statistics only; '
                            'the law uses the measured dt)', 0.0005, 0.1)
-        horizon = c.declare(self, 'max_extrapolation', 0.05, 'Longest extrapolation past the newest '
-                            'reference point [s]; beyond it a sample gets no set-point', 0.0, 1.0)
+        frame_id = c.declare(self, 'frame_id', 'base', 'Frame of end_effector_reference')
         diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
         self.robot = load_robot(robot_path)
         self.ctrl = make_high_level(self.law, self.robot, load_gains(gains_path, self.law), gains_path)
@@ -40,38 +47,47 @@ class HighLevelController(Node):
         zero = np.zeros(self.robot.n)     # warm-up: compile the numba/QP paths before the start
         self.ctrl.reset(0.0, zero, zero)
         self.ctrl.update(0.0, period, zero, zero, zero, zero, zero)
-        self.reference = c.ReferenceBuffer(capacity=256, max_extrapolation=horizon)
+        self.robot.end_effector_placement(zero)
+        self.trajectory = c.HeldTrajectory()
         self.last_ns = None          # stamp of the last computed sample
-        self.no_reference = 0
+        self.waiting = 0             # samples before the start (or before any trajectory)
         self.infeasible = 0
+        self.publisher_seen = False  # a joint_trajectory publisher was in the graph
+        self.publisher_lost = False
 
         qos = c.qos_profiles()
         self.msg = JointTrajectory(joint_names=list(self.robot.cable_names))
         self.point = JointTrajectoryPoint()
         self.msg.points = [self.point]
         self.pub = self.create_publisher(JointTrajectory, 'tension_setpoint', qos['stream_pub'])
+        self.ref_msg = JointTrajectory(joint_names=list(self.joints))
+        self.ref_point = JointTrajectoryPoint()
+        self.ref_msg.points = [self.ref_point]
+        self.ref_pub = self.create_publisher(JointTrajectory, 'joint_reference', qos['stream_pub'])
+        self.pose = PoseStamped()
+        self.pose.header.frame_id = frame_id
+        self.pose_pub = self.create_publisher(PoseStamped, 'end_effector_reference', qos['stream_pub'])
         self.state_pub = c.StatePublisher(self)
+        self.events = c.EventLog(self.get_logger())
         self.sample_guard = c.InputGuard('joint_states', self.get_logger())
-        self.ref_guard = c.InputGuard('joint_reference', self.get_logger())
+        self.trajectory_guard = c.InputGuard('joint_trajectory', self.get_logger())
         self.controller_guard = c.InputGuard('controller', self.get_logger())
         self.stats = c.LoopStats(period)
-        self.diag = c.Diagnostics(self, self.stats, [self.sample_guard, self.ref_guard,
+        self.diag = c.Diagnostics(self, self.stats, [self.sample_guard, self.trajectory_guard,
                                                      self.controller_guard], diag_period)
-        self.diag.extra = lambda: ({'law': self.law, 'no_reference': self.no_reference,
-                                    'extrapolated': self.reference.extrapolated,
-                                    'infeasible': self.infeasible},
-                                   1 if self.infeasible else 0, '')
-        # Reference first: a sample must never find a buffer missing points already sent.
-        self.create_subscription(JointTrajectory, 'joint_reference', self.on_reference, qos['reference'])
+        self.diag.extra = self.diag_values
+        self.create_subscription(JointTrajectory, 'joint_trajectory', self.on_trajectory, qos['trajectory'])
         self.create_subscription(JointState, 'joint_states', self.on_sample, qos['control_sub'])
         self.get_logger().info(f'high level ready: law {self.law}')
 
-    def on_reference(self, msg: JointTrajectory) -> None:
-        p = self.ref_guard(c.parse_trajectory_point, c.stamp_ns(msg.header.stamp), msg.joint_names,
-                           msg.points, self.joints, ('positions', 'velocities', 'accelerations'))
-        if p is not None:
-            self.reference.add(p['stamp'], p['time_from_start'], p['positions'], p['velocities'],
-                               p['accelerations'])
+    def on_trajectory(self, msg: JointTrajectory) -> None:
+        parsed = self.trajectory_guard(c.parse_trajectory, c.stamp_ns(msg.header.stamp), msg.joint_names,
+                                       msg.points, self.joints)
+        if parsed is not None:
+            how = self.trajectory.load(parsed)
+            self.get_logger().info(f'trajectory {how}: {len(parsed["time_from_start"])} points, '
+                                   f'{self.trajectory.duration:.2f} s, start in '
+                                   f'{(parsed["stamp"] - time.time_ns()) * 1e-9:+.2f} s')
 
     def on_sample(self, msg: JointState) -> None:
         started = time.perf_counter()
@@ -80,11 +96,11 @@ class HighLevelController(Node):
                               ('position', 'velocity'))
         if s is None:
             return
-        reference = self.reference.at(stamp)
-        if reference is None:
-            self.no_reference += self.last_ns is not None   # before the start it is expected
+        reference = self.trajectory.at(stamp)
+        if reference is None:           # not started: the drives hold the initial pose
+            self.waiting += 1
             return
-        t, q_d, dq_d, ddq_d = reference
+        phase, t, q_d, dq_d, ddq_d = reference
         self.stats.tick(time.monotonic_ns())
         if self.last_ns is None:
             self.ctrl.reset(t, s['position'], s['velocity'])
@@ -97,14 +113,46 @@ class HighLevelController(Node):
             self.controller_guard.reject(c.Rejected('controller', str(exc)))
             return
         self.last_ns = stamp
-        self.infeasible += int(out.status) != 0
         c.set_stamp(self.msg.header.stamp, stamp)
         self.point.positions = out.tau0_d.tolist()
         self.point.velocities = out.dtau0_d.tolist()
-        self.point.time_from_start = Duration(sec=int(t // 1), nanosec=int((t % 1) * 1e9))
         self.pub.publish(self.msg)
         self.stats.compute(time.perf_counter() - started)
-        self.state_pub.publish(stamp, {**out.state, 'status': int(out.status)})
+        # off the critical path: the low level already has its set-point
+        if int(out.status) != 0:
+            self.infeasible += 1
+            self.events('infeasible', f'tension distribution infeasible at t = {t:.3f} s '
+                        f'(status {int(out.status)}): tensions clipped to the bounds')
+        self.state_pub.publish(stamp, {**out.state, 'status': int(out.status), 'experiment_time': t,
+                                       'phase': phase})
+        c.set_stamp(self.ref_msg.header.stamp, stamp)
+        self.ref_point.positions, self.ref_point.velocities, self.ref_point.accelerations = (
+            q_d.tolist(), dq_d.tolist(), ddq_d.tolist())
+        self.ref_pub.publish(self.ref_msg)
+        placement = self.robot.end_effector_placement(q_d)
+        position, orientation = self.pose.pose.position, self.pose.pose.orientation
+        position.x, position.y, position.z = placement.translation.tolist()
+        orientation.x, orientation.y, orientation.z, orientation.w = c.quaternion(placement.rotation)
+        c.set_stamp(self.pose.header.stamp, stamp)
+        self.pose_pub.publish(self.pose)
+
+    def diag_values(self):
+        publishers = self.count_publishers('joint_trajectory')
+        if publishers:
+            self.publisher_seen, self.publisher_lost = True, False
+        elif self.publisher_seen and not self.publisher_lost:
+            self.publisher_lost = True
+            held = 'running on the held trajectory' if self.trajectory.start_ns else 'no trajectory held'
+            self.events('trajectory_publisher_lost', f'the trajectory publisher left the graph: {held}', 'error')
+        status = 'lost' if self.publisher_lost else ('present' if publishers else 'not seen')
+        values = {'law': self.law, 'waiting_samples': self.waiting, 'infeasible': self.infeasible,
+                  'trajectory_publisher': status, 'trajectories_loaded': self.trajectory.loaded}
+        level, message = 0, ''
+        if self.publisher_lost:
+            level, message = 1, 'trajectory publisher lost; running on the held trajectory'
+        if self.infeasible:
+            level, message = 1, f'{self.infeasible} infeasible tension-distribution cycles'
+        return values, level, message
 
     def run(self, executor) -> None:
         while c.running():

@@ -4,7 +4,15 @@ A sample is cable_tensions (stamp s; the hardware publishes it last in its tick)
 newest joint_states and motor_states (for the cable rate J^T q' and the motor velocity of
 the active slider damping).  It is computed as soon as the tension_setpoint carrying stamp s
 is in, or ``setpoint_wait`` after the sample with the newest set-point extrapolated to s
-(counted as setpoint_late): either way motor_command carries stamp s.
+(counted as setpoint_late): either way motor_command carries stamp s.  A set-point is for
+the time header.stamp + time_from_start of its one point (the high level sends
+time_from_start 0: the sample's own time).
+
+Bounded ages: the newest set-point is extrapolated for at most ``setpoint_max_age``
+(50 ms) past its time, and joint_states / motor_states may be at most as old; beyond that
+the sample gets no command (counted as setpoint_stale / aux_stale and logged at once), so a
+dead or stalled high level makes the hardware's watchdog trip -- and only then.  After a gap
+in the samples Theorem 3 sees dt = the gap (it clamps it; cdsm_core.low_level).
 """
 from __future__ import annotations
 
@@ -44,7 +52,10 @@ class LowLevelController(Node):
                          self.robot.cable_rate(zero, zero))
         self.latest = {'joint_states': None, 'motor_states': None}
         self.last_ns = None
+        self.first_ns = None
+        self.max_age_ns = int(max_age * 1e9)
         self.aux_stale = 0
+        self.aux_dropped = 0
         self.motors = [f'motor_{i + 1}' for i in range(self.robot.m)]
         self.cables = list(self.robot.cable_names)
 
@@ -56,7 +67,12 @@ class LowLevelController(Node):
                        ('cable_tensions', 'joint_states', 'motor_states', 'tension_setpoint', 'controller')}
         self.stats = c.LoopStats(period)
         self.diag = c.Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
-        self.diag.extra = lambda: ({'setpoint_late': self.pairer.late, 'setpoint_stale': self.pairer.stale, 'aux_stale': self.aux_stale}, 0, '')
+        self.events = c.EventLog(self.get_logger())
+        self.diag.extra = lambda: ({'setpoint_late': self.pairer.late, 'setpoint_stale': self.pairer.stale,
+                                    'aux_stale': self.aux_stale, 'aux_too_old': self.aux_dropped},
+                                   1 if self.pairer.stale or self.aux_dropped else 0,
+                                   'samples left without a command (stale inputs)'
+                                   if self.pairer.stale or self.aux_dropped else '')
         spec = {'joint_states': (self.robot.joint_names, ('position', 'velocity')),
                 'motor_states': (self.motors, ('position', 'velocity'))}
         for topic, (names, fields) in spec.items():
@@ -79,6 +95,7 @@ class LowLevelController(Node):
                                             msg.joint_names, msg.points, self.cables,
                                             ('positions', 'velocities'))
         if p is not None:
+            p['stamp'] += round(p['time_from_start'] * 1e9)    # the time the set-point is for
             self.compute(self.pairer.add_setpoint(p))
 
     def on_tensions(self, msg: JointState) -> None:
@@ -88,15 +105,27 @@ class LowLevelController(Node):
             self.compute(self.pairer.add_sample(stamp, s['effort'], time.monotonic_ns()))
 
     def compute(self, ready: list) -> None:
+        stale = self.pairer.stale
         for item in ready:
             self.compute_one(*item)
+        if self.pairer.stale != stale:
+            self.events('setpoint_stale', 'no tension set-point younger than '
+                        f'{self.max_age_ns * 1e-6:.0f} ms: sample left without a command '
+                        '(the watchdog acts if this lasts)', 'error')
 
     def compute_one(self, sample, setpoint, matched) -> None:
         started = time.perf_counter()
         stamp, arrival, tau0 = sample
         joints, motors = self.latest['joint_states'], self.latest['motor_states']
         self.aux_stale += joints['stamp'] != stamp or motors['stamp'] != stamp
-        t = setpoint['time_from_start'] + (stamp - setpoint['stamp']) * 1e-9
+        if stamp - min(joints['stamp'], motors['stamp']) > self.max_age_ns:
+            self.aux_dropped += 1
+            self.events('aux_too_old', 'joint_states/motor_states older than '
+                        f'{self.max_age_ns * 1e-6:.0f} ms: sample left without a command', 'error')
+            return
+        if self.first_ns is None:
+            self.first_ns = stamp
+        t = (stamp - self.first_ns) * 1e-9
         self.stats.tick(arrival)
         try:
             if self.last_ns is None:

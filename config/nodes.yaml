@@ -8,15 +8,13 @@ trajectory_publisher:
   ros__parameters:
     robot_config: ''
     experiment_config: ''          # experiment.yaml: the path, its timing, the initial offset
-    period: 0.004                  # spacing of the reference points [s]
-    lead_time: 0.02                # publish each point 20 ms (5 cycles) before its time [s]
-    start_delay: 0.1               # experiment time 0 is 0.1 s after the graph is ready [s]
+    period: 0.004                  # spacing of the trajectory points [s]
+    start_delay: 0.5               # experiment time 0 is 0.5 s after the trajectory is sent [s]
     wait_for_nodes: [hardware_node, high_level_controller, low_level_controller]
-    min_reference_subscribers: 1   # the high level (bring-up sets 2: + the recorder)
+    min_subscribers: 1             # joint_trajectory subscribers: the high level (bring-up: 2, + the recorder)
     ready_timeout: 120.0           # [s]; exit code 3 if the graph is not ready by then
-    frame_id: base
     diagnostics_period: 1.0
-    realtime_priority: 0           # SCHED_FIFO priority, 0 = normal scheduler (cdsm run sets them)
+    realtime_priority: 0           # not in the 4 ms cycle: the normal scheduler is right
     cpu_affinity: ''               # e.g. '1'; '' = any CPU
 
 high_level_controller:
@@ -25,7 +23,7 @@ high_level_controller:
     robot_config: ''
     controller_config: ''          # controllers.yaml (gains of every law + tension distribution)
     period: 0.004                  # nominal period, for the statistics only [s]
-    max_extrapolation: 0.05        # longest extrapolation past the newest reference point [s]
+    frame_id: base                 # frame of end_effector_reference
     diagnostics_period: 1.0
     realtime_priority: 0           # SCHED_FIFO priority, 0 = normal scheduler (cdsm run sets them)
     cpu_affinity: ''               # e.g. '1'; '' = any CPU
@@ -36,7 +34,8 @@ low_level_controller:
     controller_config: ''          # controllers.yaml, section low_level (Theorem 3)
     period: 0.004
     setpoint_wait: 0.002           # wait up to 2 ms for the set-point carrying a sample's stamp [s]
-    setpoint_max_age: 0.05         # never extrapolate a set-point older than this [s]
+    setpoint_max_age: 0.05         # [s] never extrapolate a set-point (or use joint/motor states) older than this:
+                                   # no command then, and the hardware's watchdog acts
     diagnostics_period: 1.0
     realtime_priority: 0           # SCHED_FIFO priority, 0 = normal scheduler (cdsm run sets them)
     cpu_affinity: ''               # e.g. '1'; '' = any CPU
