@@ -17,10 +17,24 @@ stamp; ``t`` is measured from the first reference stamp, the trajectory's t = 0)
   equal stamps, RMS over samples and cables; min/max measured tension; mean total tension
   (sum over cables, the paper's energy argument).
 - Infeasible cycles: samples of ``/high_level_controller/state`` with 'status' != 0.
-- Latency (ROS runs): for each hardware sample, receive time of the ``/motor_command``
-  carrying its stamp minus the receive time of the ``/joint_states`` sample; p50, p99,
-  max, and the fraction of samples that got a command.  Headless bags (receive time ==
-  stamp) have no latency.
+- Hardware samples: the distinct ``/joint_states`` and ``/hardware_node/state`` stamps in
+  the window (the hardware publishes both once per tick, stamped with the tick's sample).
+- Commands at the drive (``/hardware_node/command_receipts``, one message per tick, one
+  entry per command that reached the drive since the previous tick: latency in position,
+  tick stamp - sample stamp in velocity): a sample is *commanded* when a receipt names its
+  stamp, *in time* when its first command arrived before the next tick (velocity = one
+  period).  Latency p50 / p99 / max: of each commanded sample's first command.  Without
+  receipts (older bags) the latency falls back to the recorder's receive times (the
+  recorder's ``/motor_command`` minus its ``/joint_states``), labelled as such, and whether
+  the drive got a command is reported as not checked.  Headless bags whose receive time
+  equals the stamp have no recorder latency.
+- Trip: the first ``/hardware_node/state`` tick in the window with state safe (2) or estop
+  (3) after one running (1); its reason from the first hardware ``/diagnostics`` status at
+  or after it.  Stale-command holds: spans of ticks with 'stale' = 1.  no_reference /
+  setpoint_stale / setpoint_late: the last value in ``/diagnostics`` within the window.
+- Health: one line per event (trip, stale holds, infeasible cycles, uncommanded or late
+  samples, diagnostics counters), printed under the table; :func:`run_problems` says which
+  make a run bad (what ``cdsm run`` exits non-zero on).
 
 CLI: ``cdsm analyze BAG... [--out DIR] [--robot PATH]`` -> :func:`analyze_main`.
 """
@@ -37,10 +51,13 @@ from pathlib import Path
 import numpy as np
 
 from .bag import BagError, TopicData, bag_info, read_bag
+from .drive_supervisor import ESTOP, RUNNING, SAFE, STATE_CODES
 
 __all__ = ['RunMetrics', 'Run', 'load_run', 'compute_metrics', 'analyze_bag', 'format_table',
            'print_table', 'plot_runs', 'analyze_main', 'analyze_bags', 'joint_error', 'path_error',
-           'tension_error', 'latency', 'topic_rates', 'planar_pose', 'HOLD_TOLERANCE']
+           'tension_error', 'latency', 'recorder_latency', 'command_receipts', 'hardware_health',
+           'health_spans', 'health_events', 'run_problems', 'topic_rates', 'planar_pose',
+           'HOLD_TOLERANCE', 'MIN_COMMANDED']
 
 JOINT_STATES = '/joint_states'
 JOINT_REFERENCE = '/joint_reference'
@@ -51,10 +68,21 @@ END_EFFECTOR = '/end_effector'
 END_EFFECTOR_REFERENCE = '/end_effector_reference'
 HIGH_STATE = '/high_level_controller/state'
 LOW_STATE = '/low_level_controller/state'
+HARDWARE_STATE = '/hardware_node/state'
+COMMAND_RECEIPTS = '/hardware_node/command_receipts'
+DIAGNOSTICS = '/diagnostics'
 
 #: reference positions within this distance [m] of the final one count as the final hold
 HOLD_TOLERANCE = 1e-6
 DEFAULT_SWITCH_TIME = 5.0
+#: hardware period [s] when a bag has too few ticks to measure it
+DEFAULT_PERIOD = 0.004
+#: a receipt's sample stamp matches a hardware sample within this [ns] (stamps are ticks)
+STAMP_TOLERANCE_NS = 500_000
+#: below this fraction of commanded samples a run is unhealthy
+MIN_COMMANDED = 0.995
+_STATE_NAMES = {code: name for name, code in STATE_CODES.items()}
+_TRIPPED = (STATE_CODES[SAFE], STATE_CODES[ESTOP])
 DEFAULT_ROBOT = Path(__file__).resolve().parent.parent / 'config' / 'robot.yaml'
 
 NAN = float('nan')
@@ -70,6 +98,8 @@ class Run:
     topics: dict[str, TopicData]
     t0: float = NAN
     t1: float = NAN
+    t0_ns: int | None = None      # exact window bounds: float s lose ns at wall-clock stamps
+    t1_ns: int | None = None
 
     def get(self, topic: str) -> TopicData | None:
         data = self.topics.get(topic)
@@ -86,7 +116,8 @@ def _find(topics: Mapping[str, TopicData], name: str) -> TopicData | None:
 
 def _canonical(topics: Mapping[str, TopicData]) -> dict[str, TopicData]:
     names = [JOINT_STATES, JOINT_REFERENCE, CABLE_TENSIONS, TENSION_SETPOINT, MOTOR_COMMAND,
-             END_EFFECTOR, END_EFFECTOR_REFERENCE, HIGH_STATE, LOW_STATE]
+             END_EFFECTOR, END_EFFECTOR_REFERENCE, HIGH_STATE, LOW_STATE, HARDWARE_STATE,
+             COMMAND_RECEIPTS, DIAGNOSTICS]
     out = dict(topics)
     for name in names:
         found = _find(topics, name)
@@ -106,6 +137,7 @@ def load_run(path: str | Path, label: str | None = None) -> Run:
     ref = run.get(JOINT_REFERENCE)
     if ref is not None:
         run.t0, run.t1 = float(ref.stamp.min()), float(ref.stamp.max())
+        run.t0_ns, run.t1_ns = int(ref.stamp_ns.min()), int(ref.stamp_ns.max())
     return run
 
 
@@ -208,9 +240,12 @@ def tension_error(run: Run) -> dict | None:
     return out
 
 
-def latency(run: Run) -> dict | None:
-    """Hardware sample -> motor command latency [s] from receive times; None for headless
-    bags (receive time == stamp on every sample) or without motor_command."""
+def recorder_latency(run: Run) -> dict | None:
+    """Hardware sample -> motor command latency [s] as the *recorder* saw it (receive time of
+    the ``/motor_command`` carrying a sample's stamp minus that of its ``/joint_states``);
+    None for headless bags (receive time == stamp on every sample) or without motor_command.
+    Only a fallback for bags without command receipts: it includes both topics' transport
+    to the recorder, not what the drive got."""
     js, cmd = run.get(JOINT_STATES), run.get(MOTOR_COMMAND)
     if js is None or cmd is None:
         return None
@@ -228,7 +263,215 @@ def latency(run: Run) -> dict | None:
     return {'latency': lat, 'fraction': float(hit.mean()) if hit.size else NAN,
             'p50': float(np.percentile(lat, 50)) if lat.size else NAN,
             'p99': float(np.percentile(lat, 99)) if lat.size else NAN,
-            'max': float(lat.max()) if lat.size else NAN, 'samples': int(hit.size)}
+            'max': float(lat.max()) if lat.size else NAN, 'samples': int(hit.size),
+            'source': 'recorder'}
+
+
+def _in_window_ns(run: Run, ns: np.ndarray) -> np.ndarray:
+    if run.t0_ns is None:
+        return np.ones(ns.shape, dtype=bool)
+    return (ns >= run.t0_ns) & (ns <= run.t1_ns)
+
+
+def _t(run: Run, ns) -> np.ndarray | float:
+    """Stamps [ns] -> t [s] from the trajectory start (differences first: exact at wall-clock stamps)."""
+    base = run.t0_ns if run.t0_ns is not None else 0
+    return (np.asarray(ns, dtype=np.int64) - base).astype(np.float64) * 1e-9
+
+
+def _median_step_ns(stamps: np.ndarray) -> int | None:
+    steps = np.diff(np.unique(stamps))
+    return int(np.median(steps)) if steps.size else None
+
+
+def hardware_period_ns(run: Run) -> int:
+    """The hardware tick [ns]: the median stamp step of its state, receipts or joint_states."""
+    for topic in (HARDWARE_STATE, COMMAND_RECEIPTS, JOINT_STATES):
+        data = run.get(topic)
+        step = _median_step_ns(data.stamp_ns) if data is not None else None
+        if step:
+            return step
+    return int(round(DEFAULT_PERIOD * 1e9))
+
+
+def sample_stamps(run: Run) -> np.ndarray:
+    """Sorted distinct hardware sample stamps [ns] in the run window: the union of the
+    /joint_states and /hardware_node/state stamps, so a message the recorder lost on one
+    topic does not hide the sample."""
+    parts = [d.stamp_ns for d in (run.get(JOINT_STATES), run.get(HARDWARE_STATE)) if d is not None]
+    if not parts:
+        return np.zeros(0, np.int64)
+    stamps = np.unique(np.concatenate(parts))
+    return stamps[_in_window_ns(run, stamps)]
+
+
+def command_receipts(run: Run) -> dict | None:
+    """What reached the drive, per hardware sample of the window, from the receipts.
+
+    None without a ``/hardware_node/command_receipts`` topic.  Else 'stamps' (the samples
+    [ns]), 'commanded' and 'in_time' (bool per sample), 'latency' [s] (first arrival, per
+    commanded sample), the fractions, 'p50' / 'p99' / 'max', 'period' [s] and
+    'source' = 'drive'."""
+    rc = run.topics.get(COMMAND_RECEIPTS)
+    if rc is None:
+        return None
+    stamps = sample_stamps(run)
+    period = hardware_period_ns(run)
+    commanded = np.zeros(stamps.size, dtype=bool)
+    in_time = np.zeros(stamps.size, dtype=bool)
+    first = np.full(stamps.size, np.inf)
+    if len(rc) and rc.position is not None and rc.velocity is not None and stamps.size:
+        # one column per entry name (command_1..k); NaN where a tick had fewer entries
+        lat, age = rc.position, rc.velocity
+        ok = np.isfinite(lat) & np.isfinite(age)
+        ticks = np.broadcast_to(rc.stamp_ns[:, None], lat.shape)[ok]
+        age_ns = np.rint(age[ok] * 1e9).astype(np.int64)
+        sample = ticks - age_ns
+        pos = np.searchsorted(stamps, sample)
+        lo, hi = np.clip(pos - 1, 0, stamps.size - 1), np.clip(pos, 0, stamps.size - 1)
+        near = np.where(np.abs(stamps[lo] - sample) <= np.abs(stamps[hi] - sample), lo, hi)
+        hit = np.abs(stamps[near] - sample) <= STAMP_TOLERANCE_NS
+        idx, lat_hit, age_hit = near[hit], lat[ok][hit], age_ns[hit]
+        commanded[idx] = True
+        np.minimum.at(first, idx, lat_hit)
+        # in time: reported at the tick right after the sample, i.e. arrived before it
+        on_time = age_hit <= period + STAMP_TOLERANCE_NS
+        in_time[idx[on_time]] = True
+    first_lat = first[commanded]
+    n = stamps.size
+    return {'stamps': stamps, 'commanded': commanded, 'in_time': in_time, 'latency': first_lat,
+            'fraction': float(commanded.mean()) if n else NAN,
+            'in_time_fraction': float(in_time.mean()) if n else NAN,
+            'p50': float(np.percentile(first_lat, 50)) if first_lat.size else NAN,
+            'p99': float(np.percentile(first_lat, 99)) if first_lat.size else NAN,
+            'max': float(first_lat.max()) if first_lat.size else NAN,
+            'samples': int(n), 'period': period * 1e-9, 'source': 'drive'}
+
+
+def latency(run: Run) -> dict | None:
+    """Sample -> command latency: at the drive from the receipts when the bag has them, else
+    at the recorder (:func:`recorder_latency`); 'source' says which."""
+    receipts = command_receipts(run)
+    return receipts if receipts is not None else recorder_latency(run)
+
+
+def _spans(run: Run, stamps_ns: np.ndarray, flag: np.ndarray, step_ns: int) -> list[tuple[float, float]]:
+    """[t_start, t_end) spans [s from t0] of flagged ticks, each tick covering one step;
+    ticks at most 1.5 steps apart join one span."""
+    ns = stamps_ns[flag]
+    if not ns.size:
+        return []
+    breaks = np.nonzero(np.diff(ns) > 1.5 * step_ns)[0]
+    starts = np.concatenate([[0], breaks + 1])
+    ends = np.concatenate([breaks, [ns.size - 1]])
+    return [(float(_t(run, ns[a])), float(_t(run, ns[b] + step_ns))) for a, b in zip(starts, ends)]
+
+
+def _sorted(data: TopicData) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    order = np.argsort(data.stamp_ns, kind='stable')
+    return data.stamp_ns[order], {k: v[order] for k, v in data.named().items()}
+
+
+def _diag_stamp(msg, log_time: int) -> int:
+    stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    return stamp if stamp > 0 else int(log_time)      # an unstamped array: when it was received
+
+
+def _diag_statuses(run: Run):
+    """(stamp ns, status, {key: value}) of every /diagnostics status, in stamp order."""
+    diag = run.get(DIAGNOSTICS)
+    if diag is None or not diag.messages:
+        return []
+    out = []
+    for msg, log in zip(diag.messages, diag.log_time.tolist()):
+        stamp = _diag_stamp(msg, log)
+        for status in msg.status:
+            out.append((stamp, status, {kv.key: kv.value for kv in status.values}))
+    out.sort(key=lambda item: item[0])
+    return out
+
+
+def _is_hardware(status) -> bool:
+    return status.name.split(':')[0].rstrip('/').endswith('hardware_node')
+
+
+def _status_state(status, values: dict) -> str:
+    state = values.get('state')
+    return state if state else status.message.split(':', 1)[0].strip()
+
+
+def _status_reason(status, values: dict) -> str:
+    reason = values.get('reason')
+    if reason:
+        return reason
+    head, sep, tail = status.message.partition(':')
+    return tail.strip() if sep else status.message
+
+
+def _count(value) -> int | None:
+    try:
+        return int(float(value))
+    except (TypeError, ValueError):
+        return None
+
+
+def hardware_health(run: Run) -> dict:
+    """Trip, stale holds and the controllers' diagnostics counters of one run.
+
+    Keys: 'state_recorded' (bool), 'trip_ns' (None if no trip), 'trip_state', 'trip_reason',
+    'tripped' / 'stale' / 'infeasible' spans (lists of [t_start, t_end) in s from t0), and
+    'no_reference', 'setpoint_stale', 'setpoint_late', 'trajectory_publisher' (last value in
+    the window, None when no status carried it)."""
+    out: dict = {'state_recorded': False, 'trip_ns': None, 'trip_state': '', 'trip_reason': '',
+                 'tripped': [], 'stale': [], 'infeasible': [], 'no_reference': None,
+                 'setpoint_stale': None, 'setpoint_late': None, 'trajectory_publisher': None}
+    statuses = _diag_statuses(run)
+    hw = run.get(HARDWARE_STATE)
+    if hw is not None and hw.position is not None and 'state' in hw.names:
+        out['state_recorded'] = True
+        stamps, named = _sorted(hw)
+        step = hardware_period_ns(run)
+        win = _in_window_ns(run, stamps)
+        state = np.nan_to_num(named['state'], nan=-1.0).astype(int)
+        tripped = np.isin(state, _TRIPPED)
+        was_running = np.maximum.accumulate(state == STATE_CODES[RUNNING])
+        candidates = np.nonzero(win & tripped & was_running)[0]
+        if candidates.size:
+            i = int(candidates[0])
+            out['trip_ns'] = int(stamps[i])
+            out['trip_state'] = _STATE_NAMES[int(state[i])]
+            after = [(st, vals) for stamp, st, vals in statuses
+                     if _is_hardware(st) and stamp >= stamps[i]]
+            # the status that reports the trip; a periodic one just before it may still say running
+            reporting = [(st, vals) for st, vals in after if _status_state(st, vals) in (SAFE, ESTOP)]
+            chosen = (reporting or after or [None])[0]
+            if chosen is not None:
+                out['trip_reason'] = _status_reason(*chosen)
+        out['tripped'] = _spans(run, stamps, win & tripped, step)
+        if 'stale' in named:
+            out['stale'] = _spans(run, stamps, win & (np.nan_to_num(named['stale']) != 0), step)
+    high = run.get(HIGH_STATE)
+    if high is not None and high.position is not None and 'status' in high.names:
+        stamps, named = _sorted(high)
+        status = named['status']
+        flag = _in_window_ns(run, stamps) & np.isfinite(status) & (status != 0)
+        out['infeasible'] = _spans(run, stamps, flag, _median_step_ns(stamps) or hardware_period_ns(run))
+    for stamp, _status, values in statuses:
+        if run.t0_ns is not None and not run.t0_ns <= stamp <= run.t1_ns:
+            continue
+        for key in ('no_reference', 'setpoint_stale', 'setpoint_late'):
+            if key in values and _count(values[key]) is not None:
+                out[key] = _count(values[key])
+        if 'trajectory_publisher' in values:
+            out['trajectory_publisher'] = values['trajectory_publisher']
+    return out
+
+
+def health_spans(run: Run) -> dict[str, list[tuple[float, float]]]:
+    """The spans the figures shade: 'tripped' (hardware safe / estop), 'stale' (stale-command
+    holds), 'infeasible' (infeasible tension-distribution cycles); t [s] from the start."""
+    h = hardware_health(run)
+    return {k: h[k] for k in ('tripped', 'stale', 'infeasible')}
 
 
 def topic_rates(run: Run) -> dict[str, float]:
@@ -257,7 +500,7 @@ class RunMetrics:
     label: str
     path: str
     duration: float = NAN                 # run window [s]
-    samples: int = 0                      # joint_states samples in the window
+    samples: int = 0                      # hardware samples (distinct stamps) in the window
     q_rms: float = NAN                    # RMS ||q~|| [rad], whole run
     q_max: float = NAN
     q_rms_after_1s: float = NAN
@@ -276,10 +519,27 @@ class RunMetrics:
     infeasible: int | None = None         # high-level status != 0 samples
     pi_error_final: float = NAN           # ||pi_hat - pi|| at the end
     zeta_hat_final: float = NAN
-    latency_p50: float = NAN              # [s]
+    # what reached the drive (command receipts); NaN when the bag has none
+    receipts_recorded: bool = False
+    commanded: float = NAN                # fraction of samples with a command at the drive
+    in_time: float = NAN                  # fraction of samples commanded before the next tick
+    latency_p50: float = NAN              # [s], sample stamp -> command (first per sample)
     latency_p99: float = NAN
     latency_max: float = NAN
-    command_fraction: float = NAN         # samples that got a motor command
+    latency_source: str = ''              # 'drive' (receipts), 'recorder' (fallback) or ''
+    command_fraction: float = NAN         # at the recorder; only for bags without receipts
+    # the hardware's supervisor (/hardware_node/state) and the nodes' /diagnostics
+    hardware_state_recorded: bool = False
+    trip_time: float = NAN                # t [s] of the first safe/estop tick after running
+    trip_state: str = ''                  # 'safe' / 'estop', '' if no trip
+    trip_reason: str = ''
+    stale_holds: int | None = None        # spans of stale-command hold ticks
+    stale_time: float = NAN               # their total duration [s]
+    no_reference: int | None = None       # last /diagnostics value in the window
+    setpoint_stale: int | None = None
+    setpoint_late: int | None = None
+    trajectory_publisher: str | None = None
+    health: list = field(default_factory=list)   # one-line events, see health_events
     rates: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
@@ -299,7 +559,6 @@ def compute_metrics(run: Run, switch_time: float = DEFAULT_SWITCH_TIME, robot=No
     if je is not None:
         t, _, _, qt = je
         norm = np.linalg.norm(qt, axis=1)
-        m.samples = int(norm.size)
         m.q_rms, m.q_max = _rms(norm), _max(norm)
         m.q_rms_after_1s, m.q_max_after_1s = _rms(norm[t >= 1.0]), _max(norm[t >= 1.0])
         after = t >= switch_time
@@ -331,12 +590,111 @@ def compute_metrics(run: Run, switch_time: float = DEFAULT_SWITCH_TIME, robot=No
             m.pi_error_final = float(np.linalg.norm(named['pi_hat'][keep][-1] - pi))
         if 'zeta_hat' in named:
             m.zeta_hat_final = float(named['zeta_hat'][keep][-1])
+    m.samples = int(sample_stamps(run).size)
     lat = latency(run)
     if lat is not None:
         m.latency_p50, m.latency_p99, m.latency_max = lat['p50'], lat['p99'], lat['max']
-        m.command_fraction = lat['fraction']
+        m.latency_source = lat['source'] if lat['latency'].size else ''
+        if lat['source'] == 'drive':
+            m.receipts_recorded = True
+            m.commanded, m.in_time = lat['fraction'], lat['in_time_fraction']
+        else:
+            m.command_fraction = lat['fraction']
+    h = hardware_health(run)
+    m.hardware_state_recorded = h['state_recorded']
+    if h['trip_ns'] is not None:
+        m.trip_time = float(_t(run, h['trip_ns']))
+        m.trip_state, m.trip_reason = h['trip_state'], h['trip_reason']
+    if h['state_recorded'] and 'stale' in run.get(HARDWARE_STATE).names:
+        m.stale_holds = len(h['stale'])
+        m.stale_time = float(sum(b - a for a, b in h['stale']))
+    for key in ('no_reference', 'setpoint_stale', 'setpoint_late', 'trajectory_publisher'):
+        setattr(m, key, h[key])
+    m.health = health_events(m)
     m.rates = topic_rates(run)
     return m
+
+
+def _times(n: int) -> str:
+    return 'once' if n == 1 else f'{n} times'
+
+
+def _pct(fraction: float) -> str:
+    return f'{100 * fraction:.2f} %'
+
+
+def health_events(m: RunMetrics, *, min_commanded: float = MIN_COMMANDED) -> list[str]:
+    """One line per thing that went wrong in the run, or could not be checked (a bag
+    without the hardware's topics is not reported healthy).  Empty: nothing to report."""
+    events = []
+    if m.trip_state:
+        events.append(f'hardware {m.trip_state} from t = {m.trip_time:.2f} s: '
+                      f'{m.trip_reason or "reason not in /diagnostics"}')
+    if not m.hardware_state_recorded:
+        events.append(f'trips and stale holds not checked (no {HARDWARE_STATE} in the bag)')
+    if m.stale_holds:
+        events.append(f'drives held stale commands {_times(m.stale_holds)} ({m.stale_time:.2f} s in all)')
+    if m.infeasible:
+        events.append(f'{m.infeasible} infeasible tension-distribution cycles')
+    if not m.receipts_recorded:
+        seen = (f'; the recorder saw a command for {_pct(m.command_fraction)} of samples'
+                if not math.isnan(m.command_fraction) else '')
+        events.append(f'commands at the drive not checked (no {COMMAND_RECEIPTS} in the bag){seen}')
+    elif m.samples == 0:
+        events.append('no hardware samples in the run window')
+    else:
+        if m.commanded < min_commanded:
+            events.append(f'{_pct(m.commanded)} of samples commanded (threshold {100 * min_commanded:g} %)')
+        if m.in_time < min_commanded:
+            events.append(f'{_pct(m.in_time)} of samples commanded in time, before the next tick '
+                          f'(threshold {100 * min_commanded:g} %)')
+    for key, what in (('no_reference', 'high level had no reference'),
+                      ('setpoint_stale', 'low level found its set-point stale'),
+                      ('setpoint_late', 'low level got its set-point late')):
+        count = getattr(m, key)
+        if count:
+            events.append(f'{what} {_times(count)} ({key})')
+    if m.trajectory_publisher and 'lost' in m.trajectory_publisher.lower():
+        events.append(f'high level: trajectory publisher {m.trajectory_publisher}')
+    return events
+
+
+def run_problems(metrics: RunMetrics | Sequence[RunMetrics], *, min_commanded: float = MIN_COMMANDED,
+                 reference_rms: float | Mapping[str, float] | None = None, rms_tolerance: float = 0.10,
+                 require_hardware_topics: bool = False) -> list[str]:
+    """One line per reason a run is bad, prefixed with its label; empty when all are good.
+
+    Bad: the hardware tripped (safe / estop) in the run window; fewer than ``min_commanded``
+    of the samples got a command at the drive; no hardware sample in the window; RMS ||q~||
+    (whole run) more than ``rms_tolerance`` (relative) away from ``reference_rms`` (the
+    headless run's; a float, or label -> float for several runs; None: not compared).  With
+    ``require_hardware_topics`` a bag lacking /hardware_node/state or the command receipts
+    is bad too (a ROS run must record them); otherwise such a bag is judged on what it has."""
+    if isinstance(metrics, RunMetrics):
+        metrics = [metrics]
+    problems = []
+    for m in metrics:
+        def bad(text):
+            problems.append(f'{m.label}: {text}')
+        if m.trip_state:
+            bad(f'hardware {m.trip_state} from t = {m.trip_time:.2f} s: '
+                f'{m.trip_reason or "reason not in /diagnostics"}')
+        if require_hardware_topics and not m.hardware_state_recorded:
+            bad(f'no {HARDWARE_STATE} in the bag: trips not checked')
+        if require_hardware_topics and not m.receipts_recorded:
+            bad(f'no {COMMAND_RECEIPTS} in the bag: commands at the drive not checked')
+        if m.samples == 0:
+            bad('no hardware samples in the run window')
+        elif m.receipts_recorded and m.commanded < min_commanded:
+            bad(f'{_pct(m.commanded)} of samples commanded (threshold {100 * min_commanded:g} %)')
+        ref = reference_rms.get(m.label) if isinstance(reference_rms, Mapping) else reference_rms
+        if ref is not None:
+            if math.isnan(m.q_rms):
+                bad('no RMS ||q~|| to compare with the headless run (no joint states or reference)')
+            elif abs(m.q_rms - ref) > rms_tolerance * abs(ref):
+                bad(f'RMS ||q~|| {m.q_rms:.3e} rad is {100 * (m.q_rms - ref) / ref:+.1f} % off the '
+                    f'headless run\'s {ref:.3e} rad (tolerance {100 * rms_tolerance:g} %)')
+    return problems
 
 
 def analyze_bag(path: str | Path, switch_time: float = DEFAULT_SWITCH_TIME, robot=None,
@@ -364,29 +722,58 @@ _ROWS = [
     ('infeasible cycles', 'infeasible', None, '{}'),
     ('final ||pi~||', 'pi_error_final', 1.0, '{:.3f}'),
     ('final zeta_hat', 'zeta_hat_final', 1.0, '{:.3f}'),
-    ('latency p50 [ms]', 'latency_p50', 1e3, '{:.2f}'),
-    ('latency p99 [ms]', 'latency_p99', 1e3, '{:.2f}'),
-    ('latency max [ms]', 'latency_max', 1e3, '{:.2f}'),
-    ('samples with a command [%]', 'command_fraction', 1e2, '{:.2f}'),
-    ('joint_states samples', 'samples', None, '{}'),
+    ('samples commanded at the drive [%]', 'commanded', 1e2, '{:.2f}'),
+    ('samples commanded in time [%]', 'in_time', 1e2, '{:.2f}'),
+    ('latency sample->drive p50 [ms]', 'latency_p50', 1e3, '{:.2f}'),
+    ('latency sample->drive p99 [ms]', 'latency_p99', 1e3, '{:.2f}'),
+    ('latency sample->drive max [ms]', 'latency_max', 1e3, '{:.2f}'),
+    # older bags without receipts: measured at the recorder, which is not the drive
+    ('latency at the recorder p50 [ms]', 'latency_p50', 1e3, '{:.2f}'),
+    ('latency at the recorder p99 [ms]', 'latency_p99', 1e3, '{:.2f}'),
+    ('latency at the recorder max [ms]', 'latency_max', 1e3, '{:.2f}'),
+    ('samples commanded at the recorder [%]', 'command_fraction', 1e2, '{:.2f}'),
+    ('hardware trip at t [s]', 'trip_time', 1.0, '{:.3f}'),
+    ('stale-command holds', 'stale_holds', None, '{}'),
+    ('stale-command hold time [s]', 'stale_time', 1.0, '{:.3f}'),
+    ('hardware samples', 'samples', None, '{}'),
     ('run duration [s]', 'duration', 1.0, '{:.3f}'),
 ]
+
+
+def _value(m: RunMetrics, title: str, attr: str):
+    """The cell value; the latency rows hold only the runs measured where the title says."""
+    if attr.startswith('latency_'):
+        source = 'recorder' if 'recorder' in title else 'drive'
+        return getattr(m, attr) if m.latency_source == source else None
+    if attr == 'commanded' and not m.receipts_recorded:
+        return _NOT_RECORDED          # unknown, not 100 %
+    return getattr(m, attr)
+
+
+class _Text(str):
+    pass
+
+
+_NOT_RECORDED = _Text('no receipts')
 
 
 def _cell(value, scale, fmt) -> str:
     if value is None:
         return '-'
+    if isinstance(value, _Text):
+        return str(value)
     if isinstance(value, float) and math.isnan(value):
         return '-'
     return fmt.format(value * scale if scale is not None else value)
 
 
 def format_table(metrics: Sequence[RunMetrics]) -> str:
-    """A text table, one column per run (law); rows without any value are left out."""
+    """A text table, one column per run (law); rows without any value are left out.  Under
+    it, each run's health events (``<label> health: ...``, or ``<label> health: ok``)."""
     header = ['metric'] + [m.label for m in metrics]
     rows = []
     for title, attr, scale, fmt in _ROWS:
-        cells = [_cell(getattr(m, attr), scale, fmt) for m in metrics]
+        cells = [_cell(_value(m, title, attr), scale, fmt) for m in metrics]
         if all(c == '-' for c in cells):
             continue
         if attr.endswith('_after_switch'):
@@ -397,6 +784,10 @@ def format_table(metrics: Sequence[RunMetrics]) -> str:
     lines.append('  '.join('-' * w for w in widths))
     for r in rows:
         lines.append('  '.join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))))
+    # under the table, one line per event, so a tripped run cannot pass for a normal one
+    lines.append('')
+    for m in metrics:
+        lines.extend(f'{m.label} health: {event}' for event in (m.health or ['ok']))
     return '\n'.join(lines)
 
 
@@ -424,6 +815,14 @@ def _robot_geometry(robot):
     return tuple(robot.end_effector.approach_axis), tuple(robot.plane_axes)
 
 
+#: figure shading per health span kind: (color, alpha, legend text)
+_SPAN_STYLE = {
+    'tripped': ('tab:red', 0.18, 'hardware safe / e-stop'),
+    'stale': ('tab:orange', 0.35, 'stale-command hold'),
+    'infeasible': ('0.45', 0.25, 'infeasible tension distribution'),
+}
+
+
 def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
               switch_time: float = DEFAULT_SWITCH_TIME) -> list[Path]:
     """Write the paper's figures for one run or several overlaid; returns the PNG paths.
@@ -434,6 +833,10 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
     - ``zeta_hat.png`` (Fig. 14b): zeta-hat of Theorem 2.
     - ``trajectories.png`` (Figs. 10, 15): desired vs actual in joint and operational space.
     - ``tensions_<law>.png`` (Figs. 11, 16, 18): planned vs actual cable tensions, per law.
+
+    Every time axis shades where the run was unhealthy (:func:`health_spans`): hardware
+    safe / e-stop red, stale-command holds orange, infeasible cycles grey, each with a
+    legend entry; a clean run draws none of them.
     """
     plt = _plt()
     out = Path(out_dir)
@@ -450,6 +853,17 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
 
     def switch_line(ax):
         ax.axvline(switch_time, color='0.6', lw=0.8, ls=':')
+
+    # what went wrong, on every time axis: a clean run adds nothing
+    spans = {id(r): health_spans(r) for r in runs}
+
+    def shade(ax, only: Run | None = None):
+        for r in runs if only is None else [only]:
+            for kind, (color, alpha, text) in _SPAN_STYLE.items():
+                label = f'{text} ({r.label})' if len(runs) > 1 and only is None else text
+                for k, (a, b) in enumerate(spans[id(r)][kind]):
+                    ax.axvspan(a, b, color=color, alpha=alpha, lw=0, zorder=0,
+                               label=label if k == 0 else None)
 
     # Figs. 7/12/17: paths
     paths = [(r, path_error(r)) for r in runs]
@@ -496,6 +910,7 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
             ax2.semilogy(t, np.maximum(norm, 1e-12), color=colors[i % len(colors)], lw=1.0, label=r.label)
         for ax in (ax1, ax2):
             switch_line(ax)
+            shade(ax)
             ax.grid(alpha=0.3)
             ax.set_ylabel('||q~|| [rad]')
         ax1.legend()
@@ -528,6 +943,7 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
                 ax.plot(t, np.linalg.norm(identifiable, axis=1), color=c, lw=1.0, ls='--',
                         label=f'{r.label}: identifiable part')
         switch_line(ax)
+        shade(ax)
         ax.set_xlabel('t [s]')
         ax.set_ylabel('||pi~||')
         ax.grid(alpha=0.3)
@@ -547,6 +963,7 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
             t = st.stamp[keep] - (r.t0 if not math.isnan(r.t0) else 0.0)
             ax.plot(t, nd['zeta_hat'][keep], color=colors[i % len(colors)], lw=1.2, label=r.label)
         switch_line(ax)
+        shade(ax)
         ax.set_xlabel('t [s]')
         ax.set_ylabel('zeta_hat')
         ax.grid(alpha=0.3)
@@ -580,6 +997,7 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
             drawn = drawn or je is not None
         for ax in axes.ravel():
             switch_line(ax)
+            shade(ax)
             ax.grid(alpha=0.3)
         axes[0, 0].legend(fontsize=8)
         axes[0, 0].set_title('Joint space')
@@ -605,6 +1023,7 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
             ax.plot(te['t'], te['measured'][:, k], color=colors[0], lw=0.9, label='actual')
             ax.set_title(te['names'][k] if k < len(te['names']) else f'cable {k + 1}', fontsize=9)
             ax.set_ylabel('tension [N]')
+            shade(ax, only=r)
             ax.grid(alpha=0.3)
         for k in range(m, rows * cols):
             axes[k // cols, k % cols].axis('off')
