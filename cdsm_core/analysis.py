@@ -862,7 +862,8 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
             for kind, (color, alpha, text) in _SPAN_STYLE.items():
                 label = f'{text} ({r.label})' if len(runs) > 1 and only is None else text
                 for k, (a, b) in enumerate(spans[id(r)][kind]):
-                    ax.axvspan(a, b, color=color, alpha=alpha, lw=0, zorder=0,
+                    # an edge line keeps a single 4 ms cycle visible on a 10 s axis
+                    ax.axvspan(a, b, color=color, alpha=alpha, lw=0.6, zorder=0,
                                label=label if k == 0 else None)
 
     # Figs. 7/12/17: paths

@@ -195,3 +195,269 @@ def test_namespaced_topics_are_found(tmp_path):
         bag.joint_trajectories('/robot1/joint_reference', t, JOINTS, q_d)
     m = compute_metrics(load_run(path))
     assert m.q_rms == pytest.approx(np.sqrt(np.mean(e1 ** 2)), rel=1e-9)
+
+
+# ----------------------------------------------------------------------------- run health
+
+from cdsm_core.analysis import (COMMAND_RECEIPTS, HARDWARE_STATE, command_receipts,  # noqa: E402
+                                format_table as _format_table, health_spans, run_problems)
+
+H_TICKS = np.arange(-5, 505)                # hardware ticks; the run window is ticks 0..499
+H_N = 500
+TRIP_TICK = 300                             # hardware safe from here: t = 1.2 s
+TRIP_REASON = 'watchdog: no motor command for 104 ms'
+STALE_SPANS = [(50, 55), (120, 130), (200, 205)]     # [first, end) ticks: 20 ticks = 0.08 s
+INFEASIBLE = [100, 101, 102, 103, 104, 400]          # samples with status != 0
+MISSING = set(range(274, 300)) | {10, 11, 420}       # samples whose command never came
+LATE = {30: 2, 31: 2, 77: 3, 250: 2}                 # sample -> reported at this many ticks later
+
+
+def _ns(tick):
+    return int(round(T0 * 1e9)) + int(tick) * 4_000_000
+
+
+def _receipt_plan(ticks, missing, late, rng):
+    """Per sample: (report tick, latency [s]) entries; per tick: the entries reported there."""
+    per_sample, per_tick = {}, {}
+    for j in ticks:
+        if j in missing:
+            continue
+        delay = late.get(j, 1)
+        lat = (delay - 1) * DT + rng.uniform(0.3e-3, 3.7e-3)
+        per_sample[j] = [(j + delay, lat)]
+        if j == 60:          # a duplicate command for one sample, arriving late: first one counts
+            per_sample[j].append((j + 2, DT + 1.5e-3))
+    for j, entries in per_sample.items():
+        for tick, lat in entries:
+            per_tick.setdefault(tick, []).append((lat, (tick - j) * DT))
+    return per_sample, per_tick
+
+
+def _write_hardware_run(path, *, law, missing=(), late=None, trip_tick=None, stale=(), infeasible=(),
+                        counters=None, error=0.01, law_label=True):
+    """A ROS-graph-like bag: samples every 4 ms at stamps T0 + k DT (the run window k = 0..499),
+    hardware state, receipts, diagnostics, high-level status."""
+    rng = np.random.default_rng(7)
+    late = late or {}
+    ticks = H_TICKS
+    t = ticks * DT
+    stamps = T0 + t
+    q_d, e1 = truth(t)
+    q = q_d - np.column_stack([error * e1 / A1, 0 * t, 0 * t])
+    win = (ticks >= 0) & (ticks < H_N)
+    state = np.where(ticks < 0, 0.0, 1.0)
+    if trip_tick is not None:
+        state[ticks >= trip_tick] = 2.0
+    stale_flag = np.zeros(ticks.size)
+    stale_flag[ticks == -3] = 1.0                       # before the window: not counted
+    for a, b in stale:
+        stale_flag[(ticks >= a) & (ticks < b)] = 1.0
+    status = np.zeros(ticks.size)
+    status[np.isin(ticks, list(infeasible))] = 1.0
+    per_sample, per_tick = _receipt_plan(ticks, set(missing), late, rng)
+    custom = {'cdsm.law': law} if law_label else None
+    with BagWriter(path, custom_data=custom) as bag:
+        bag.joint_states('/joint_states', stamps, JOINTS, q, np.zeros_like(q))
+        bag.joint_trajectories('/joint_reference', stamps[win], JOINTS, q_d[win])
+        bag.named_values_batch(HARDWARE_STATE, stamps, {
+            'state': state, 'trips': (state == 2).astype(float), 'stale': stale_flag,
+            'stale_events': np.cumsum(np.diff(stale_flag, prepend=0) > 0).astype(float),
+            'command_latency': np.full(ticks.size, 1e-3), 'applied_torque': np.zeros((ticks.size, 6))})
+        for k in ticks:
+            entries = per_tick.get(int(k), [])
+            bag.joint_state(COMMAND_RECEIPTS, T0 + k * DT, [f'command_{i + 1}' for i in range(len(entries))],
+                            [e[0] for e in entries], [e[1] for e in entries])
+        bag.named_values_batch('/high_level_controller/state', stamps, {'status': status,
+                                                                       'zeta_hat': np.ones(ticks.size)})
+        counters = counters or {}
+        for second in (0.5, 1.0, 1.5, 2.0):          # periodic, the last one at the window's end is 1.996 s
+            s = min(second, (H_N - 1) * DT)
+            hw_state = 'safe' if trip_tick is not None and s >= trip_tick * DT else 'running'
+            # the periodic restatements word it differently: the reason must come from the nearest
+            reason = 'watchdog: periodic restatement' if hw_state == 'safe' else 'commanded'
+            scale = second / 2.0
+            bag.diagnostics(T0 + s, [
+                {'name': '/hardware_node: loop', 'level': 2 if hw_state == 'safe' else 0,
+                 'message': f'{hw_state}: {reason}',
+                 'values': {'state': hw_state, 'trips': int(hw_state == 'safe')}},
+                {'name': '/high_level_controller: loop', 'message': 'ok',
+                 'values': {'no_reference': int(counters.get('no_reference', 0) * scale),
+                            'infeasible': len(infeasible), 'trajectory_publisher': 'alive'}},
+                {'name': '/low_level_controller: loop', 'message': 'ok',
+                 'values': {'setpoint_stale': int(counters.get('setpoint_stale', 0) * scale),
+                            'setpoint_late': 0}}])
+        if trip_tick is not None:                    # published at once on the trip, just after the tick
+            bag.diagnostics(T0 + trip_tick * DT + 0.0003, [{
+                'name': '/hardware_node: loop', 'level': 2, 'message': f'safe: {TRIP_REASON}',
+                'values': {'state': 'safe', 'reason': TRIP_REASON, 'trips': 1}}])
+        # after the window: larger counters that must not be read
+        bag.diagnostics(T0 + 3.0, [{'name': '/high_level_controller: loop', 'message': 'ok',
+                                     'values': {'no_reference': 999}}])
+    window = [j for j in ticks.tolist() if 0 <= j < H_N]
+    return {'per_sample': per_sample, 'window': window, 'q_rms': float(np.sqrt(np.mean((error * e1[win] / A1) ** 2)))}
+
+
+@pytest.fixture(scope='module')
+def unhealthy(tmp_path_factory):
+    path = tmp_path_factory.mktemp('health') / 'theorem1'
+    x = _write_hardware_run(path, law='theorem1', missing=MISSING, late=LATE, trip_tick=TRIP_TICK,
+                            stale=STALE_SPANS, infeasible=INFEASIBLE,
+                            counters={'no_reference': 4, 'setpoint_stale': 6})
+    return path, x
+
+
+@pytest.fixture(scope='module')
+def clean(tmp_path_factory):
+    path = tmp_path_factory.mktemp('health') / 'pid'
+    return path, _write_hardware_run(path, law='pid')
+
+
+def test_receipts_give_exact_coverage_and_latency(unhealthy):
+    path, x = unhealthy
+    m = analyze_bag(path)
+    window, per_sample = x['window'], x['per_sample']
+    assert m.samples == len(window) == H_N
+    # independently: a sample is commanded when any entry names it, in time when one was reported
+    # at the very next tick; its latency is its first arrival
+    commanded = [j for j in window if j in per_sample]
+    in_time = [j for j in commanded if any(tick == j + 1 for tick, _ in per_sample[j])]
+    first = np.array([min(lat for _, lat in per_sample[j]) for j in commanded])
+    assert m.receipts_recorded and m.latency_source == 'drive'
+    assert m.commanded == pytest.approx(len(commanded) / len(window), abs=1e-12)
+    assert m.commanded == pytest.approx(1 - len(MISSING) / H_N, abs=1e-12)
+    assert m.in_time == pytest.approx(len(in_time) / len(window), abs=1e-12)
+    assert len(in_time) == len(commanded) - len(LATE)      # sample 60's duplicate came late, its first in time
+    assert m.latency_p50 == pytest.approx(np.percentile(first, 50), abs=1e-12)
+    assert m.latency_p99 == pytest.approx(np.percentile(first, 99), abs=1e-12)
+    assert m.latency_max == pytest.approx(first.max(), abs=1e-12)
+    assert math.isnan(m.command_fraction)              # the recorder figure only without receipts
+    rc = command_receipts(load_run(path))
+    np.testing.assert_array_equal(rc['commanded'], [j in per_sample for j in window])
+
+
+def test_trip_stale_holds_infeasible_and_counters(unhealthy):
+    path, _ = unhealthy
+    m = analyze_bag(path)
+    assert m.hardware_state_recorded
+    assert m.trip_state == 'safe' and m.trip_time == pytest.approx(TRIP_TICK * DT, abs=1e-9)
+    assert m.trip_reason == TRIP_REASON                # the status sent at the trip, not the later one
+    assert m.stale_holds == len(STALE_SPANS)
+    assert m.stale_time == pytest.approx(sum(b - a for a, b in STALE_SPANS) * DT, abs=1e-9)
+    assert m.infeasible == len(INFEASIBLE)
+    assert (m.no_reference, m.setpoint_stale, m.setpoint_late) == (4, 6, 0)   # last in the window
+    spans = health_spans(load_run(path))
+    np.testing.assert_allclose(spans['stale'], [(a * DT, b * DT) for a, b in STALE_SPANS], atol=1e-9)
+    np.testing.assert_allclose(spans['infeasible'], [(100 * DT, 105 * DT), (400 * DT, 401 * DT)], atol=1e-9)
+    np.testing.assert_allclose(spans['tripped'], [(TRIP_TICK * DT, H_N * DT)], atol=1e-9)
+    assert m.health == [
+        f'hardware safe from t = 1.20 s: {TRIP_REASON}',
+        'drives held stale commands 3 times (0.08 s in all)',
+        '6 infeasible tension-distribution cycles',
+        f'{100 * (1 - len(MISSING) / H_N):.2f} % of samples commanded (threshold 99.5 %)',
+        f'{100 * (H_N - len(MISSING) - len(LATE)) / H_N:.2f} % of samples commanded in time, '
+        'before the next tick (threshold 99.5 %)',
+        'high level had no reference 4 times (no_reference)',
+        'low level found its set-point stale 6 times (setpoint_stale)']
+
+
+def test_table_prints_health_under_it(unhealthy, clean):
+    metrics = [analyze_bag(unhealthy[0]), analyze_bag(clean[0])]
+    text = _format_table(metrics)
+    lines = text.splitlines()
+    assert lines[0].split() == ['metric', 'theorem1', 'pid']
+    health = lines[lines.index('') + 1:]
+    assert health[0] == f'theorem1 health: hardware safe from t = 1.20 s: {TRIP_REASON}'
+    assert health[-1] == 'pid health: ok' and len(health) == len(metrics[0].health) + 1
+    row = next(line for line in lines if line.startswith('samples commanded at the drive'))
+    assert row.split()[-2:] == [f'{100 * (1 - len(MISSING) / H_N):.2f}', '100.00']
+    assert any(line.startswith('latency sample->drive p99') for line in lines)
+    assert not any('recorder' in line for line in lines)
+
+
+def test_clean_run_has_no_problems(clean):
+    path, x = clean
+    m = analyze_bag(path)
+    assert m.health == [] and m.commanded == 1.0 and m.in_time == 1.0
+    assert m.stale_holds == 0 and m.infeasible == 0 and m.trip_state == '' and math.isnan(m.trip_time)
+    assert run_problems(m) == []
+    assert m.q_rms == pytest.approx(x['q_rms'], rel=1e-9)
+    assert run_problems(m, reference_rms=1.05 * m.q_rms) == []
+    assert run_problems([m], reference_rms={'pid': 0.95 * m.q_rms}, require_hardware_topics=True) == []
+
+
+def test_run_problems_flags_each_case(unhealthy, clean):
+    bad, good = analyze_bag(unhealthy[0]), analyze_bag(clean[0])
+    problems = run_problems(bad)
+    assert problems == [f'theorem1: hardware safe from t = 1.20 s: {TRIP_REASON}',
+                        f'theorem1: {100 * (1 - len(MISSING) / H_N):.2f} % of samples commanded '
+                        '(threshold 99.5 %)']
+    assert len(run_problems(bad, min_commanded=0.9)) == 1            # the trip alone
+    rms = run_problems(good, reference_rms=good.q_rms / 1.2)
+    assert len(rms) == 1 and rms[0].startswith('pid: RMS ||q~||') and '+20.0 % off' in rms[0]
+    assert len(run_problems(good, reference_rms=good.q_rms / 1.2, rms_tolerance=0.25)) == 0
+    assert len(run_problems([bad, good], reference_rms={'pid': good.q_rms * 2})) == 3
+
+
+def test_run_without_hardware_topics_is_not_reported_healthy(tmp_path, synthetic):
+    path, _, _ = synthetic                      # ROS-like receive times, but no receipts or state
+    m = analyze_bag(path)
+    assert not m.receipts_recorded and math.isnan(m.commanded) and m.latency_source == 'recorder'
+    assert any('commands at the drive not checked' in e for e in m.health)
+    assert any('trips and stale holds not checked' in e for e in m.health)
+    text = _format_table([m])
+    assert 'theorem2 health: ok' not in text
+    row = next(line for line in text.splitlines() if line.startswith('samples commanded at the drive'))
+    assert row.split()[-2:] == ['no', 'receipts']
+    assert any(line.startswith('latency at the recorder p50') for line in text.splitlines())
+    assert run_problems(m) == []                # judged on what it has...
+    assert len(run_problems(m, require_hardware_topics=True)) == 2     # ...unless the run must have them
+
+
+def test_reference_bag_reads_with_coverage_unavailable():
+    m = analyze_bag(ROOT / 'bags' / 'reference' / 'pid')
+    assert not m.receipts_recorded and math.isnan(m.commanded) and math.isnan(m.in_time)
+    assert m.latency_source == 'recorder' and m.command_fraction > 0.99
+    assert any(e.startswith('commands at the drive not checked') for e in m.health)
+
+
+def test_metrics_do_not_depend_on_time_from_start(tmp_path):
+    """Older bags put the experiment time in time_from_start, newer ones 0: the same metrics."""
+    t = np.arange(0, 1.0, DT)
+    q_d, e1 = truth(t)
+    planned = 100 + 10 * np.sin(t[:, None] + np.arange(6))
+    out = []
+    for name, tfs in (('old', t), ('new', 0 * t)):
+        path = tmp_path / name
+        with BagWriter(path) as bag:
+            bag.joint_states('/joint_states', T0 + t, JOINTS, q_d - np.column_stack([e1, 0 * t, 0 * t]))
+            bag.joint_states('/cable_tensions', T0 + t, CABLES, effort=planned + 1.0)
+            for i in range(t.size):
+                bag.joint_trajectory('/joint_reference', T0 + t[i], JOINTS, q_d[i], time_from_start=tfs[i])
+                bag.joint_trajectory('/tension_setpoint', T0 + t[i], CABLES, planned[i], time_from_start=tfs[i])
+        out.append(analyze_bag(path))
+    old, new = out
+    assert old.q_rms == new.q_rms and old.tension_rms == new.tension_rms == pytest.approx(1.0)
+    assert old.duration == new.duration and old.samples == new.samples == t.size
+
+
+def test_figures_shade_unhealthy_spans_only(unhealthy, clean, tmp_path, monkeypatch):
+    import matplotlib.axes
+    calls = []
+    original = matplotlib.axes.Axes.axvspan
+
+    def spy(self, a, b, *args, **kwargs):
+        calls.append((a, b, kwargs.get('label'), kwargs.get('color')))
+        return original(self, a, b, *args, **kwargs)
+    monkeypatch.setattr(matplotlib.axes.Axes, 'axvspan', spy)
+    plot_runs([load_run(clean[0])], tmp_path / 'clean')
+    assert calls == []
+    written = plot_runs([load_run(unhealthy[0])], tmp_path / 'bad')
+    names = {p.name for p in written}
+    assert {'joint_error.png', 'zeta_hat.png', 'trajectories.png'} <= names
+    labels = {label for _, _, label, _ in calls if label}
+    assert labels == {'hardware safe / e-stop', 'stale-command hold', 'infeasible tension distribution'}
+    # joint_error (2 axes) + zeta_hat (1) + trajectories (3 x 2): each shades every span once
+    per_axes = 1 + len(STALE_SPANS) + 2
+    assert len(calls) == per_axes * (2 + 1 + 6)
+    assert (TRIP_TICK * DT, H_N * DT) == pytest.approx(next((a, b) for a, b, lab, _ in calls
+                                                            if lab == 'hardware safe / e-stop'))

@@ -170,6 +170,35 @@ def test_changing_names_fall_back_and_fill_nan(tmp_path):
     np.testing.assert_array_equal(x.velocity, [[np.nan] * 3, [np.nan, 5, 6], [np.nan] * 3])
 
 
+@pytest.mark.parametrize('first', ['empty', 'one'])
+def test_receipts_with_varying_lengths_and_empty_messages(tmp_path, first):
+    """Command receipts: 0..k entries per message; the one-layout fast path must give way to
+    the general reader, entries landing in their named columns, absent ones NaN."""
+    rows = [[], [(1e-3, 4e-3)], [(2e-3, 4e-3), (5e-3, 8e-3)], [], [(3e-3, 4e-3)]]
+    if first == 'one':
+        rows = rows[1:] + rows[:1]
+    with BagWriter(tmp_path / 'b') as bag:
+        for i, entries in enumerate(rows):
+            bag.joint_state('/r', 0.004 * i, [f'command_{j + 1}' for j in range(len(entries))],
+                            [e[0] for e in entries], [e[1] for e in entries])
+        for i in range(3):                       # a topic whose every message is empty
+            bag.joint_state('/empty', 0.004 * i, [], [], [])
+    data = read_bag(tmp_path / 'b')
+    r = data['/r']
+    assert r.names == ['command_1', 'command_2'] and len(r) == len(rows)
+    np.testing.assert_array_equal(r.stamp_ns, [4_000_000 * i for i in range(len(rows))])
+    want_p = np.full((len(rows), 2), np.nan)
+    want_v = np.full((len(rows), 2), np.nan)
+    for i, entries in enumerate(rows):
+        for j, (lat, age) in enumerate(entries):
+            want_p[i, j], want_v[i, j] = lat, age
+    np.testing.assert_array_equal(r.position, want_p)
+    np.testing.assert_array_equal(r.velocity, want_v)
+    assert r.effort is None
+    empty = data['/empty']
+    assert len(empty) == 3 and empty.names == [] and empty.position is None and empty.velocity is None
+
+
 def test_named_values_round_trip_and_agree_with_the_nodes_convention():
     state = {'sigma_q': np.array([1.0, 2.0, 3.0]), 'zeta_hat': 4.5, 'status': 1, 'pi_hat': np.arange(13.0)}
     names, values = flatten_named_values(state)
