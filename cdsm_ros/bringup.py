@@ -112,7 +112,8 @@ CONTROL = ('hardware_node', 'low_level_controller', 'high_level_controller')
 # A reference bag (--reference): the topics of the comparison metrics, zstd-compressed --
 # ~1.3 MB per 10 s law (3.9 MB for the three).  Left out: motor_states and the controllers' ~/state (so the
 # reference table has no final ||pi~|| / zeta_hat), diagnostics, markers.
-REFERENCE_TOPICS = ('/joint_states', '/cable_tensions', '/joint_reference', '/tension_setpoint',
+REFERENCE_TOPICS = ('/joint_states', '/cable_tensions', '/joint_reference', '/tension_setpoint', '/diagnostics',
+                    '/hardware_node/state', '/hardware_node/command_receipts',
                     '/motor_command', '/end_effector', '/end_effector_reference')
 
 

@@ -108,7 +108,14 @@ class HardwareNode(Node):
         self.create_service(Trigger, '~/reset', self.on_reset)
         self.tick_ns = 0            # stamp of the current tick (wall ns)
         self.sample_ns = 0          # stamp of the last published sample
-        self.fresh = 0              # ticks whose previous sample got its own command
+        # Coverage, counted here where the drives feel it: samples published while running,
+        # samples that got a command carrying their stamp (at any time), and in time (before
+        # the next tick).  Recent sample stamps not yet commanded:
+        self.published = 0          # samples published in all
+        self.first_commanded = None  # index of the first sample that got a command
+        self.commanded = 0
+        self.in_time = 0
+        self.pending: dict[int, int] = {}   # stamp -> index, the last 64 samples not yet commanded
         self.publish_delay = []
         self.clock = c.Clock()      # stamps: wall time at start + monotonic time since
         self.latency = 0.0          # of the newest command: its arrival here - its sample's stamp
@@ -128,7 +135,12 @@ class HardwareNode(Node):
         if parsed is None:
             return
         if self.supervisor.command_received(parsed['effort'], self.tick_ns, stamp):
-            self.fresh += stamp == self.sample_ns
+            index = self.pending.pop(stamp, None)
+            if index is not None:
+                if self.first_commanded is None:
+                    self.first_commanded = index
+                self.commanded += 1
+                self.in_time += stamp == self.sample_ns
             # sample -> command on the drive's own time base (a VM stall can step the wall
             # clock against the monotonic one: measured 298 ms once), like the stamps
             self.latency = (self.clock.wall(time.monotonic_ns()) - stamp) * 1e-9
@@ -157,6 +169,10 @@ class HardwareNode(Node):
         self.plant.step(tau, self.period)
         m = self.plant.measure()
         self.sample_ns = stamp
+        self.pending[stamp] = self.published
+        self.published += 1
+        if len(self.pending) > 64:
+            del self.pending[next(iter(self.pending))]
         for name, arrays in (('joint_states', (m.q, m.dq)),
                              ('motor_states', (m.motor_position, m.motor_velocity, m.motor_effort)),
                              ('cable_tensions', ((), (), m.tau0))):
@@ -169,7 +185,8 @@ class HardwareNode(Node):
         self.publish_receipts(stamp)
         sup = self.supervisor
         self.state_pub.publish(stamp, {'state': c.STATE_CODES[sup.state], 'trips': sup.trips,
-                                       'torque_clipped': sup.torque_clipped, 'fresh_commands': self.fresh,
+                                       'torque_clipped': sup.torque_clipped, 'samples': self.samples_since_commanded(),
+                                       'commanded': self.commanded, 'in_time': self.in_time,
                                        'stale': int(sup.stale), 'stale_events': sup.stale_events,
                                        'command_latency': self.latency, 'tick_late': late_ns * 1e-9,
                                        'applied_torque': tau})
@@ -180,6 +197,10 @@ class HardwareNode(Node):
                         f'(period {self.period * 1e3:.0f} ms)')
         if (sup.state, sup.stale) != self.last_state:
             self.state_changed(stamp)
+
+    def samples_since_commanded(self) -> int:
+        """Samples published from the first one that got a command: the coverage denominator."""
+        return 0 if self.first_commanded is None else self.published - self.first_commanded
 
     def publish_receipts(self, stamp: int) -> None:
         receipts, self.receipts = self.receipts[:len(self.receipt_names)], []
@@ -222,7 +243,8 @@ class HardwareNode(Node):
     def diag_values(self):
         sup = self.supervisor
         values = {'state': sup.state, 'reason': sup.reason, 'trips': sup.trips,
-                  'torque_clipped': sup.torque_clipped, 'fresh_commands': self.fresh,
+                  'torque_clipped': sup.torque_clipped, 'samples': self.samples_since_commanded(),
+                  'commanded': self.commanded, 'in_time': self.in_time,
                   'stale_events': sup.stale_events, 'stale_ticks': sup.stale_ticks,
                   'note': 'latency_* = sample stamp -> motor_command received here'}
         if self.publish_delay:

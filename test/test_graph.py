@@ -1,10 +1,17 @@
 """The ROS graph with real processes (each its own ROS_DOMAIN_ID, localhost discovery).
 
 One graph (hardware, both controllers, trajectory publisher) is started for the module;
-the tests run in file order against it: a short run (rates, stamps, latency), the e-stop
-and its reset, then the watchdog (the low-level controller is killed).  A second, tiny
-graph (the hardware alone) takes bad motor commands.  Keep it short: 2 shared cores."""
+the tests run in file order against it: a short run (every sample answered with its own
+stamp, no trip, health reported), a stall of the low level, the watchdog (the low level
+killed), then the e-stop and its reset.  A second, tiny graph (the hardware alone) takes
+bad motor commands.
+
+Function, not timing: coverage and trip times come from the hardware's own counters and
+reasons (hardware_node/state, /diagnostics), never from this test's probe, a
+normal-priority process that SCHED_FIFO nodes may starve on 2 cores and that may miss
+messages.  Timing figures belong to bench/soak.py."""
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -65,6 +72,7 @@ class Probe:
         topics = [('joint_states', JointState), ('cable_tensions', JointState), ('motor_states', JointState),
                   ('motor_command', JointState), ('tension_setpoint', JointTrajectory),
                   ('joint_reference', JointTrajectory), ('hardware_node/state', JointState),
+                  ('hardware_node/command_receipts', JointState),
                   ('high_level_controller/state', JointState), ('low_level_controller/state', JointState)]
         for topic, kind in topics:
             self.node.create_subscription(kind, topic, self._callback(topic), reliable)
@@ -136,43 +144,49 @@ def graph():
         probe.close()
 
 
-def test_full_graph_runs_at_250_hz_and_commands_carry_sample_stamps(graph):
+def named(msg) -> dict:
+    return dict(zip(msg.name, msg.position))
+
+
+def test_full_graph_answers_every_sample_with_its_own_stamp(graph):
     probe, procs = graph
     probe.rx.clear()
     probe.spin(3.0)
-    samples = probe.rx['cable_tensions']
-    stamps = np.array([s for s, _, _ in samples])
-    for topic in ('joint_states', 'cable_tensions', 'motor_states', 'motor_command', 'tension_setpoint',
-                  'joint_reference', 'high_level_controller/state'):
-        s = np.array(sorted(st for st, _, _ in probe.rx[topic]))
-        rate = (len(s) - 1) / ((s[-1] - s[0]) * 1e-9)
-        assert abs(rate - 250.0) < 250.0 * 0.03, (topic, rate)
-    # the hardware stamps on its 4 ms grid; the probe (normal priority, beside SCHED_FIFO
-    # nodes on 2 cores) may miss a sample in a VM stall, so gaps are allowed but rare
+    states = [(s, named(m)) for s, _, m in probe.rx['hardware_node/state']]
+    assert len(states) > 100, 'no hardware state reached the probe'
+    # the hardware's own counters: every sample since the first command got a command
+    # carrying its stamp (the newest one may still be in flight); margins for a loaded CI
+    first, last = states[0][1], states[-1][1]
+    samples = last['samples'] - first['samples']
+    commanded = last['commanded'] - first['commanded']
+    in_time = last['in_time'] - first['in_time']
+    assert samples >= 0.9 * 3.0 / PERIOD, samples
+    assert commanded >= samples - 3 and commanded <= samples + 1, (commanded, samples)
+    assert in_time >= 0.9 * samples, (in_time, samples)
+    assert all(r['state'] == 1.0 for _, r in states), 'the drives left the running state'
+    assert last['trips'] == 0
+    # the hardware stamps on its 4 ms grid; every command it received carries the stamp
+    # of one of its samples (receipt age a whole number of periods)
+    stamps = np.array([s for s, _ in states])
     ticks = (stamps - stamps[0]) * 1e-9 / PERIOD
-    assert np.allclose(ticks, np.round(ticks), atol=1e-3), ticks[np.abs(ticks - np.round(ticks)) > 1e-3][:10]
-    assert np.all(np.diff(stamps) > 0)
-    assert len(stamps) >= 0.97 * (round(ticks[-1]) + 1)
-    # every command carries the stamp of a hardware sample, and almost every sample gets one
-    commands = {s: r for s, r, _ in probe.rx['motor_command']}
-    command_ticks = (np.array(sorted(commands)) - stamps[0]) * 1e-9 / PERIOD
-    assert np.allclose(command_ticks, np.round(command_ticks), atol=1e-3)   # on the sample grid
-    window = [(s, r) for s, r, _ in samples if s <= max(commands)]
-    hit = [s for s, _ in window if s in commands]
-    assert len(hit) >= 0.97 * len(window), (len(hit), len(window))
-    latency = np.array([commands[s] - s for s in hit]) * 1e-9
-    print(f'\nsample -> motor command latency: p50 {np.median(latency) * 1e3:.2f} ms, '
-          f'p99 {np.percentile(latency, 99) * 1e3:.2f} ms, max {latency.max() * 1e3:.2f} ms; '
-          f'{len(hit)}/{len(window)} samples commanded')
-    assert np.median(latency) < 0.004          # the cascade completes within its cycle
-    setpoints = {s for s, _, _ in probe.rx['tension_setpoint']}
-    assert len(setpoints & set(hit)) >= 0.97 * len(hit)
+    assert np.allclose(ticks, np.round(ticks), atol=1e-3)
+    ages = np.concatenate([np.array(m.velocity) for _, _, m in probe.rx['hardware_node/command_receipts']])
+    assert len(ages) > 100
+    assert np.allclose(ages / PERIOD, np.round(ages / PERIOD), atol=1e-3) and ages.min() >= PERIOD - 1e-9
+    # set-points and references are stamped with the samples they are for
+    sample_stamps = {s for s, _, _ in probe.rx['joint_states']}
+    for topic in ('tension_setpoint', 'joint_reference', 'motor_command'):
+        got = {s for s, _, _ in probe.rx[topic]}
+        assert got and len(got - sample_stamps) <= 3, (topic, len(got - sample_stamps))
+    for topic in ('tension_setpoint', 'joint_reference'):     # one point, for the header's time
+        assert all(len(m.points) == 1 and m.points[0].time_from_start.sec == 0
+                   and m.points[0].time_from_start.nanosec == 0 for _, _, m in probe.rx[topic])
     assert 'status' in probe.rx['high_level_controller/state'][-1][2].name
-    assert probe.hardware_state()[-1][1] == 1.0               # running
     hw = probe.diagnostics.get('/hardware_node: loop')
     assert hw is not None and hw['state'] == 'running' and int(hw['rejected_total']) == 0
     for node in ('/high_level_controller: loop', '/low_level_controller: loop', '/trajectory_publisher: loop'):
         assert node in probe.diagnostics, probe.diagnostics.keys()
+    assert probe.diagnostics['/high_level_controller: loop']['trajectory_publisher'] == 'present'
 
 
 def test_a_60_ms_stall_of_the_low_level_holds_the_drives_and_resumes(graph):
@@ -209,21 +223,20 @@ def test_watchdog_trips_within_one_cycle_after_timeout(graph):
     procs['low_level_controller'].send_signal(signal.SIGKILL)
     procs['low_level_controller'].wait(5)
     probe.spin(1.0)
-    commands = [s for s, _, _ in probe.rx['motor_command']]
     states = probe.hardware_state()
     tripped = [stamp for stamp, code in states if code == 2.0]
     assert tripped, 'the hardware never entered its safe state'
-    last_command = max(commands)
-    delay = (tripped[0] - last_command) * 1e-9
-    # command for sample s arrives in tick s; trip at the first tick more than 0.1 s later
-    assert 0.1 <= delay <= 0.1 + 2 * PERIOD + 1e-6, delay
+    # the hardware's own account: a command for sample s arrives in tick s; the trip comes
+    # at the first tick more than watchdog_timeout (0.1 s) after the last one
+    hw = probe.diagnostics['/hardware_node: loop']
+    assert hw['state'] == 'safe' and 'watchdog' in hw['reason']
+    silent_ms = float(re.search(r'no motor command for (\d+) ms', hw['reason']).group(1))
+    assert 100 < silent_ms <= 100 + 2 * PERIOD * 1e3, hw['reason']
     after = [m for s, _, m in probe.rx['joint_states'] if s >= tripped[0]]
     q = np.array([m.position for m in after])
     assert len(after) > 100 and np.ptp(q, axis=0).max() < 0.05      # the hold keeps the arm still
     tension = np.array([m.effort for s, _, m in probe.rx['cable_tensions'] if s >= tripped[0]])
     assert tension.min() > 0.0 and tension.max() < 1000.0
-    hw = probe.diagnostics['/hardware_node: loop']
-    assert hw['state'] == 'safe' and 'watchdog' in hw['reason']
 
 
 def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph):

@@ -1,4 +1,4 @@
-"""Property-based fuzzing (hypothesis) of every subscriber's input handling (cdsm_core.input_checks, drive_supervisor, sample_pairing, reference_buffer).
+"""Property-based fuzzing (hypothesis) of every subscriber's input handling (cdsm_core.input_checks, drive_supervisor, sample_pairing, held_trajectory).
 
 Each node subscriber is ``InputGuard(parse_joint_state | parse_trajectory_point)``; what a
 guard accepts is the only thing that reaches a controller or a motor.  The properties:
@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cdsm_core import drive_supervisor, input_checks
-from cdsm_core.reference_buffer import ReferenceBuffer
+from cdsm_core.held_trajectory import HOLDING, RUNNING, HeldTrajectory, parse_trajectory
 from cdsm_core.sample_pairing import SamplePairer
 
 FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
@@ -28,8 +28,6 @@ JOINT_STATE_SUBSCRIBERS = [
     ('low_level_controller/cable_tensions', [f'cable_{i}' for i in range(1, 7)], ('effort',)),
 ]
 TRAJECTORY_SUBSCRIBERS = [
-    ('high_level_controller/joint_reference', ['joint_1', 'joint_2', 'joint_3'],
-     ('positions', 'velocities', 'accelerations')),
     ('low_level_controller/tension_setpoint', [f'cable_{i}' for i in range(1, 7)], ('positions', 'velocities')),
 ]
 
@@ -166,25 +164,75 @@ def test_pairer_gives_each_sample_one_command_with_its_stamp(stamps, setpoint_ev
             assert setpoint['stamp'] < sample[0]
 
 
+class _TimedPoint:
+    def __init__(self, t_ns, q, dq, ddq):
+        from builtin_interfaces.msg import Duration
+        self.time_from_start = Duration(sec=t_ns // 10**9, nanosec=t_ns % 10**9)
+        self.positions, self.velocities, self.accelerations = q, dq, ddq
+
+
+JOINTS = ['joint_1', 'joint_2', 'joint_3']
+
+
 @settings(max_examples=200, deadline=None)
-@given(n=st.integers(2, 30), offset=st.floats(-0.01, 0.2))
-def test_reference_buffer_interpolates_a_cubic_exactly(n, offset):
-    """Hermite interpolation reproduces a cubic q(t) and q'(t) exactly between points."""
+@given(data=st.data())
+def test_whole_trajectory_validation(data):
+    """A joint_trajectory is taken only whole: every point finite and of the right length,
+    times strictly increasing, names matching; otherwise rejected with a reason, nothing held."""
+    n = data.draw(st.integers(1, 6))
+    times = sorted(data.draw(st.lists(st.integers(0, 10**10), min_size=n, max_size=n)))
+    bad_field = data.draw(st.sampled_from([None, None, 'positions', 'velocities', 'accelerations']))
+    bad_value = data.draw(st.sampled_from([float('nan'), float('inf'), 'short']))
+    bad_index = data.draw(st.integers(0, n - 1))
+    names = data.draw(st.sampled_from([JOINTS, JOINTS, JOINTS[::-1], []]))
+    points = []
+    for i, t in enumerate(times):
+        fields = {key: [0.1 * i] * 3 for key in ('positions', 'velocities', 'accelerations')}
+        if bad_field is not None and i == bad_index:
+            fields[bad_field] = [0.0, 0.0] if bad_value == 'short' else [0.0, bad_value, 0.0]
+        points.append(_TimedPoint(t, fields['positions'], fields['velocities'], fields['accelerations']))
+    guard = input_checks.InputGuard('high_level_controller/joint_trajectory')
+    out = guard(parse_trajectory, 10**18, names, points, JOINTS)
+    increasing = all(b > a for a, b in zip(times, times[1:]))
+    if names != JOINTS:
+        assert out is None and guard.rejected == {'names': 1}
+    elif bad_field is not None:
+        assert out is None and guard.rejected == {'length' if bad_value == 'short' else 'nonfinite': 1}
+    elif not increasing:
+        assert out is None and guard.rejected == {'stamp': 1}
+    else:
+        assert out is not None and out['positions'].shape == (n, 3)
+        assert np.allclose(out['time_from_start'], np.array(times) * 1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=st.integers(2, 30), offset=st.floats(-0.01, 0.2), chunked=st.booleans())
+def test_held_trajectory_interpolates_a_cubic_exactly_and_holds_the_end(n, offset, chunked):
+    """Hermite interpolation reproduces a cubic q(t) and q'(t) exactly between points (sent
+    whole or in two chunks); before the start there is no reference; past the end the last
+    point is held with zero velocity and acceleration."""
     a = np.array([0.3, -1.0, 0.5])
-    buffer = ReferenceBuffer(max_extrapolation=0.05)
-    t0 = 10**18
     q = lambda t: a * t ** 3 + 0.2 * t      # noqa: E731
     dq = lambda t: 3 * a * t ** 2 + 0.2     # noqa: E731
-    for k in range(n):
-        t = 0.004 * k
-        buffer.add(t0 + k * 4_000_000, t, q(t), dq(t), 6 * a * t)
-    ns = t0 + int(offset * 1e9)
-    got = buffer.at(ns)
-    t = (ns - t0) * 1e-9
-    if t < 0 or t > 0.004 * (n - 1) + 0.05:
+    start = 10**18
+    points = [_TimedPoint(k * 4_000_000, q(0.004 * k).tolist(), dq(0.004 * k).tolist(),
+                          (6 * a * 0.004 * k).tolist()) for k in range(n)]
+    held = HeldTrajectory()
+    split = n // 2 if chunked and n >= 4 else n
+    for chunk in (points[:split], points[split:]):
+        if chunk:
+            held.load(parse_trajectory(start, JOINTS, chunk, JOINTS))
+    ns = start + int(offset * 1e9)
+    got = held.at(ns)
+    t = (ns - start) * 1e-9
+    end = 0.004 * (n - 1)
+    if t < 0:
         assert got is None
-    elif t <= 0.004 * (n - 1):
-        assert got[0] == pytest.approx(t, abs=1e-9)
-        assert np.allclose(got[1], q(t), atol=1e-9) and np.allclose(got[2], dq(t), atol=1e-7)
+    elif t < end:
+        phase, t_got, q_d, dq_d, _ = got
+        assert phase == RUNNING and t_got == pytest.approx(t, abs=1e-9)
+        assert np.allclose(q_d, q(t), atol=1e-9) and np.allclose(dq_d, dq(t), atol=1e-7)
     else:
-        assert got is not None and np.all(np.isfinite(got[1]))
+        phase, _, q_d, dq_d, ddq_d = got
+        assert phase == HOLDING and np.allclose(q_d, q(end), atol=1e-12)
+        assert not dq_d.any() and not ddq_d.any()

@@ -14,12 +14,29 @@ from pathlib import Path
 
 import pytest
 
+from importlib import metadata
+
 ROOT = Path(__file__).resolve().parent.parent
 EXECUTABLES = ('trajectory_publisher', 'high_level_controller', 'low_level_controller', 'hardware_node')
 
 
+def installed_record():
+    """The running environment's installed cdsm_ros: version and file list (None if absent)."""
+    try:
+        dist = metadata.distribution('cdsm_ros')
+    except metadata.PackageNotFoundError:
+        return None
+    return dist.version, sorted(str(f) for f in dist.files or ())
+
+
 @pytest.fixture(scope='module')
 def prefix(tmp_path_factory):
+    before = installed_record()
+    yield _install(tmp_path_factory)
+    assert installed_record() == before, 'the layout test changed the running environment'
+
+
+def _install(tmp_path_factory):
     src = tmp_path_factory.mktemp('src')
     for item in ('setup.py', 'setup.cfg', 'package.xml', 'resource', 'scripts', 'config', 'cdsm_core',
                  'cdsm_ros'):
@@ -32,7 +49,10 @@ def prefix(tmp_path_factory):
         if (ROOT / item).exists():
             shutil.copy2(ROOT / item, src / item)
     prefix = tmp_path_factory.mktemp('prefix')
-    command = [sys.executable, '-m', 'pip', 'install', '--quiet', '--no-deps', '--prefix', str(prefix), '.']
+    # --ignore-installed: without it pip first uninstalls the copy in the running venv
+    # (same package name), and `make test` would leave .venv without cdsm_ros and `cdsm`.
+    command = [sys.executable, '-m', 'pip', 'install', '--quiet', '--no-deps', '--ignore-installed',
+               '--prefix', str(prefix), '.']
     # Offline first (the venv's setuptools); a setuptools without bdist_wheel (< 70.1, no
     # `wheel` installed) needs pip's isolated build, which fetches setuptools from PyPI.
     proc = subprocess.run(command[:-1] + ['--no-build-isolation', '.'], cwd=src, capture_output=True,

@@ -39,7 +39,7 @@ def test_nodes_yaml_lists_every_node_in_the_standard_form():
     ('hardware_node', 'watchdog_timeout', 1, ['watchdog_timeout', 'wrong type']),   # int for a double
     ('high_level_controller', 'law', 'theorem7', ['law', 'theorem1']),
     ('low_level_controller', 'controller_config', '/nonexistent.yaml', ['controller_config', 'no such file']),
-    ('trajectory_publisher', 'lead_time', -1.0, ['lead_time', 'out of range']),
+    ('trajectory_publisher', 'start_delay', -1.0, ['start_delay', 'out of range']),
 ])
 def test_malformed_parameter_file_fails_before_any_motion_naming_the_parameter(node, key, value, words):
     data = yaml.safe_load((ROOT / 'config' / 'nodes.yaml').read_text())
