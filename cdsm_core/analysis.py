@@ -30,8 +30,10 @@ stamp; ``t`` is measured from the first reference stamp, the trajectory's t = 0)
   equals the stamp have no recorder latency.
 - Trip: the first ``/hardware_node/state`` tick in the window with state safe (2) or estop
   (3) after one running (1); its reason from the first hardware ``/diagnostics`` status at
-  or after it.  Stale-command holds: spans of ticks with 'stale' = 1.  no_reference /
-  setpoint_stale / setpoint_late: the last value in ``/diagnostics`` within the window.
+  or after it that reports safe / estop (else the first one at or after it; 50 ms of
+  clock offset between the two stamps allowed).  Stale-command holds: spans of ticks with
+  'stale' = 1.  no_reference / setpoint_stale / setpoint_late: the last value in
+  ``/diagnostics`` within the window.
 - Health: one line per event (trip, stale holds, infeasible cycles, uncommanded or late
   samples, diagnostics counters), printed under the table; :func:`run_problems` says which
   make a run bad (what ``cdsm run`` exits non-zero on).
@@ -79,6 +81,8 @@ DEFAULT_SWITCH_TIME = 5.0
 DEFAULT_PERIOD = 0.004
 #: a receipt's sample stamp matches a hardware sample within this [ns] (stamps are ticks)
 STAMP_TOLERANCE_NS = 500_000
+#: a hardware status this much [ns] before the trip tick may still be the one reporting it
+TRIP_STATUS_MARGIN_NS = 50_000_000
 #: below this fraction of commanded samples a run is unhealthy
 MIN_COMMANDED = 0.995
 _STATE_NAMES = {code: name for name, code in STATE_CODES.items()}
@@ -440,8 +444,10 @@ def hardware_health(run: Run) -> dict:
             i = int(candidates[0])
             out['trip_ns'] = int(stamps[i])
             out['trip_state'] = _STATE_NAMES[int(state[i])]
+            # /diagnostics is stamped by the node's ROS clock, the tick by the drive's time
+            # base: allow the status sent at the trip to read a little early
             after = [(st, vals) for stamp, st, vals in statuses
-                     if _is_hardware(st) and stamp >= stamps[i]]
+                     if _is_hardware(st) and stamp >= stamps[i] - TRIP_STATUS_MARGIN_NS]
             # the status that reports the trip; a periodic one just before it may still say running
             reporting = [(st, vals) for st, vals in after if _status_state(st, vals) in (SAFE, ESTOP)]
             chosen = (reporting or after or [None])[0]
@@ -662,7 +668,8 @@ def health_events(m: RunMetrics, *, min_commanded: float = MIN_COMMANDED) -> lis
 def run_problems(metrics: RunMetrics | Sequence[RunMetrics], *, min_commanded: float = MIN_COMMANDED,
                  reference_rms: float | Mapping[str, float] | None = None, rms_tolerance: float = 0.10,
                  require_hardware_topics: bool = False) -> list[str]:
-    """One line per reason a run is bad, prefixed with its label; empty when all are good.
+    """One line per reason a run is bad; empty when it is good.  Given several runs, each
+    line starts with its run's label (one run: no prefix, the caller names the run).
 
     Bad: the hardware tripped (safe / estop) in the run window; fewer than ``min_commanded``
     of the samples got a command at the drive; no hardware sample in the window; RMS ||q~||
@@ -670,12 +677,11 @@ def run_problems(metrics: RunMetrics | Sequence[RunMetrics], *, min_commanded: f
     headless run's; a float, or label -> float for several runs; None: not compared).  With
     ``require_hardware_topics`` a bag lacking /hardware_node/state or the command receipts
     is bad too (a ROS run must record them); otherwise such a bag is judged on what it has."""
-    if isinstance(metrics, RunMetrics):
-        metrics = [metrics]
+    single = isinstance(metrics, RunMetrics)
     problems = []
-    for m in metrics:
-        def bad(text):
-            problems.append(f'{m.label}: {text}')
+    for m in [metrics] if single else metrics:
+        found: list[str] = []
+        bad = found.append
         if m.trip_state:
             bad(f'hardware {m.trip_state} from t = {m.trip_time:.2f} s: '
                 f'{m.trip_reason or "reason not in /diagnostics"}')
@@ -694,6 +700,7 @@ def run_problems(metrics: RunMetrics | Sequence[RunMetrics], *, min_commanded: f
             elif abs(m.q_rms - ref) > rms_tolerance * abs(ref):
                 bad(f'RMS ||q~|| {m.q_rms:.3e} rad is {100 * (m.q_rms - ref) / ref:+.1f} % off the '
                     f'headless run\'s {ref:.3e} rad (tolerance {100 * rms_tolerance:g} %)')
+        problems.extend(found if single else [f'{m.label}: {line}' for line in found])
     return problems
 
 

@@ -1,4 +1,5 @@
-"""cdsm_core.analysis against values computed independently on a synthetic bag with known errors."""
+"""cdsm_core.analysis against values computed independently on synthetic bags with known errors
+(tracking, and the health of a run: trips, command receipts, stale holds, infeasible cycles)."""
 import json
 import math
 from pathlib import Path
@@ -7,7 +8,8 @@ import numpy as np
 import pytest
 
 from cdsm_core import load_robot
-from cdsm_core.analysis import analyze_bag, analyze_main, compute_metrics, format_table, load_run, plot_runs
+from cdsm_core.analysis import (COMMAND_RECEIPTS, HARDWARE_STATE, analyze_bag, analyze_main, command_receipts,
+                                compute_metrics, format_table, health_spans, load_run, plot_runs, run_problems)
 from cdsm_core.bag import BagWriter, qos_profile
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -199,9 +201,6 @@ def test_namespaced_topics_are_found(tmp_path):
 
 # ----------------------------------------------------------------------------- run health
 
-from cdsm_core.analysis import (COMMAND_RECEIPTS, HARDWARE_STATE, command_receipts,  # noqa: E402
-                                format_table as _format_table, health_spans, run_problems)
-
 H_TICKS = np.arange(-5, 505)                # hardware ticks; the run window is ticks 0..499
 H_N = 500
 TRIP_TICK = 300                             # hardware safe from here: t = 1.2 s
@@ -210,10 +209,6 @@ STALE_SPANS = [(50, 55), (120, 130), (200, 205)]     # [first, end) ticks: 20 ti
 INFEASIBLE = [100, 101, 102, 103, 104, 400]          # samples with status != 0
 MISSING = set(range(274, 300)) | {10, 11, 420}       # samples whose command never came
 LATE = {30: 2, 31: 2, 77: 3, 250: 2}                 # sample -> reported at this many ticks later
-
-
-def _ns(tick):
-    return int(round(T0 * 1e9)) + int(tick) * 4_000_000
 
 
 def _receipt_plan(ticks, missing, late, rng):
@@ -234,7 +229,7 @@ def _receipt_plan(ticks, missing, late, rng):
 
 
 def _write_hardware_run(path, *, law, missing=(), late=None, trip_tick=None, stale=(), infeasible=(),
-                        counters=None, error=0.01, law_label=True):
+                        counters=None, error=0.01):
     """A ROS-graph-like bag: samples every 4 ms at stamps T0 + k DT (the run window k = 0..499),
     hardware state, receipts, diagnostics, high-level status."""
     rng = np.random.default_rng(7)
@@ -255,8 +250,7 @@ def _write_hardware_run(path, *, law, missing=(), late=None, trip_tick=None, sta
     status = np.zeros(ticks.size)
     status[np.isin(ticks, list(infeasible))] = 1.0
     per_sample, per_tick = _receipt_plan(ticks, set(missing), late, rng)
-    custom = {'cdsm.law': law} if law_label else None
-    with BagWriter(path, custom_data=custom) as bag:
+    with BagWriter(path, custom_data={'cdsm.law': law}) as bag:
         bag.joint_states('/joint_states', stamps, JOINTS, q, np.zeros_like(q))
         bag.joint_trajectories('/joint_reference', stamps[win], JOINTS, q_d[win])
         bag.named_values_batch(HARDWARE_STATE, stamps, {
@@ -287,7 +281,8 @@ def _write_hardware_run(path, *, law, missing=(), late=None, trip_tick=None, sta
                  'values': {'setpoint_stale': int(counters.get('setpoint_stale', 0) * scale),
                             'setpoint_late': 0}}])
         if trip_tick is not None:                    # published at once on the trip, just after the tick
-            bag.diagnostics(T0 + trip_tick * DT + 0.0003, [{
+            # stamped by the node's clock, which may read a little behind the drive's time base
+            bag.diagnostics(T0 + trip_tick * DT - 0.0003, [{
                 'name': '/hardware_node: loop', 'level': 2, 'message': f'safe: {TRIP_REASON}',
                 'values': {'state': 'safe', 'reason': TRIP_REASON, 'trips': 1}}])
         # after the window: larger counters that must not be read
@@ -362,7 +357,7 @@ def test_trip_stale_holds_infeasible_and_counters(unhealthy):
 
 def test_table_prints_health_under_it(unhealthy, clean):
     metrics = [analyze_bag(unhealthy[0]), analyze_bag(clean[0])]
-    text = _format_table(metrics)
+    text = format_table(metrics)
     lines = text.splitlines()
     assert lines[0].split() == ['metric', 'theorem1', 'pid']
     health = lines[lines.index('') + 1:]
@@ -388,14 +383,15 @@ def test_clean_run_has_no_problems(clean):
 def test_run_problems_flags_each_case(unhealthy, clean):
     bad, good = analyze_bag(unhealthy[0]), analyze_bag(clean[0])
     problems = run_problems(bad)
-    assert problems == [f'theorem1: hardware safe from t = 1.20 s: {TRIP_REASON}',
-                        f'theorem1: {100 * (1 - len(MISSING) / H_N):.2f} % of samples commanded '
-                        '(threshold 99.5 %)']
+    assert problems == [f'hardware safe from t = 1.20 s: {TRIP_REASON}',
+                        f'{100 * (1 - len(MISSING) / H_N):.2f} % of samples commanded (threshold 99.5 %)']
     assert len(run_problems(bad, min_commanded=0.9)) == 1            # the trip alone
     rms = run_problems(good, reference_rms=good.q_rms / 1.2)
-    assert len(rms) == 1 and rms[0].startswith('pid: RMS ||q~||') and '+20.0 % off' in rms[0]
-    assert len(run_problems(good, reference_rms=good.q_rms / 1.2, rms_tolerance=0.25)) == 0
-    assert len(run_problems([bad, good], reference_rms={'pid': good.q_rms * 2})) == 3
+    assert len(rms) == 1 and rms[0].startswith('RMS ||q~||') and '+20.0 % off' in rms[0]
+    assert '-13.0 % off' in run_problems(good, reference_rms=good.q_rms * 1.15)[0]   # too good is off too
+    assert run_problems(good, reference_rms=good.q_rms / 1.2, rms_tolerance=0.25) == []
+    several = run_problems([bad, good], reference_rms={'pid': good.q_rms * 2})
+    assert [line.split(':')[0] for line in several] == ['theorem1', 'theorem1', 'pid']
 
 
 def test_run_without_hardware_topics_is_not_reported_healthy(tmp_path, synthetic):
@@ -404,7 +400,7 @@ def test_run_without_hardware_topics_is_not_reported_healthy(tmp_path, synthetic
     assert not m.receipts_recorded and math.isnan(m.commanded) and m.latency_source == 'recorder'
     assert any('commands at the drive not checked' in e for e in m.health)
     assert any('trips and stale holds not checked' in e for e in m.health)
-    text = _format_table([m])
+    text = format_table([m])
     assert 'theorem2 health: ok' not in text
     row = next(line for line in text.splitlines() if line.startswith('samples commanded at the drive'))
     assert row.split()[-2:] == ['no', 'receipts']
