@@ -16,7 +16,22 @@ Life cycle (ros2_controllers style): build with :func:`make_high_level` (or a cl
 ``from_config``), ``reset(t0, q, dq)``, then ``update(t, dt, q, dq, q_d, dq_d, ddq_d)``
 once per sample.  ``dt`` is the *measured* time since the previous sample (the ROS
 graph has jitter and the VM stalls); every integral (adaptation, PID integrator) uses
-it, capped at ``max_dt`` so one 150 ms stall cannot fling the estimates.
+it, capped at ``max_dt`` (default 8 ms, two samples).
+
+Across a gap (a controller stall: samples skipped while the drives hold, then one update
+with dt = the whole gap), stage by stage:
+
+* adaptation pi_hat (19)/(21), zeta_hat (22) and the PID integral: integrated over
+  min(dt, max_dt) only, with the rate of the first sample after the gap; nothing is
+  integrated for the skipped samples (their errors were never measured);
+* mu (15), omega (52)/(20) and the PID's P and D terms: static functions of the new
+  sample, no memory of the gap;
+* the set-point rate tau0_d' for the low level (SetpointRate): the finite difference
+  (tau0_d - previous)/dt uses the true dt, i.e. the mean slope over the gap (not divided
+  by the clamped dt, which would overstate it), and its first-order filter is discretised
+  exactly over the true dt (alpha = 1 - exp(-dt/T)): a gap much longer than T
+  = ``rate_filter_time_constant`` (10 ms) leaves ~no memory of the pre-gap rate;
+* ``state['dt']`` reports the true dt and ``state['dt_clamped']`` flags a clamped update.
 
 Adaptation is integrated with the current sample's rate (pi_hat_k = pi_hat_{k-1} +
 dt_k * pi_hat'(sigma_k, Phi_k)) before mu is formed, so mu uses the newest estimate.
@@ -125,7 +140,7 @@ class HighLevelController:
     _COMMON_KEYS = {'paper', 'tension_distribution', 'max_dt'}
 
     def __init__(self, robot, tension: TensionDistribution, capstan_mu: float | None = None,
-                 rate_time_constant: float = 0.0, max_dt: float = 0.05):
+                 rate_time_constant: float = 0.0, max_dt: float = 0.008):
         self.robot = robot
         self.n, self.m = robot.n, robot.m
         self.tension = tension
@@ -148,7 +163,7 @@ class HighLevelController:
         common = dict(capstan_mu=capstan_mu,
                       rate_time_constant=td_fields.number('rate_filter_time_constant', 0.0,
                                                           nonnegative=True),
-                      max_dt=fields.number('max_dt', 0.05, positive=True))
+                      max_dt=fields.number('max_dt', 0.008, positive=True))
         return cls(robot, tension, **cls._parse_gains(fields, robot), **common)
 
     @classmethod

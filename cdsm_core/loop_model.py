@@ -154,16 +154,15 @@ class DriveStatus:
     state: int
     trips: int
     torque_clipped: int
-    fresh_commands: int
     stale: int
     stale_events: int
     command_latency: float
     applied_torque: np.ndarray
-    receipts: list[Receipt] = field(default_factory=list)   # arrived since the previous sample
+    receipts: list[Receipt] = field(default_factory=list)   # accepted since the previous sample
 
     def values(self) -> dict:
         return {'state': self.state, 'trips': self.trips, 'torque_clipped': self.torque_clipped,
-                'fresh_commands': self.fresh_commands, 'stale': self.stale,
+                'stale': self.stale,
                 'stale_events': self.stale_events, 'command_latency': self.command_latency,
                 'tick_late': 0.0, 'applied_torque': self.applied_torque}
 
@@ -188,7 +187,6 @@ class ModelledDrives:
         self.queue: list[tuple[int, int, int, np.ndarray]] = []   # (arrival, order, stamp, tau)
         self._order = 0
         self.measurement = plant.measure()
-        self.fresh = 0
         self.latency = 0.0
         self.sent = self.lost = 0
         self.status = self._status(np.array(plant.holding_torque, float), [])
@@ -226,10 +224,9 @@ class ModelledDrives:
         while True:
             while self.queue and self.queue[0][0] <= now:
                 arrival, _, stamp, tau = heapq.heappop(self.queue)
-                if sup.command_received(tau, start, stamp):
-                    self.fresh += stamp == start
+                if sup.command_received(tau, start, stamp):    # ignored while safe: no receipt
                     self.latency = (arrival - stamp) * 1e-9
-                receipts.append(Receipt(stamp, arrival))
+                    receipts.append(Receipt(stamp, arrival))
             torque = sup.torque(tick, m.motor_position, m.motor_velocity, m.tau0)
             until = self.queue[0][0] if self.queue and self.queue[0][0] < end else end
             plant.step(torque, (until - now) / 1e9)
@@ -247,6 +244,5 @@ class ModelledDrives:
 
     def _status(self, torque: np.ndarray, receipts: list[Receipt]) -> DriveStatus:
         sup = self.supervisor
-        return DriveStatus(STATE_CODES[sup.state], sup.trips, sup.torque_clipped, self.fresh,
-                           int(sup.stale), sup.stale_events, self.latency, torque, receipts)
+        return DriveStatus(STATE_CODES[sup.state], sup.trips, sup.torque_clipped, int(sup.stale), sup.stale_events, self.latency, torque, receipts)
 

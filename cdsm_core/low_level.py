@@ -43,6 +43,16 @@ encoder twice; it is optional (``friction_feedforward``).
 
 The motor torque is clipped to the drive's torque limit; the integrators of a
 clipped channel are held (conditional integration, anti-windup).
+
+Across a gap (a controller stall: the drives hold while samples are skipped, then one
+update with dt = the whole gap): the two integrators, I of (59) and Z (the position form
+of (58)), advance by min(dt, ``max_dt``) (default 8 ms, two samples) with the tension
+error of the first sample after the gap; integrating the whole gap in one step with that
+error (which grew while the drives held) is what drove a 48 ms stall into a tension trip.
+The feed-forward D (tau0_d - tau0_d(0)) and the active damping are static in the new
+sample, so they follow at once.  The recorded tension rate in ``sigma_tau0`` (54) is the
+finite difference (tau0 - previous)/dt over the true dt (the mean rate over the gap); it is
+for the state topic only and never enters tau_m.
 """
 from __future__ import annotations
 
@@ -60,7 +70,7 @@ class TensionController:
 
     def __init__(self, robot, *, Lambda1, K_s, K_r, form: str = 'scaled', active_damping=0.0,
                  damping_stiffness: float | None = None, friction_feedforward: bool = False,
-                 torque_limit=None, max_dt: float = 0.05):
+                 torque_limit=None, max_dt: float = 0.008):
         if form not in FORMS:
             raise ValueError(f'form must be one of {FORMS}, got {form!r}')
         self.m = robot.m
@@ -92,7 +102,7 @@ class TensionController:
                       K_r=fields.vector('K_r', m, nonnegative=True),
                       form=fields.string('form', 'scaled', choices=FORMS),
                       active_damping=fields.vector('active_damping', m, [0.0] * m, nonnegative=True),
-                      max_dt=fields.number('max_dt', 0.05, positive=True))
+                      max_dt=fields.number('max_dt', 0.008, positive=True))
         if fields.raw('damping_stiffness', None) is not None:
             kwargs['damping_stiffness'] = fields.number('damping_stiffness', positive=True)
         feedforward = fields.raw('friction_feedforward', False)

@@ -53,8 +53,16 @@ theorem1:
   # every joint and so must stay ~K_D_3: rho/epsilon1 = 0.5.  (Theorem 1's rho >= ||eta|| then
   # holds only outside a 1 rad/s layer; inside, the error is UUB as Remark 2 says.)
   rho: 0.5
-  epsilon1: 0.1                # boundary layer: rho/eps1 = 5 N m s/rad, a fraction of K_D
+  # Boundary layer: rho/eps1 = 1.7 N m s/rad.  0.1 (rho/eps1 = 5, ~120 rad/s on joint 3) is too
+  # thin for a delayed loop: with the command 3 ms late ||sigma_q|| sits inside the layer 32 %
+  # of the run instead of 74 %, the set-points chatter at ~10 Hz and tension tracking after
+  # 1 s goes 3 -> 17 N RMS.  0.3: 89 % inside, 2.9 N, RMS ||q~|| 0.045 rad either way.
+  epsilon1: 0.3
   pi_hat0_factor: 0.9          # section 6.2.2
+  # Longest dt any integral takes in one update: 2 samples.  After a controller stall the
+  # first update sees dt = the whole gap; integrating it in one step is what made a 48 ms
+  # stall diverge (the low level's integrators above all); 8 ms bridges ordinary jitter.
+  max_dt: 0.008
   projection:                  # not in (19); keeps pi_hat in a box around nominal (see high_level.py)
     enabled: true
     relative_width: 0.5        # +-50 % of |pi_i| ...
@@ -85,6 +93,7 @@ theorem2:
   zeta_min: 0.0
   zeta_max: 1.0                # Proj upper bound: the gain cap above
   pi_hat0_factor: 0.9
+  max_dt: 0.008                # as theorem1: at most 2 samples integrated per update
   projection:
     enabled: true
     relative_width: 0.5
@@ -104,6 +113,7 @@ pid:
   K_D: [80.0, 16.0, 1.2]
   # anti-windup: |K_I int q~| <= the largest gravity torque along the path (+ margin) per joint
   integral_limit: [40.0, 25.0, 5.0]
+  max_dt: 0.008                # as theorem1: at most 2 samples integrated per update
   # mu_limit: [143.0, 28.0, 17.0]   # optional clip of mu (N m); integration freezes while clipped
 
 low_level:
@@ -128,4 +138,9 @@ low_level:
   # not against zero: k is the nominal cable stiffness (robot.yaml).  Without it the damping
   # fights every commanded tension change.
   damping_stiffness: 5.0e4
+  # Longest dt the integrators Z and int zeta take in one update: 2 samples.  The tension
+  # error that builds up while the drives hold through a stall would otherwise be integrated
+  # over the whole gap in one step: with 50 ms, a 48 ms stall at t = 0.2 s drove Theorem 1
+  # into a 1000 N trip; with 8 ms RMS ||q~|| stays within 5 % of the run without the stall.
+  max_dt: 0.008
   friction_feedforward: false  # (9)'s viscous part, 30 N s/m x ~0.02 m/s ~ 0.6 N: left to the integral

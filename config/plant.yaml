@@ -5,6 +5,25 @@ plant:
   # reproducible; vary it for Monte-Carlo runs.
   seed: 1
 
+  # The loop between the controllers and the drives (cdsm_core/loop_model.py), as the
+  # headless run models it; the ROS graph has the real one.  Defaults stand for what the
+  # graph measures at the hardware (~/state command_latency; bench/RESULTS.md: sample ->
+  # command at the hardware p50 1.75 ms, p99 2.84 ms) until measured figures replace them.
+  loop:
+    # Sample -> command at the drives [s]: the controllers' compute and two hops.
+    delay: 1.0e-3
+    # Random extra delay on top [s]: scheduling noise, bounded on a SCHED_FIFO graph.
+    jitter: 0.5e-3
+    # uniform: extra delay uniform on [0, jitter]; half_normal: |N(0, jitter^2)| (a tail).
+    jitter_distribution: uniform
+    # Fraction of commands that never arrive (the drives keep the last one): none measured.
+    loss: 0.0
+    # Controller stalls [{start: s, duration: s}]: the controllers skip every sample with
+    # start <= t < start + duration; the drives hold through their supervisor.  None by default.
+    stalls: []
+    # Latency/loss random stream; null: derived from plant.seed (Monte-Carlo runs vary both).
+    seed: null
+
   integration:
     # RK4 step inside the 4 ms cycle.  The stiffest mode of the arm on taut cables with free
     # rotors is ~24 Hz (omega = 152 rad/s; Plant.natural_frequencies along the experiment
