@@ -5,9 +5,9 @@
 
 1. Runs the bring-up (four nodes + recorder, one law, ``--duration`` s of experiment time)
    into a temporary directory and reads the bag:
-   * sample -> command latency from the bag's receive times (the recorder's clock; what
-     cdsm_core.analysis reports) and, independently, at the hardware (arrival of the
-     command there minus the sample's stamp, ``hardware_node/state`` command_latency);
+   * sample -> command latency at the drive (the hardware's command receipts: arrival of
+     the command there minus the sample's stamp; what cdsm_core.analysis reports) and, for
+     comparison, from the recorder's receive times;
    * the hardware's tick period: scheduled stamp + how late the loop woke
      (``hardware_node/state`` tick_late), consecutive differences;
    * the fraction of samples that got a command carrying their stamp, stale-hold events.
@@ -72,18 +72,18 @@ def graph_run(args, out: Path) -> dict:
         print(proc.stdout[-3000:])
         raise SystemExit(f'bring-up failed ({proc.returncode})')
 
-    from cdsm_core.analysis import latency, load_run
+    from cdsm_core.analysis import command_receipts, load_run, recorder_latency
     run = load_run(out / args.law)
-    bag = latency(run)
+    bag = recorder_latency(run)
+    drive = command_receipts(run)
     state = run.get('/hardware_node/state')
     names = list(state.names)
     values = state.position
     keep = (state.stamp >= run.t0) & (state.stamp <= run.t1)
-    col = {n: values[keep, names.index(n)] for n in ('command_latency', 'tick_late', 'stale_events')}
+    col = {n: values[keep, names.index(n)] for n in ('tick_late', 'stale_events')}
     started = state.stamp_ns[keep] + (col['tick_late'] * 1e9).astype(np.int64)
     periods = np.diff(started) * 1e-9
-    hw_lat = col['command_latency']
-    return {'bag_latency': bag, 'hw_latency': hw_lat, 'periods': periods,
+    return {'bag_latency': bag, 'drive': drive, 'periods': periods,
             'stale_events': int(col['stale_events'].max() - col['stale_events'].min())}
 
 
@@ -108,20 +108,21 @@ def main(argv=None) -> int:
     print(f'sleep loop: {args.sleep_seconds:.0f} s at {PERIOD * 1e3:.0f} ms ...', flush=True)
     s = period_stats(sleep_loop(args.sleep_seconds))
     hw = period_stats(g['periods'])
-    bag, lat = g['bag_latency'], g['hw_latency']
+    bag, drive = g['bag_latency'], g['drive']
 
     mode = ('SCHED_FIFO' if args.realtime else 'normal scheduler') + \
         (f', control cpus {args.control_cpus}' if args.control_cpus is not None else '')
     print(f'\n{args.law}, {args.duration:.0f} s through the graph with the recorder ({mode})')
     print(f'{"":44s} {"p50 ms":>8s} {"p99 ms":>8s} {"max ms":>8s}')
-    print(f'{"latency sample->command, bag receive times":44s} {fmt_ms(bag["p50"])} {fmt_ms(bag["p99"])} '
-          f'{fmt_ms(bag["max"])}')
-    print(f'{"latency sample->command, at the hardware":44s} {fmt_ms(np.median(lat))} '
-          f'{fmt_ms(np.percentile(lat, 99))} {fmt_ms(lat.max())}')
+    print(f'{"latency sample->command, at the drive":44s} {fmt_ms(drive["p50"])} {fmt_ms(drive["p99"])} '
+          f'{fmt_ms(drive["max"])}')
+    print(f'{"latency sample->command, recorder receive times":44s} {fmt_ms(bag["p50"])} '
+          f'{fmt_ms(bag["p99"])} {fmt_ms(bag["max"])}')
     for label, st in (('hardware tick period', hw), (f'plain sleep loop period ({args.sleep_seconds:.0f} s)', s)):
         print(f'{label:44s} {fmt_ms(st["p50"])} {fmt_ms(st["p99"])} {fmt_ms(st["max"])}   '
               f'>6 ms: {100 * st["over6"]:.2f} %, >35 ms: {st["stalls35"]} of {st["n"]}')
-    print(f'samples with a command carrying their stamp: {100 * bag["fraction"]:.2f} % of {bag["samples"]}; '
+    print(f'samples with a command carrying their stamp at the drive: {100 * drive["fraction"]:.2f} % of '
+          f'{drive["samples"]}, in time {100 * drive["in_time_fraction"]:.2f} %; '
           f'stale-hold events: {g["stale_events"]}')
     return 0
 

@@ -85,6 +85,9 @@ STAMP_TOLERANCE_NS = 500_000
 TRIP_STATUS_MARGIN_NS = 50_000_000
 #: below this fraction of commanded samples a run is unhealthy
 MIN_COMMANDED = 0.995
+#: below this fraction commanded before the hardware's next tick the table says so (the
+#: cascade tolerates a late command: the drives keep the last one for up to 20 ms)
+MIN_IN_TIME = 0.98
 _STATE_NAMES = {code: name for name, code in STATE_CODES.items()}
 _TRIPPED = (STATE_CODES[SAFE], STATE_CODES[ESTOP])
 DEFAULT_ROBOT = Path(__file__).resolve().parent.parent / 'config' / 'robot.yaml'
@@ -439,7 +442,10 @@ def hardware_health(run: Run) -> dict:
         state = np.nan_to_num(named['state'], nan=-1.0).astype(int)
         tripped = np.isin(state, _TRIPPED)
         was_running = np.maximum.accumulate(state == STATE_CODES[RUNNING])
-        candidates = np.nonzero(win & tripped & was_running)[0]
+        # a trip counts from the start to the end of the bag, not just to the last reference:
+        # a dead high level ends the reference stream before the watchdog trips
+        after_start = stamps >= run.t0_ns if run.t0_ns is not None else np.ones(stamps.shape, bool)
+        candidates = np.nonzero(after_start & tripped & was_running)[0]
         if candidates.size:
             i = int(candidates[0])
             out['trip_ns'] = int(stamps[i])
@@ -453,7 +459,7 @@ def hardware_health(run: Run) -> dict:
             chosen = (reporting or after or [None])[0]
             if chosen is not None:
                 out['trip_reason'] = _status_reason(*chosen)
-        out['tripped'] = _spans(run, stamps, win & tripped, step)
+        out['tripped'] = _spans(run, stamps, after_start & tripped, step)
         if 'stale' in named:
             out['stale'] = _spans(run, stamps, win & (np.nan_to_num(named['stale']) != 0), step)
     high = run.get(HIGH_STATE)
@@ -651,9 +657,9 @@ def health_events(m: RunMetrics, *, min_commanded: float = MIN_COMMANDED) -> lis
     else:
         if m.commanded < min_commanded:
             events.append(f'{_pct(m.commanded)} of samples commanded (threshold {100 * min_commanded:g} %)')
-        if m.in_time < min_commanded:
+        if m.in_time < MIN_IN_TIME:
             events.append(f'{_pct(m.in_time)} of samples commanded in time, before the next tick '
-                          f'(threshold {100 * min_commanded:g} %)')
+                          f'(threshold {100 * MIN_IN_TIME:g} %)')
     for key, what in (('no_reference', 'high level had no reference'),
                       ('setpoint_stale', 'low level found its set-point stale'),
                       ('setpoint_late', 'low level got its set-point late')):

@@ -314,7 +314,8 @@ def main(argv=None) -> int:
             metrics[r.law] = m
             r.problems.extend(p for p in run_problems(m, min_commanded=args.min_commanded,
                                                       reference_rms=reference[r.law],
-                                                      rms_tolerance=args.rms_tolerance)
+                                                      rms_tolerance=args.rms_tolerance,
+                                                      require_hardware_topics=True)
                               if p not in r.problems)
             r.notes.append(f'RMS ||q~|| {m.q_rms:.4g} rad vs headless {reference[r.law]:.4g} rad')
     write_summary(Path(args.out) / 'summary.json', results, metrics)
@@ -338,7 +339,15 @@ def write_summary(path: Path, results, metrics) -> None:
         m = metrics.get(r.law)
         out.append({'law': r.law, 'bag': str(r.bag), 'completed': r.completed, 'problems': r.problems,
                     'notes': r.notes, 'metrics': m.as_dict() if m is not None else None})
-    path.write_text(json.dumps(out, indent=1, default=lambda v: None if v != v else float(v)))
+    def clean(value):        # NaN (not measured) -> null: strict JSON
+        if isinstance(value, float) and value != value:
+            return None
+        if isinstance(value, dict):
+            return {k: clean(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [clean(v) for v in value]
+        return value
+    path.write_text(json.dumps(clean(out), indent=1, default=float))
 
 
 if __name__ == '__main__':

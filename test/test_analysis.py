@@ -343,14 +343,15 @@ def test_trip_stale_holds_infeasible_and_counters(unhealthy):
     spans = health_spans(load_run(path))
     np.testing.assert_allclose(spans['stale'], [(a * DT, b * DT) for a, b in STALE_SPANS], atol=1e-9)
     np.testing.assert_allclose(spans['infeasible'], [(100 * DT, 105 * DT), (400 * DT, 401 * DT)], atol=1e-9)
-    np.testing.assert_allclose(spans['tripped'], [(TRIP_TICK * DT, H_N * DT)], atol=1e-9)
+    # a trip lasts to the end of the bag, past the last reference (a dead high level ends those)
+    np.testing.assert_allclose(spans['tripped'], [(TRIP_TICK * DT, (H_TICKS.max() + 1) * DT)], atol=1e-9)
     assert m.health == [
         f'hardware safe from t = 1.20 s: {TRIP_REASON}',
         'drives held stale commands 3 times (0.08 s in all)',
         '6 infeasible tension-distribution cycles',
         f'{100 * (1 - len(MISSING) / H_N):.2f} % of samples commanded (threshold 99.5 %)',
         f'{100 * (H_N - len(MISSING) - len(LATE)) / H_N:.2f} % of samples commanded in time, '
-        'before the next tick (threshold 99.5 %)',
+        'before the next tick (threshold 98 %)',
         'high level had no reference 4 times (no_reference)',
         'low level found its set-point stale 6 times (setpoint_stale)']
 
@@ -455,5 +456,5 @@ def test_figures_shade_unhealthy_spans_only(unhealthy, clean, tmp_path, monkeypa
     # joint_error (2 axes) + zeta_hat (1) + trajectories (3 x 2): each shades every span once
     per_axes = 1 + len(STALE_SPANS) + 2
     assert len(calls) == per_axes * (2 + 1 + 6)
-    assert (TRIP_TICK * DT, H_N * DT) == pytest.approx(next((a, b) for a, b, lab, _ in calls
+    assert (TRIP_TICK * DT, (H_TICKS.max() + 1) * DT) == pytest.approx(next((a, b) for a, b, lab, _ in calls
                                                             if lab == 'hardware safe / e-stop'))
