@@ -65,3 +65,11 @@ def test_tensions_stay_in_bounds_and_track(recordings, runs):
 
 def test_pid_is_clearly_worse(runs):
     assert rms(joint_error(runs['pid'])) >= 1.5 * rms(joint_error(runs['theorem1']))
+
+
+def test_the_drives_run_the_whole_experiment(recordings):
+    for law, rec in recordings.items():
+        assert set(rec.drive('state')[1:]) == {1.0}, law    # running from the first command on
+        assert rec.drive('trips')[-1] == 0 and rec.drive('stale_events')[-1] == 0, law
+        a = rec.arrays()
+        assert np.all(a['receipt_age'] == 0.004), law        # every command within its period

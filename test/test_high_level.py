@@ -286,3 +286,20 @@ def test_printed_leakage_sign_diverges_and_ours_stays_bounded(robot, traj):
     assert np.all(np.abs(ctrl.pi_hat) <= np.abs(start))
     growth = np.abs(printed) / np.maximum(np.abs(start), 1e-12)
     assert growth.max() > 10.0                          # e^(beta0 / K_pi * 10 s) for the smallest K_pi
+
+
+@pytest.mark.parametrize('law', LAWS)
+def test_a_gap_integrates_at_most_two_samples(robot, traj, law):
+    """The first update after a stall sees dt = the gap; adaptation and integral take 8 ms."""
+    gains = {k: v for k, v in load_gains(CONFIG, law).items() if k != 'max_dt'}
+    q_d, dq_d, ddq_d = traj.sample(1.0)
+    q, dq = q_d - 0.05, dq_d - 0.1
+    outputs = {}
+    for dt in (0.006, 0.008, 0.048):
+        high = make_high_level(law, robot, gains)                # the code's default clamp
+        high.reset(0.0, q, dq)
+        high.update(0.0, 0.004, q, dq, q_d, dq_d, ddq_d)
+        outputs[dt] = high.update(dt, dt, q, dq, q_d, dq_d, ddq_d)
+    np.testing.assert_array_equal(outputs[0.048].mu, outputs[0.008].mu)
+    assert not np.array_equal(outputs[0.006].mu, outputs[0.008].mu)
+    assert outputs[0.048].state['dt'] == 0.048 and outputs[0.048].state['dt_clamped'] == 1.0

@@ -167,3 +167,17 @@ def test_config_errors_name_the_field(robot, key, value, field):
     gains[key] = value
     with pytest.raises(ConfigError, match=field.replace('.', r'\.')):
         TensionController.from_config(robot, gains)
+
+
+def test_a_gap_integrates_at_most_two_samples(robot):
+    """After a stall the first update sees dt = the gap: the integrators take 8 ms of it."""
+    gains = {k: v for k, v in load_gains(CONFIG, 'low_level').items() if k != 'max_dt'}
+    tau0 = np.full(robot.m, 150.0)
+    outputs = {}
+    for dt in (0.006, 0.008, 0.048):
+        low = TensionController.from_config(robot, gains)        # the code's default clamp
+        low.reset(0.0, tau0, np.zeros(robot.m))
+        low.update(0.0, DT, tau0, tau0, np.zeros(robot.m), np.zeros(robot.m), None)
+        outputs[dt] = low.update(dt, dt, tau0, tau0 + 30.0, np.zeros(robot.m), np.zeros(robot.m), None)
+    np.testing.assert_array_equal(outputs[0.048], outputs[0.008])
+    assert np.all(outputs[0.006] < outputs[0.008])                # below the clamp dt counts
