@@ -47,3 +47,24 @@ class LoopStats:
             out.update(latency_p50_ms=1e3 * np.median(e), latency_p99_ms=1e3 * np.percentile(e, 99),
                        latency_max_ms=1e3 * e.max())
         return out
+
+
+def numba_kernels() -> dict[str, object]:
+    """Every numba kernel (dispatcher) in the loaded cdsm_core modules, by name.
+
+    A node lists them after its warm-up and later compares ``len(kernel.signatures)``: a
+    kernel compiled inside the loop (a new argument type, a stale cache after a reinstall)
+    costs a tick of hundreds of milliseconds, and must be caught, not guessed at."""
+    import sys
+    try:
+        from numba.core.registry import CPUDispatcher
+    except ImportError:       # numba not loaded: nothing compiled
+        return {}
+    out = {}
+    for name, module in list(sys.modules.items()):
+        if not name.startswith('cdsm_core') or module is None:
+            continue
+        for attr, value in vars(module).items():
+            if isinstance(value, CPUDispatcher):
+                out[f'{name}.{attr}'] = value
+    return out

@@ -23,7 +23,7 @@ import numpy as np
 from cdsm_core.drive_supervisor import ESTOP, RUNNING, SAFE, STATE_CODES, WAITING, Supervisor  # noqa: F401
 from cdsm_core.input_checks import (InputGuard, Rejected, joint_state_fields,  # noqa: F401
                                     parse_joint_state, parse_trajectory_point, stamp_ns)
-from cdsm_core.loop_stats import LoopStats  # noqa: F401
+from cdsm_core.loop_stats import LoopStats, numba_kernels  # noqa: F401
 from cdsm_core.named_values import flatten_state  # one flattening for bags and nodes
 from cdsm_core.held_trajectory import HeldTrajectory, parse_trajectory  # noqa: F401
 from cdsm_core.sample_pairing import SamplePairer  # noqa: F401
@@ -34,15 +34,20 @@ SOURCE_ROOT = Path(__file__).resolve().parent.parent
 
 # ---------------------------------------------------------------------- config files
 def config_path(name: str) -> str:
-    """``share/cdsm_ros/config/<name>`` of the installed package, else the source tree's."""
+    """``share/cdsm_ros/config/<name>``: of the package the ament index finds, else of this
+    environment's prefix (a pip install into a venv puts it there, and the PyPI wheels do
+    not set AMENT_PREFIX_PATH), else the source tree's."""
+    candidates = []
     try:
         from ament_index_python.packages import get_package_share_directory
-        candidate = Path(get_package_share_directory(PACKAGE)) / 'config' / name
-        if candidate.is_file():
-            return str(candidate)
+        candidates.append(Path(get_package_share_directory(PACKAGE)) / 'config' / name)
     except Exception:  # PackageNotFoundError, or no ament index at all
         pass
-    return str(SOURCE_ROOT / 'config' / name)
+    candidates += [Path(sys.prefix) / 'share' / PACKAGE / 'config' / name, SOURCE_ROOT / 'config' / name]
+    for candidate in candidates:
+        if candidate.is_file():
+            return str(candidate)
+    return str(candidates[-1])
 
 
 # ---------------------------------------------------------------------- time (stamp_ns: cdsm_core.input_checks)
@@ -170,6 +175,9 @@ class Diagnostics:
         values['rejected_total'] = rejected
         extra, level, message = self.extra()
         values.update(extra)
+        compiled = compiled_in_loop(self.node)
+        if compiled:
+            values['compiled_in_loop'] = ', '.join(compiled)
         if level == 0 and rejected:
             level, message = 1, f'{rejected} input messages rejected'
         status = DiagnosticStatus(level=bytes([level]), name=f'{self.node.get_fully_qualified_name()}: loop',
@@ -197,6 +205,18 @@ class EventLog:
         if count == 1 or now - self._last.get(key, 0) >= self.period_ns:
             self._last[key] = now
             getattr(self.logger, level)(f'{message} [{key}: {count} so far]')
+
+
+def compiled_in_loop(node) -> list[str]:
+    """numba kernels that gained a signature since the node's warm-up (logged once each)."""
+    grown = [name for name, (kernel, count) in getattr(node, '_kernels', {}).items()
+             if len(kernel.signatures) > count]
+    reported = node.__dict__.setdefault('_compiled_reported', set())
+    for name in set(grown) - reported:
+        reported.add(name)
+        node.get_logger().error(f'numba kernel {name} compiled inside the loop (after the warm-up): '
+                                'a tick of up to hundreds of ms')
+    return grown
 
 
 class StatePublisher:
@@ -283,6 +303,7 @@ def prepare_loop(node, this_thread_only: bool = False) -> None:
     objects built at start (models, compiled kernels, messages) never get scanned again by
     a full garbage collection in the middle of a cycle."""
     import gc
+    node._kernels = {name: (kernel, len(kernel.signatures)) for name, kernel in numba_kernels().items()}
     priority, cpus = declare_realtime(node)
     summary = apply_realtime(priority, cpus, node.get_logger(), this_thread_only=this_thread_only)
     gc.collect()

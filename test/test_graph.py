@@ -187,6 +187,8 @@ def test_full_graph_answers_every_sample_with_its_own_stamp(graph):
     for node in ('/high_level_controller: loop', '/low_level_controller: loop', '/trajectory_publisher: loop'):
         assert node in probe.diagnostics, probe.diagnostics.keys()
     assert probe.diagnostics['/high_level_controller: loop']['trajectory_publisher'] == 'present'
+    for name, values in probe.diagnostics.items():     # every numba kernel compiled before the loop
+        assert 'compiled_in_loop' not in values, (name, values['compiled_in_loop'])
 
 
 def test_a_60_ms_stall_of_the_low_level_holds_the_drives_and_resumes(graph):

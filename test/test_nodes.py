@@ -104,3 +104,27 @@ def test_quick_stop_hold_keeps_the_plant_still():
                 assert plant.state.tau0.min() > 0.0
         assert np.ptp(np.array(q), axis=0).max() < tolerance
         assert np.abs(plant.state.dq).max() < 0.05 and plant.state.tau0.min() > 0.0
+
+
+def test_a_kernel_compiled_after_the_warm_up_is_reported_once():
+    """compiled_in_loop compares each numba kernel's signatures with the warm-up's."""
+    from cdsm_core.loop_stats import numba_kernels
+    from cdsm_ros import common as c
+    import cdsm_core.plant  # noqa: F401 -- loads the kernels
+
+    class Node:
+        def __init__(self):
+            self.errors = []
+
+        def get_logger(self):
+            return type('L', (), {'error': lambda _, text: self.errors.append(text)})()
+    kernels = numba_kernels()
+    assert 'cdsm_core.plant._integrate' in kernels
+    node = Node()
+    node._kernels = {name: (kernel, len(kernel.signatures)) for name, kernel in kernels.items()}
+    assert c.compiled_in_loop(node) == []
+    kernel, count = node._kernels['cdsm_core.plant._sensor_kernel']
+    node._kernels['cdsm_core.plant._sensor_kernel'] = (kernel, count - 1)   # as if it compiled since
+    assert c.compiled_in_loop(node) == ['cdsm_core.plant._sensor_kernel']
+    c.compiled_in_loop(node)
+    assert len(node.errors) == 1 and 'compiled inside the loop' in node.errors[0]
