@@ -30,18 +30,24 @@ class Supervisor:
     whose stamp it carries and is applied over the following period.  When, at a tick, the
     newest command is for a sample more than ``stale_timeout`` old (default 20 ms: up to four late
     commands -- ordinary jitter -- are bridged by holding the last torque, a stall is not),
-    the drives hold the motor angle of that tick with the tension measured then (the same
-    servo hold as the quick stop, but not latched and not a trip) until a command for a
-    sample younger than ``stale_timeout`` arrives; then they resume it at once.  A torque
-    held open-loop over a stall lets the 5-6 Hz slider-cable mode ring up without the low
-    level's active damping -- that is what tripped a Theorem 1 run at 20-45 ms of late
-    commands.  ``stale_events`` / ``stale_ticks`` count it."""
+    the drives *hold the tension*: each applies the static torque of the tension measured
+    at that tick, D tau0, damped against any change of its motor speed since then,
+    - ``stale_damping`` (theta_m' - theta_m'(hold)) -- not latched, not a trip -- until a
+    command for a sample younger than ``stale_timeout`` arrives; then they resume it at once.
+    Neither alternative works: the last torque held open-loop rings the 5-6 Hz slider-cable
+    mode without the low level's active damping (it tripped a Theorem 1 run at 20-45 ms of
+    late commands), and locking the motor angles (the quick-stop hold) while the arm still
+    swings from the initial offset (~1 rad/s) slackens a cable within 20 ms.  Holding the
+    tensions keeps the joint torques of the moment, the arm moves on as it was and every
+    cable stays taut; the watchdog bounds it (after ``watchdog_timeout`` the latched quick
+    stop takes over, which holds position).  ``stale_events`` / ``stale_ticks`` count it."""
 
     def __init__(self, watchdog_timeout: float, torque_limit, tension_limit: float, lead,
                  hold_stiffness: float, hold_damping: float, motor_position, tension,
-                 stale_timeout: float = 0.020):
+                 stale_timeout: float = 0.020, stale_damping: float = 3.5e-4):
         self.watchdog_ns = int(watchdog_timeout * 1e9)
         self.stale_ns = int(stale_timeout * 1e9)
+        self.stale_damping = float(stale_damping)
         self.command_stamp_ns = None
         self.stale = False
         self.stale_hold = None
@@ -104,9 +110,9 @@ class Supervisor:
             if tick_ns - self.command_stamp_ns > self.stale_ns:
                 if not self.stale:           # hold from here, where the stall found the arm
                     self.stale, self.stale_events = True, self.stale_events + 1
-                    self.stale_hold = (np.array(motor_position, float), np.array(tension, float))
+                    self.stale_hold = (np.array(motor_velocity, float), np.array(tension, float))
                 self.stale_ticks += 1
-                raw = self.hold_torque(motor_position, motor_velocity, self.stale_hold)
+                raw = self.tension_hold_torque(motor_velocity)
             else:
                 self.stale = False
                 raw = self.command
@@ -116,7 +122,14 @@ class Supervisor:
         self.torque_clipped += int(np.any(limited != raw))
         return limited
 
+    def tension_hold_torque(self, motor_velocity) -> np.ndarray:
+        """The stale-command hold: the static torque of the tension at its start, damped
+        against changes of motor speed since then."""
+        velocity, tension = self.stale_hold
+        return self.lead * tension - self.stale_damping * (np.asarray(motor_velocity) - velocity)
+
     def hold_torque(self, motor_position, motor_velocity, hold=None) -> np.ndarray:
+        """The quick-stop hold: the motor angle where it began, with that moment's tension."""
         angle, tension = self.hold if hold is None else hold
         return (self.lead * tension + self.hold_stiffness * (angle - np.asarray(motor_position))
                 - self.hold_damping * np.asarray(motor_velocity))

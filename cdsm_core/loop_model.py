@@ -41,7 +41,8 @@ JITTER_DISTRIBUTIONS = ('uniform', 'half_normal')
 # The hardware node's supervisor parameters at their defaults (config/nodes.yaml,
 # hardware_node; a test keeps the two equal).
 WATCHDOG_TIMEOUT = 0.1        # [s] no fresh command for longer -> safe (quick stop and hold)
-STALE_TIMEOUT = 0.02          # [s] newest command older than this at a tick -> servo hold
+STALE_TIMEOUT = 0.02          # [s] newest command older than this at a tick -> tension hold
+STALE_DAMPING = 3.5e-4        # [N m s/rad] damping of the tension hold
 HOLD_STIFFNESS = 0.05         # [N m/rad] quick-stop hold of the motor angle
 HOLD_DAMPING = 0.005          # [N m s/rad]
 TENSION_LIMIT_FACTOR = 1.25   # tension trip at 1.25 x cables.tension_max (1000 N)
@@ -136,7 +137,7 @@ def make_supervisor(robot, plant) -> Supervisor:
     return Supervisor(WATCHDOG_TIMEOUT, drive.torque_limit,
                       TENSION_LIMIT_FACTOR * robot.cables.tension_max, drive.lead,
                       HOLD_STIFFNESS, HOLD_DAMPING, measurement.motor_position,
-                      plant.holding_torque / drive.lead, STALE_TIMEOUT)
+                      plant.holding_torque / drive.lead, STALE_TIMEOUT, STALE_DAMPING)
 
 
 @dataclass

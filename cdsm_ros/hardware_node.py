@@ -58,8 +58,10 @@ class HardwareNode(Node):
         damping = c.declare(self, 'hold_damping', 5.0e-3, 'Quick-stop hold: motor damping [N m s/rad]',
                             0.0, 1.0)
         stale = c.declare(self, 'stale_timeout', 0.020, 'A motor command for a sample older than '
-                          'this at a tick is stale: hold the motor angle (servo hold) until a fresh '
+                          'this at a tick is stale: hold the tension of that tick until a fresh '
                           'one arrives, instead of applying it open-loop [s]', 0.004, 10.0)
+        stale_damping = c.declare(self, 'stale_damping', 3.5e-4, 'Stale-command tension hold: damping '
+                                  'of motor-speed changes [N m s/rad]', 0.0, 1.0)
         marker_rate = c.declare(self, 'marker_rate', 10.0, 'robot_markers MarkerArray rate [Hz]; 0 = off',
                                 0.0, 50.0)
         self.frame_id = c.declare(self, 'frame_id', 'base', 'Frame of end_effector and the markers')
@@ -81,7 +83,7 @@ class HardwareNode(Node):
         self.supervisor = c.Supervisor(
             timeout, drive.torque_limit if torque_limit == 0.0 else np.full(self.robot.m, torque_limit),
             tension_limit or 1.25 * self.robot.cables.tension_max, drive.lead, stiffness, damping,
-            meas.motor_position, self.plant.holding_torque / drive.lead, stale)
+            meas.motor_position, self.plant.holding_torque / drive.lead, stale, stale_damping)
 
         qos = c.qos_profiles()
         self.motors = [f'motor_{i + 1}' for i in range(self.robot.m)]

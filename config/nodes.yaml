@@ -48,7 +48,10 @@ hardware_node:
     period: 0.004                  # sample period [s] (the paper's 4 ms)
     seed: -1                       # sensor-noise seed; -1 = plant.seed of plant_config
     watchdog_timeout: 0.1          # [s], like fieldbus drives: a short VM stall must not trip it
-    stale_timeout: 0.02            # [s] command older than this at a tick: servo hold until a fresh one
+    stale_timeout: 0.02            # [s] command older than this at a tick: tension hold until a fresh one
+    stale_damping: 3.5e-4          # [N m s/rad] tension hold's damping of motor-speed changes: c = d/D^2 =
+                                   # 860 N s/m, damping ratio ~0.3 of the 5.6 Hz slider-cable mode
+                                   # (2 sqrt(k m_r) = 2860 N s/m); the headless stall tests measured 0 to 1e-3 alike
     torque_limit: 0.0              # [N m]; 0 = the drive's rated torque (robot.yaml)
     tension_limit: 0.0             # [N]; 0 = 1.25 x tension_bounds.max = 1000 N
     hold_stiffness: 0.05           # quick-stop hold: motor angle stiffness [N m/rad]

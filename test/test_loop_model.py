@@ -140,8 +140,9 @@ def test_supervisor_defaults_are_the_hardware_nodes():
     from cdsm_core import loop_model
     hw = hardware_parameters()
     assert (loop_model.WATCHDOG_TIMEOUT, loop_model.STALE_TIMEOUT, loop_model.HOLD_STIFFNESS,
-            loop_model.HOLD_DAMPING) == (hw['watchdog_timeout'], hw['stale_timeout'],
-                                         hw['hold_stiffness'], hw['hold_damping'])
+            loop_model.HOLD_DAMPING, loop_model.STALE_DAMPING) == (
+                hw['watchdog_timeout'], hw['stale_timeout'], hw['hold_stiffness'], hw['hold_damping'],
+                hw['stale_damping'])
     assert hw['tension_limit'] == 0.0 and hw['torque_limit'] == 0.0   # 0: the derived defaults
 
 
@@ -228,13 +229,16 @@ def test_a_stall_in_the_tracking_phase_keeps_every_cable_taut(stall_runs, law):
         assert stall_runs[law, 3.0, duration].arrays()['tau0'].min() > 0.0, duration
 
 
-@pytest.mark.xfail(strict=True, reason='the drives quick-stop-hold their motor angles over a stall '
-                   'while the arm still swings from its 0.15 rad offset (~1 rad/s at 0.2 s): a cable '
-                   'slackens (Theorem 1: 20-90 ms, PID: 48-90 ms); not a controller matter')
-def test_a_stall_in_the_initial_transient_keeps_every_cable_taut(stall_runs):
+def test_a_stall_in_the_initial_transient_keeps_its_tension_margin(stall_runs):
+    """The arm still swings from its 0.15 rad offset (~1 rad/s at 0.2 s): the drives' tension
+    hold keeps every cable as taut as in the run without the stall (within 5 N: sensor
+    noise and the shifted transient).  Locking the motor angles instead slackened a cable
+    within 20 ms (Theorem 1: measured tension ~0 N at 20-90 ms, PID at 48-90 ms)."""
     for law in experiment.LAWS:
+        plain = stall_runs[law, None, None].arrays()['tau0'].min()
         for duration in STALLS:
-            assert stall_runs[law, 0.2, duration].arrays()['tau0'].min() > 0.0, (law, duration)
+            low = stall_runs[law, 0.2, duration].arrays()['tau0'].min()
+            assert low > 0.0 and low >= plain - 5.0, (law, duration, low, plain)
 
 
 # ---------------------------------------------------------------- a delayed, lossy loop
