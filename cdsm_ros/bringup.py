@@ -127,9 +127,11 @@ def overlay(law: str, args, path: Path) -> Path:
         cpus = args.control_cpus if name in CONTROL else args.other_cpus
         sections[name] = {'realtime_priority': priority if args.realtime else 0, 'cpu_affinity': str(cpus)}
     sections['high_level_controller']['law'] = law
+    recorded = REFERENCE_TOPICS if args.reference else REFERENCE_TOPICS + (
+        '/motor_states', '/high_level_controller/state', '/low_level_controller/state')
     sections['trajectory_publisher'].update(
         wait_for_nodes=['hardware_node', 'high_level_controller', 'low_level_controller', 'recorder'],
-        min_subscribers=2)
+        min_subscribers=2, wait_for_recorded_topics=[t for t in recorded if t != '/diagnostics'])
     path.write_text(yaml.safe_dump({name: {'ros__parameters': v} for name, v in sections.items()}))
     return path
 
@@ -142,6 +144,17 @@ class LawRun:
     completed: bool = False
     problems: list = field(default_factory=list)
     notes: list = field(default_factory=list)
+    cpu: dict = field(default_factory=dict)    # node -> CPU seconds used (user + system)
+    wall: float = math.nan                     # seconds from the start of the processes
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a live process [s] (/proc/<pid>/stat), NaN if unreadable."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    except (OSError, ValueError, IndexError):
+        return math.nan
 
 
 def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
@@ -219,6 +232,8 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
                 break
     finally:
         hardware_status = monitor.hardware_message
+        result.cpu = {name: cpu_seconds(proc.pid) for name, proc in procs.items() if proc.poll() is None}
+        result.wall = time.monotonic() - started if 'started' in locals() else math.nan
         for name in ('recorder', 'trajectory_publisher', 'composed') + ORDER[2:]:
             if name in procs:
                 code = stop_process(name, procs[name])
@@ -338,7 +353,8 @@ def write_summary(path: Path, results, metrics) -> None:
     for r in results:
         m = metrics.get(r.law)
         out.append({'law': r.law, 'bag': str(r.bag), 'completed': r.completed, 'problems': r.problems,
-                    'notes': r.notes, 'metrics': m.as_dict() if m is not None else None})
+                    'notes': r.notes, 'cpu_seconds': r.cpu, 'wall_seconds': r.wall,
+                    'metrics': m.as_dict() if m is not None else None})
     def clean(value):        # NaN (not measured) -> null: strict JSON
         if isinstance(value, float) and value != value:
             return None

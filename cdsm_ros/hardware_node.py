@@ -228,7 +228,7 @@ class HardwareNode(Node):
         elif sup.stale != was_stale and sup.state == c.RUNNING:
             if sup.stale:
                 self.events('stale_hold', f'no fresh motor command for {sup.stale_ns * 1e-6:.0f} ms at '
-                            f'{when}: drives holding their motor angles until one arrives')
+                            f'{when}: drives holding their tensions until one arrives')
             else:
                 self.get_logger().info(f'fresh motor commands again at {when}: stale hold ended '
                                        f'after {sup.stale_ticks} held ticks in all')

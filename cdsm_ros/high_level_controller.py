@@ -91,6 +91,7 @@ class HighLevelController(Node):
 
     def on_sample(self, msg: JointState) -> None:
         started = time.perf_counter()
+        arrived = time.time_ns()
         stamp, names, fields = c.joint_state_fields(msg)
         s = self.sample_guard(c.parse_joint_state, stamp, names, fields, self.joints,
                               ('position', 'velocity'))
@@ -117,14 +118,17 @@ class HighLevelController(Node):
         self.point.positions = out.tau0_d.tolist()
         self.point.velocities = out.dtau0_d.tolist()
         self.pub.publish(self.msg)
-        self.stats.compute(time.perf_counter() - started)
+        compute = time.perf_counter() - started
+        self.stats.compute(compute)
         # off the critical path: the low level already has its set-point
         if int(out.status) != 0:
             self.infeasible += 1
             self.events('infeasible', f'tension distribution infeasible at t = {t:.3f} s '
                         f'(status {int(out.status)}): tensions clipped to the bounds')
+        # the stage's share of the cycle: sample stamp -> this callback, and its own work
         self.state_pub.publish(stamp, {**out.state, 'status': int(out.status), 'experiment_time': t,
-                                       'phase': phase})
+                                       'phase': phase, 'input_latency': (arrived - stamp) * 1e-9,
+                                       'compute_time': compute})
         c.set_stamp(self.ref_msg.header.stamp, stamp)
         self.ref_point.positions, self.ref_point.velocities, self.ref_point.accelerations = (
             q_d.tolist(), dq_d.tolist(), ddq_d.tolist())

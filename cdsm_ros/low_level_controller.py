@@ -115,6 +115,7 @@ class LowLevelController(Node):
 
     def compute_one(self, sample, setpoint, matched) -> None:
         started = time.perf_counter()
+        self.computing_ns = time.time_ns()
         stamp, arrival, tau0 = sample
         joints, motors = self.latest['joint_states'], self.latest['motor_states']
         self.aux_stale += joints['stamp'] != stamp or motors['stamp'] != stamp
@@ -140,8 +141,13 @@ class LowLevelController(Node):
         self.last_ns = stamp
         c.fill_joint_state(self.msg, stamp, effort=tau_m)
         self.pub.publish(self.msg)
-        self.stats.compute(time.perf_counter() - started)
-        self.state_pub.publish(stamp, {**self.ctrl.state, 'setpoint_matched': float(matched)})
+        compute = time.perf_counter() - started
+        self.stats.compute(compute)
+        # the stage's share of the cycle: sample stamp -> computing it (the later of the
+        # sample's and its set-point's arrival), and its own work
+        self.state_pub.publish(stamp, {**self.ctrl.state, 'setpoint_matched': float(matched),
+                                       'input_latency': (self.computing_ns - stamp) * 1e-9,
+                                       'compute_time': compute})
 
     def run(self, executor) -> None:
         while c.running():

@@ -4,8 +4,9 @@ to the high level ahead of time, as joint_trajectory_controller receives its tra
 The whole trajectory is tabulated at start (a point every ``period``).  Nothing is sent
 until the graph is up and ready: the hardware's samples arrive, the nodes in
 ``wait_for_nodes`` are in the graph, joint_trajectory has ``min_subscribers`` subscribers
-(the high level, and a recorder), and tension_setpoint and motor_command have publishers
-(the controllers create them only after building their objects).  Then experiment time 0
+(the high level, and a recorder), tension_setpoint and motor_command have publishers
+(the controllers create them only after building their objects), and the recorder has
+subscribed to ``wait_for_recorded_topics``.  Then experiment time 0
 is set ``start_delay`` ahead and the trajectory goes out once on ``joint_trajectory``
 (trajectory_msgs/JointTrajectory as the message defines it: header.stamp = the start
 time, time_from_start per point; reliable, transient local, so a late subscriber still
@@ -58,6 +59,10 @@ class TrajectoryPublisher(Node):
                                   'Nodes (names) that must be in the graph before the start')
         self.min_subscribers = c.declare(self, 'min_subscribers', 1, 'Subscribers joint_trajectory '
                                          'needs before the start (2 with a recorder)', 0, 100)
+        self.recorded = c.declare(self, 'wait_for_recorded_topics', [''], 'Topics a node named '
+                                  '"recorder" must have subscribed before the start, so the bag '
+                                  'holds the whole run (the bring-up lists them); [\'\'] = none')
+        self.recorded = [t for t in self.recorded if t]
         self.ready_timeout = c.declare(self, 'ready_timeout', 120.0, 'Give up (exit 3) if the graph '
                                        'is not ready in this time [s]', 1.0, 3600.0)
         diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
@@ -100,6 +105,11 @@ class TrajectoryPublisher(Node):
         for topic in ('tension_setpoint', 'motor_command'):
             if self.count_publishers(topic) == 0:
                 missing.append(f'a {topic} publisher')
+        unrecorded = [topic for topic in self.recorded if not any(
+            info.node_name == 'recorder' for info in self.get_subscriptions_info_by_topic(
+                self.resolve_topic_name(topic)))]
+        if unrecorded:
+            missing.append(f'the recorder on {", ".join(unrecorded)}')
         return missing
 
     def wait_until_ready(self, executor) -> bool:
@@ -124,13 +134,15 @@ class TrajectoryPublisher(Node):
     def run(self, executor) -> None:
         if not self.wait_until_ready(executor):
             raise SystemExit(3)
-        self.t0 = time.time_ns() + int(self.start_delay * 1e9)
         started = time.perf_counter()
-        self.pub.publish(trajectory_message(self.joint_names, self.table, self.t0))
+        msg = trajectory_message(self.joint_names, self.table, 0)     # built first: ~0.1 s of Python
+        self.t0 = time.time_ns() + int(self.start_delay * 1e9)
+        c.set_stamp(msg.header.stamp, self.t0)
+        self.pub.publish(msg)
         self.stats.compute(time.perf_counter() - started)
-        self.get_logger().info(f'graph ready: trajectory sent ({len(self.table["t"])} points, '
-                               f'{(time.perf_counter() - started) * 1e3:.0f} ms); experiment time 0 '
-                               f'in {self.start_delay:.2f} s')
+        self.get_logger().info(f'graph ready: trajectory sent ({len(self.table["t"])} points, built and '
+                               f'sent in {(time.perf_counter() - started) * 1e3:.0f} ms); experiment '
+                               f'time 0 in {self.start_delay:.2f} s')
         while c.running():
             c.spin_until(executor, self, time.monotonic_ns() + 100_000_000)
             self.stats.tick(time.monotonic_ns())

@@ -12,6 +12,7 @@ trajectory_publisher:
     start_delay: 0.5               # experiment time 0 is 0.5 s after the trajectory is sent [s]
     wait_for_nodes: [hardware_node, high_level_controller, low_level_controller]
     min_subscribers: 1             # joint_trajectory subscribers: the high level (bring-up: 2, + the recorder)
+    wait_for_recorded_topics: ['']  # topics the recorder must be on before the start ('' = none; bring-up lists them)
     ready_timeout: 120.0           # [s]; exit code 3 if the graph is not ready by then
     diagnostics_period: 1.0
     realtime_priority: 0           # not in the 4 ms cycle: the normal scheduler is right
