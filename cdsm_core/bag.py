@@ -291,6 +291,18 @@ def _trajectory_template(names: tuple, lengths: tuple, frame_id: str, tfs: int) 
     return _cached((JOINT_TRAJECTORY, names, lengths, frame_id, tfs), JOINT_TRAJECTORY, make, lengths)
 
 
+def cdr_serializer(msgtype: str, names: Sequence[str], lengths: Sequence[int], frame_id: str = '') -> _Template:
+    """A fixed-layout CDR serializer of a sensor_msgs/JointState (lengths: position, velocity,
+    effort) or a one-point trajectory_msgs/JointTrajectory (positions, velocities,
+    accelerations, effort; time_from_start 0): ``.one(stamp_ns, arrays) -> bytes``, a few
+    microseconds, which rclpy publishes as is (no Python message to convert)."""
+    if msgtype == JOINT_STATE:
+        return _joint_state_template(tuple(names), tuple(lengths), frame_id)
+    if msgtype == JOINT_TRAJECTORY:
+        return _trajectory_template(tuple(names), tuple(lengths), frame_id, 0)
+    raise ValueError(f'no CDR serializer for {msgtype}')
+
+
 def _pose_template(frame_id: str) -> _Template:
     """Point and Quaternion are consecutive float64 fields: one 7-slot block (x y z qx qy qz qw)."""
     types, Header, Time = _types()

@@ -99,12 +99,14 @@ def exit_reason(code: int) -> str:
     return f'killed by {signal.Signals(-code).name}' if code < 0 else f'exit code {code}'
 
 
-# Real-time scheduling (--realtime, on by default): SCHED_FIFO priorities in the order of the
-# cascade's urgency -- the drive tick first, then the low level (the motor command is the
-# deadline), then the high level -- all pinned to --control-cpus; the recorder (its receive
-# times are the bag's latency measurement) gets a lower real-time priority and, with the
-# trajectory publisher (points go out 20 ms ahead) and this process, --other-cpus.
-PRIORITIES = {'hardware_node': 80, 'low_level_controller': 70, 'high_level_controller': 60,
+# Real-time scheduling (--realtime, on by default): SCHED_FIFO priorities in the order the
+# cycle runs through the stages -- the drive tick first, then the high level (everything
+# after it waits for its set-point; below the low level, the low level's handling of the
+# samples it only stores preempted it: measured stamp -> high level 1.06 -> 0.82 ms and
+# sample -> drive p50 2.35 -> 2.1 ms with the swap), then the low level; the recorder
+# gets a lower real-time priority (it must keep up, nothing waits for it); the trajectory
+# publisher is not in the cycle and stays on the normal scheduler.
+PRIORITIES = {'hardware_node': 80, 'low_level_controller': 70, 'high_level_controller': 75,
               'recorder': 40, 'trajectory_publisher': 0}
 CONTROL = ('hardware_node', 'low_level_controller', 'high_level_controller')
 

@@ -55,14 +55,6 @@ def set_stamp(stamp, ns: int) -> None:
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
 
 
-def fill_joint_state(msg, ns: int, position=(), velocity=(), effort=()) -> None:
-    """Reuse one JointState: stamp and the three arrays (numpy or sequences)."""
-    set_stamp(msg.header.stamp, ns)
-    msg.position = position.tolist() if isinstance(position, np.ndarray) else list(position)
-    msg.velocity = velocity.tolist() if isinstance(velocity, np.ndarray) else list(velocity)
-    msg.effort = effort.tolist() if isinstance(effort, np.ndarray) else list(effort)
-
-
 def quaternion(rotation) -> tuple[float, float, float, float]:
     """(x, y, z, w) of a rotation matrix."""
     import pinocchio as pin
@@ -219,23 +211,62 @@ def compiled_in_loop(node) -> list[str]:
     return grown
 
 
+class FixedPublisher:
+    """A per-sample topic of fixed shape, published as pre-serialized CDR bytes.
+
+    sensor_msgs/JointState (names; position, velocity, effort lengths) or a one-point
+    trajectory_msgs/JointTrajectory (joint names; positions, velocities, accelerations,
+    effort lengths; time_from_start 0).  Filling an rclpy message validates every array
+    element in Python and converts the message again in C; the template
+    (cdsm_core.bag.cdr_serializer) writes the stamp and the floats into fixed bytes instead:
+    a few microseconds on the control path.  Subscribers see an ordinary message."""
+
+    def __init__(self, node, msg_class, topic: str, names, lengths, qos):
+        from cdsm_core.bag import JOINT_STATE, JOINT_TRAJECTORY, cdr_serializer
+        kind = JOINT_STATE if msg_class.__name__ == 'JointState' else JOINT_TRAJECTORY
+        self.lengths = tuple(lengths) + (0,) * (4 - len(lengths))
+        self.template = cdr_serializer(kind, list(names), self.lengths[:3 if kind == JOINT_STATE else 4])
+        self.empty = np.zeros(0)
+        self.pub = node.create_publisher(msg_class, topic, qos)
+
+    def publish(self, ns: int, *arrays) -> None:
+        filled = []
+        for a, n in zip(arrays + ((),) * (len(self.template.slots) - len(arrays)), self.lengths):
+            a = np.ascontiguousarray(a, dtype=np.float64) if n else self.empty
+            if a.size != n:          # a wrong length would write a corrupt message
+                raise ValueError(f'{self.pub.topic_name}: an array of {a.size} values, expected {n}')
+            filled.append(a)
+        self.pub.publish(self.template.one(int(ns), filled))
+
+    def get_subscription_count(self) -> int:
+        return self.pub.get_subscription_count()
+
+
 class StatePublisher:
-    """~/state: sensor_msgs/JointState used as named values (name[i], value in position[i])."""
+    """~/state: sensor_msgs/JointState used as named values (name[i], value in position[i]).
+
+    The names are fixed by the first state published (cdsm_core.named_values.flatten_state)
+    and the message goes out as pre-serialized CDR (see FixedPublisher); a state with another
+    layout rebuilds the template."""
 
     def __init__(self, node):
         from sensor_msgs.msg import JointState
-        self.msg = JointState()
         self.pub = node.create_publisher(JointState, '~/state', qos_profiles()['stream_pub'])
-        self._names = None
+        self.template = None
+        self._layout = None
 
     def publish(self, ns: int, state: dict) -> None:
-        names, values = flatten_state(state)
-        if names != self._names:
-            self._names = names
-            self.msg.name = names
-        self.msg.position = values
-        set_stamp(self.msg.header.stamp, ns)
-        self.pub.publish(self.msg)
+        from cdsm_core.bag import JOINT_STATE, cdr_serializer
+        values = np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in state.values()])
+        layout = (tuple(state), values.size)
+        if layout != self._layout:
+            names, _ = flatten_state(state)
+            self.template = cdr_serializer(JOINT_STATE, names, (len(names), 0, 0))
+            self._layout = layout
+        self.pub.publish(self.template.one(int(ns), (values, _EMPTY, _EMPTY)))
+
+
+_EMPTY = np.zeros(0)
 
 
 def parse_cpus(text: str) -> set[int]:

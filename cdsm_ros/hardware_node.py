@@ -87,10 +87,12 @@ class HardwareNode(Node):
 
         qos = c.qos_profiles()
         self.motors = [f'motor_{i + 1}' for i in range(self.robot.m)]
-        self.msgs = {name: JointState(name=list(names)) for name, names in (
-            ('joint_states', self.robot.joint_names), ('motor_states', self.motors),
-            ('cable_tensions', self.robot.cable_names))}
-        self.pubs = {name: self.create_publisher(JointState, name, qos['stream_pub']) for name in self.msgs}
+        n, m_ = self.robot.n, self.robot.m
+        self.pubs = {name: c.FixedPublisher(self, JointState, name, names, lengths, qos['stream_pub'])
+                     for name, names, lengths in (
+                         ('joint_states', self.robot.joint_names, (n, n, 0)),
+                         ('motor_states', self.motors, (m_, m_, m_)),
+                         ('cable_tensions', self.robot.cable_names, (0, 0, m_)))}
         self.pose_msg = PoseStamped()
         self.pose_msg.header.frame_id = self.frame_id
         self.pose_pub = self.create_publisher(PoseStamped, 'end_effector', qos['stream_pub'])
@@ -180,8 +182,7 @@ class HardwareNode(Node):
                              ('cable_tensions', ((), (), m.tau0))):
             if name == 'cable_tensions':       # last: the low level computes on it
                 self.publish_pose(stamp, m.q)
-            c.fill_joint_state(self.msgs[name], stamp, *arrays)
-            self.pubs[name].publish(self.msgs[name])
+            self.pubs[name].publish(stamp, *arrays)
         self.publish_delay.append((self.clock.wall(time.monotonic_ns()) - stamp) * 1e-9)
         del self.publish_delay[:-2500]
         self.publish_receipts(stamp)

@@ -23,7 +23,7 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from cdsm_core.high_level import LAWS, load_gains, make_high_level
 from cdsm_core.robot import load_robot
@@ -40,6 +40,11 @@ class HighLevelController(Node):
         period = c.declare(self, 'period', 0.004, 'Nominal sample period [s] (statistics only; '
                            'the law uses the measured dt)', 0.0005, 0.1)
         frame_id = c.declare(self, 'frame_id', 'base', 'Frame of end_effector_reference')
+        delay = c.declare(self, 'observer_delay', 0.0015, 'Delay of ~/state, joint_reference and '
+                          'end_effector_reference after the set-point [s], so they do not compete '
+                          'with the rest of the cycle', 0.0, 0.1)
+        self.defer_ns = int(delay * 1e9)
+        self.deferred = None
         diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
         self.robot = load_robot(robot_path)
         self.ctrl = make_high_level(self.law, self.robot, load_gains(gains_path, self.law), gains_path)
@@ -56,14 +61,11 @@ class HighLevelController(Node):
         self.publisher_lost = False
 
         qos = c.qos_profiles()
-        self.msg = JointTrajectory(joint_names=list(self.robot.cable_names))
-        self.point = JointTrajectoryPoint()
-        self.msg.points = [self.point]
-        self.pub = self.create_publisher(JointTrajectory, 'tension_setpoint', qos['stream_pub'])
-        self.ref_msg = JointTrajectory(joint_names=list(self.joints))
-        self.ref_point = JointTrajectoryPoint()
-        self.ref_msg.points = [self.ref_point]
-        self.ref_pub = self.create_publisher(JointTrajectory, 'joint_reference', qos['stream_pub'])
+        n, m = self.robot.n, self.robot.m
+        self.pub = c.FixedPublisher(self, JointTrajectory, 'tension_setpoint', self.robot.cable_names,
+                                    (m, m, 0, 0), qos['stream_pub'])
+        self.ref_pub = c.FixedPublisher(self, JointTrajectory, 'joint_reference', self.joints,
+                                        (n, n, n, 0), qos['stream_pub'])
         self.pose = PoseStamped()
         self.pose.header.frame_id = frame_id
         self.pose_pub = self.create_publisher(PoseStamped, 'end_effector_reference', qos['stream_pub'])
@@ -97,6 +99,8 @@ class HighLevelController(Node):
                               ('position', 'velocity'))
         if s is None:
             return
+        if self.deferred is not None:     # the previous sample's, before this one is computed
+            self.publish_observers()
         reference = self.trajectory.at(stamp)
         if reference is None:           # not started: the drives hold the initial pose
             self.waiting += 1
@@ -114,25 +118,26 @@ class HighLevelController(Node):
             self.controller_guard.reject(c.Rejected('controller', str(exc)))
             return
         self.last_ns = stamp
-        c.set_stamp(self.msg.header.stamp, stamp)
-        self.point.positions = out.tau0_d.tolist()
-        self.point.velocities = out.dtau0_d.tolist()
-        self.pub.publish(self.msg)
+        self.pub.publish(stamp, out.tau0_d, out.dtau0_d)
         compute = time.perf_counter() - started
         self.stats.compute(compute)
-        # off the critical path: the low level already has its set-point
+        # the rest is for observers: done once the cascade has had its turn (see run)
+        self.deferred = (time.monotonic_ns() + self.defer_ns, stamp, out, t, phase, q_d, dq_d, ddq_d,
+                         (arrived - stamp) * 1e-9, compute)
+
+    def publish_observers(self) -> None:
+        """~/state, joint_reference and end_effector_reference of the last computed sample."""
+        _, stamp, out, t, phase, q_d, dq_d, ddq_d, input_latency, compute = self.deferred
+        self.deferred = None
         if int(out.status) != 0:
             self.infeasible += 1
             self.events('infeasible', f'tension distribution infeasible at t = {t:.3f} s '
                         f'(status {int(out.status)}): tensions clipped to the bounds')
         # the stage's share of the cycle: sample stamp -> this callback, and its own work
         self.state_pub.publish(stamp, {**out.state, 'status': int(out.status), 'experiment_time': t,
-                                       'phase': phase, 'input_latency': (arrived - stamp) * 1e-9,
+                                       'phase': phase, 'input_latency': input_latency,
                                        'compute_time': compute})
-        c.set_stamp(self.ref_msg.header.stamp, stamp)
-        self.ref_point.positions, self.ref_point.velocities, self.ref_point.accelerations = (
-            q_d.tolist(), dq_d.tolist(), ddq_d.tolist())
-        self.ref_pub.publish(self.ref_msg)
+        self.ref_pub.publish(stamp, q_d, dq_d, ddq_d)
         placement = self.robot.end_effector_placement(q_d)
         position, orientation = self.pose.pose.position, self.pose.pose.orientation
         position.x, position.y, position.z = placement.translation.tolist()
@@ -159,8 +164,17 @@ class HighLevelController(Node):
         return values, level, message
 
     def run(self, executor) -> None:
+        """Spin; the observers' topics of a sample go out ``observer_delay`` after its set-point
+        (or at once when the next sample comes first), so this node's extra work does not
+        compete with the low level and the hardware for the 2 cores while they finish the
+        cycle."""
         while c.running():
-            executor.spin_once(timeout_sec=0.05)
+            if self.deferred is None:
+                executor.spin_once(timeout_sec=0.05)
+            else:
+                executor.spin_once(timeout_sec=max(0.0, (self.deferred[0] - time.monotonic_ns()) * 1e-9))
+                if self.deferred is not None and time.monotonic_ns() >= self.deferred[0]:
+                    self.publish_observers()
             self.diag.maybe_publish()
 
 

@@ -60,8 +60,8 @@ class LowLevelController(Node):
         self.cables = list(self.robot.cable_names)
 
         qos = c.qos_profiles()
-        self.msg = JointState(name=list(self.motors))
-        self.pub = self.create_publisher(JointState, 'motor_command', qos['stream_pub'])
+        self.pub = c.FixedPublisher(self, JointState, 'motor_command', self.motors, (0, 0, m),
+                                    qos['stream_pub'])
         self.state_pub = c.StatePublisher(self)
         self.inputs = {name: c.InputGuard(name, self.get_logger()) for name in
                        ('cable_tensions', 'joint_states', 'motor_states', 'tension_setpoint', 'controller')}
@@ -139,8 +139,7 @@ class LowLevelController(Node):
             self.inputs['controller'].reject(c.Rejected('controller', str(exc)))
             return
         self.last_ns = stamp
-        c.fill_joint_state(self.msg, stamp, effort=tau_m)
-        self.pub.publish(self.msg)
+        self.pub.publish(stamp, (), (), tau_m)
         compute = time.perf_counter() - started
         self.stats.compute(compute)
         # the stage's share of the cycle: sample stamp -> computing it (the later of the

@@ -25,6 +25,8 @@ high_level_controller:
     controller_config: ''          # controllers.yaml (gains of every law + tension distribution)
     period: 0.004                  # nominal period, for the statistics only [s]
     frame_id: base                 # frame of end_effector_reference
+    observer_delay: 0.0015         # [s] ~/state, joint_reference, end_effector_reference go out this long after
+                                   # the set-point: off the cycle the low level and the hardware are finishing
     diagnostics_period: 1.0
     realtime_priority: 0           # SCHED_FIFO priority, 0 = normal scheduler (cdsm run sets them)
     cpu_affinity: ''               # e.g. '1'; '' = any CPU

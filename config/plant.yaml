@@ -10,13 +10,19 @@ plant:
   # graph measures at the hardware (~/state command_latency; bench/RESULTS.md: sample ->
   # command at the hardware p50 1.75 ms, p99 2.84 ms) until measured figures replace them.
   loop:
-    # Sample -> command at the drives [s]: the controllers' compute and two hops.
-    delay: 1.0e-3
-    # Random extra delay on top [s]: scheduling noise, bounded on a SCHED_FIFO graph.
-    jitter: 0.5e-3
+    # Sample -> command at the drives, as the graph's hardware measures it (its command
+    # receipts; `cdsm run`, 2-core VM, SCHED_FIFO, recording, nothing else running):
+    # q01 1.45 ms, median 2.00, q90 2.47, q99 3.21, max 7.3 ms.  Modelled as the floor
+    # (q01: the work and the three hops) plus a half-normal tail fitted to the median:
+    # |N(0, 0.8 ms)| has median 0.54 ms, q90 1.32, q99 2.06 -> 1.99 / 2.77 / 3.46 ms in all.
+    # bench/RESULTS.md has the soak's figures.
+    delay: 1.4e-3
+    # Random extra delay on top [s] (the scheduling noise): sigma of the half-normal.
+    jitter: 0.8e-3
     # uniform: extra delay uniform on [0, jitter]; half_normal: |N(0, jitter^2)| (a tail).
-    jitter_distribution: uniform
-    # Fraction of commands that never arrive (the drives keep the last one): none measured.
+    jitter_distribution: half_normal
+    # Fraction of commands that never arrive (the drives keep the last one): none measured
+    # (every sample but the run's last, still in flight, got its command).
     loss: 0.0
     # Controller stalls [{start: s, duration: s}]: the controllers skip every sample with
     # start <= t < start + duration; the drives hold through their supervisor.  None by default.

@@ -128,3 +128,41 @@ def test_a_kernel_compiled_after_the_warm_up_is_reported_once():
     assert c.compiled_in_loop(node) == ['cdsm_core.plant._sensor_kernel']
     c.compiled_in_loop(node)
     assert len(node.errors) == 1 and 'compiled inside the loop' in node.errors[0]
+
+
+@pytest.mark.parametrize('kind', ['JointState', 'JointTrajectory'])
+def test_pre_serialized_messages_are_what_rclpy_reads(kind):
+    """The nodes' FixedPublisher bytes deserialize, with rclpy itself, to the same message."""
+    import rclpy
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+    from cdsm_ros import common as c
+    rclpy.init(args=[])
+    node = rclpy.create_node('serializer_check')
+    try:
+        rng = np.random.default_rng(3)
+        names = ['a', 'b', 'c']
+        arrays = [rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)]
+        sent = []
+        msg_class = JointState if kind == 'JointState' else JointTrajectory
+        pub = c.FixedPublisher(node, msg_class, 'check', names, (3, 3, 3), 10)
+        pub.pub.publish = sent.append
+        pub.publish(1_797_000_000_123_456_789, *arrays)
+        msg = deserialize_message(sent[0], msg_class)
+        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1_797_000_000, 123_456_789)
+        if kind == 'JointState':
+            assert list(msg.name) == names
+            got = [msg.position, msg.velocity, msg.effort]
+        else:
+            assert list(msg.joint_names) == names and len(msg.points) == 1
+            point = msg.points[0]
+            assert (point.time_from_start.sec, point.time_from_start.nanosec) == (0, 0)
+            got = [point.positions, point.velocities, point.accelerations]
+        for a, b in zip(got, arrays):
+            assert np.array_equal(np.array(a), b)
+        with pytest.raises(ValueError, match='expected 3'):
+            pub.publish(1, np.zeros(2), np.zeros(3), np.zeros(3))
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
