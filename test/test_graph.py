@@ -241,13 +241,21 @@ def test_watchdog_trips_within_one_cycle_after_timeout(graph):
     assert tension.min() > 0.0 and tension.max() < 1000.0
 
 
+def settle(probe, code: float, timeout: float = 5.0) -> None:
+    """Spin until the hardware reports state ``code``, then forget everything received: a
+    message published before the change may still be in flight when a service call returns."""
+    assert probe.spin(timeout, until=lambda: any(c == code for _, c in probe.hardware_state())), code
+    probe.spin(0.05)
+    probe.rx.clear()
+
+
 def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph):
     """After the watchdog test: hardware safe, low level dead.  E-stop latches over safe;
     reset -> waiting (holding); a restarted low level's first command -> running."""
     probe, procs = graph
     response = probe.call('/hardware_node/estop')
     assert response.success
-    probe.rx.clear()
+    settle(probe, 3.0)
     probe.spin(0.5)
     states = [code for _, code in probe.hardware_state()]
     assert states and all(code == 3.0 for code in states), states
@@ -257,7 +265,7 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph):
     assert tension.min() > 0.0
     response = probe.call('/hardware_node/reset')
     assert response.success and 'reset' in response.message
-    probe.rx.clear()
+    settle(probe, 0.0)
     probe.spin(0.3)
     assert all(code == 0.0 for _, code in probe.hardware_state())      # waiting: no command yet
     procs['low_level_controller'] = start('low_level_controller', 71)
