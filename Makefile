@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv install-self run sim test bench report reference-bags clean-venv
+.PHONY: venv install-self run sim test bench soak report reference-bags clean-venv
 
 venv: $(STAMP)
 
@@ -46,6 +46,11 @@ bench: install-self
 	$(PY) bench/model.py
 	$(PY) bench/control.py
 	$(PY) bench/latency.py
+
+# The graph's dependability on a loaded machine: 10 x `cdsm run --law all` without, then
+# with two busy loops beside it (~20 min on a 2-core VM); runs in runs/soak (git-ignored).
+soak: install-self
+	$(PY) bench/soak.py --runs 10 --out runs/soak
 
 clean-venv:
 	rm -rf $(VENV)

@@ -17,7 +17,9 @@ OUT/.../summary.json, i.e. from the hardware's own command receipts and supervis
 * sample -> command latency at the drive, p50 / p99 / max per law-run;
 * RMS ||q~|| of the run against the headless run of the same law (the modelled loop).
 
-Prints one markdown table per condition plus a per-law table; takes ~65 s per
+Prints per condition a markdown table, a per-law table, and where the cycle's time goes
+(the controllers' ~/state input_latency / compute_time and the receipts) with each
+process's CPU share; `--report DIR` re-prints them from an earlier soak.  Takes ~57 s per
 `cdsm run --law all` on the 2-core VM (10 runs x 2 conditions: ~25 min).
 ROS_DOMAIN_ID defaults to 102 here.
 """
@@ -138,6 +140,45 @@ def report(result: dict, tolerance: float) -> str:
     return '\n'.join(lines)
 
 
+def stages(result: dict) -> str:
+    """Where a cycle's time goes (the controllers' ~/state input_latency and compute_time,
+    the drive's receipts) and what each process costs (CPU seconds / wall seconds)."""
+    from cdsm_core.analysis import command_receipts, load_run
+    keys = ('high in', 'high compute', 'low in', 'low compute', 'drive')
+    per = {k: [] for k in keys}
+    cpu: dict[str, list] = {}
+    for _, r in law_rows(result):
+        try:
+            run = load_run(r['bag'])
+        except Exception:        # noqa: BLE001 -- a bag the run left unreadable is counted elsewhere
+            continue
+        high, low = run.get('/high_level_controller/state'), run.get('/low_level_controller/state')
+        receipts = command_receipts(run)
+        if high is None or low is None or receipts is None or 'input_latency' not in high.names:
+            continue
+        h, l_ = dict(zip(high.names, high.position.T)), dict(zip(low.names, low.position.T))
+        for key, values in zip(keys, (h['input_latency'], h['compute_time'], l_['input_latency'],
+                                      l_['compute_time'], receipts['latency'])):
+            per[key].append((np.nanmedian(values), np.nanpercentile(values, 99)))
+        for node, seconds in (r.get('cpu_seconds') or {}).items():
+            if r.get('wall_seconds'):
+                cpu.setdefault(node, []).append(seconds / r['wall_seconds'])
+    lines = [f"#### where the cycle goes ({result['deployment']}, load {result['load']}; medians over "
+             'law-runs of each run\'s p50 and p99)', '',
+             '| from the sample\'s stamp to ... | p50 [ms] | p99 [ms] |', '|---|---|---|']
+    labels = {'high in': 'the high level\'s callback', 'high compute': '(high level: its work to the set-point)',
+              'low in': 'the low level computing (set-point and sample in)',
+              'low compute': '(low level: its work to the command)', 'drive': 'the command at the drive'}
+    for key in keys:
+        if per[key]:
+            a = np.array(per[key])
+            lines.append(f'| {labels[key]} | {1e3 * np.median(a[:, 0]):.2f} | {1e3 * np.median(a[:, 1]):.2f} |')
+    if cpu:
+        lines += ['', '| process | CPU, median over law-runs [% of one core] |', '|---|---|']
+        lines += [f'| {node} | {100 * np.median(v):.1f} |' for node, v in sorted(cpu.items())]
+    return '\n'.join(lines)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--runs', type=int, default=10)
@@ -147,7 +188,13 @@ def main(argv=None) -> int:
     parser.add_argument('--sleep-seconds', type=float, default=20.0)
     parser.add_argument('--tolerance', type=float, default=0.10, help='RMS vs headless, relative')
     parser.add_argument('--out', default=str(ROOT / 'runs' / 'soak'))
+    parser.add_argument('--report', default=None, help='only re-print the tables of OUT/soak.json')
     args = parser.parse_args(argv)
+    if args.report:
+        for result in json.loads((Path(args.report) / 'soak.json').read_text()):
+            print(report(result, args.tolerance) + '\n')
+            print(stages(result) + '\n')
+        return 0
     results = []
     started = time.monotonic()
     for deployment in args.deployment:
@@ -158,6 +205,7 @@ def main(argv=None) -> int:
     print(f'\n{time.monotonic() - started:.0f} s in all\n')
     for result in results:
         print(report(result, args.tolerance) + '\n')
+        print(stages(result) + '\n')
     bad = sum(run['code'] != 0 for result in results for run in result['runs'])
     return 1 if bad else 0
 

@@ -65,7 +65,11 @@ class Monitor:
         self.hardware_message = ''
         self.node.create_subscription(JointTrajectory, 'joint_trajectory', self.on_trajectory,
                                       c.qos_profiles()['trajectory'])
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diag, 50)
+        # best effort: this process runs on the normal scheduler, and a reliable reader that
+        # is starved would make the nodes' diagnostics writers wait for its acknowledgement
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diag,
+                                      QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.executor = EventsExecutor()
         self.executor.add_node(self.node)
 

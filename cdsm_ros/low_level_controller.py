@@ -56,6 +56,7 @@ class LowLevelController(Node):
         self.max_age_ns = int(max_age * 1e9)
         self.aux_stale = 0
         self.aux_dropped = 0
+        self.stale_reported = 0
         self.motors = [f'motor_{i + 1}' for i in range(self.robot.m)]
         self.cables = list(self.robot.cable_names)
 
@@ -105,10 +106,10 @@ class LowLevelController(Node):
             self.compute(self.pairer.add_sample(stamp, s['effort'], time.monotonic_ns()))
 
     def compute(self, ready: list) -> None:
-        stale = self.pairer.stale
         for item in ready:
             self.compute_one(*item)
-        if self.pairer.stale != stale:
+        if self.pairer.stale != self.stale_reported:      # counted inside the pairer's calls
+            self.stale_reported = self.pairer.stale
             self.events('setpoint_stale', 'no tension set-point younger than '
                         f'{self.max_age_ns * 1e-6:.0f} ms: sample left without a command '
                         '(the watchdog acts if this lasts)', 'error')

@@ -33,10 +33,11 @@ def ros_env(domain: int) -> dict:
     return env
 
 
-def start(name: str, domain: int, *params: str) -> subprocess.Popen:
+def start(name: str, domain: int, *params: str, log: Path | None = None) -> subprocess.Popen:
     cmd = [sys.executable, '-m', f'cdsm_ros.{name}', '--ros-args', '--params-file',
            str(ROOT / 'config' / 'nodes.yaml'), *params]
-    return subprocess.Popen(cmd, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+    out = open(log, 'w') if log is not None else subprocess.PIPE
+    return subprocess.Popen(cmd, env=ros_env(domain), stdout=out, stderr=subprocess.STDOUT,
                             cwd=ROOT, start_new_session=True)
 
 
@@ -68,14 +69,15 @@ class Probe:
         self.node = rclpy.create_node('test_probe', context=self.context)
         self.rx = defaultdict(list)     # topic -> [(stamp ns, receive ns, msg)]
         self.diagnostics = {}
-        reliable = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+        # best effort, as the streams are published: a reliable reader would not match
+        qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
         topics = [('joint_states', JointState), ('cable_tensions', JointState), ('motor_states', JointState),
                   ('motor_command', JointState), ('tension_setpoint', JointTrajectory),
                   ('joint_reference', JointTrajectory), ('hardware_node/state', JointState),
                   ('hardware_node/command_receipts', JointState),
                   ('high_level_controller/state', JointState), ('low_level_controller/state', JointState)]
         for topic, kind in topics:
-            self.node.create_subscription(kind, topic, self._callback(topic), reliable)
+            self.node.create_subscription(kind, topic, self._callback(topic), qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 50)
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -161,7 +163,8 @@ def test_full_graph_answers_every_sample_with_its_own_stamp(graph):
     commanded = last['commanded'] - first['commanded']
     in_time = last['in_time'] - first['in_time']
     assert samples >= 0.9 * 3.0 / PERIOD, samples
-    assert commanded >= samples - 3 and commanded <= samples + 1, (commanded, samples)
+    assert commanded >= samples - 3 and commanded <= samples + 1, (commanded, samples, first, last,
+                                                                   probe.diagnostics)
     assert in_time >= 0.9 * samples, (in_time, samples)
     assert all(r['state'] == 1.0 for _, r in states), 'the drives left the running state'
     assert last['trips'] == 0
@@ -249,7 +252,7 @@ def settle(probe, code: float, timeout: float = 5.0) -> None:
     probe.rx.clear()
 
 
-def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph):
+def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_path):
     """After the watchdog test: hardware safe, low level dead.  E-stop latches over safe;
     reset -> waiting (holding); a restarted low level's first command -> running."""
     probe, procs = graph
@@ -268,8 +271,11 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph):
     settle(probe, 0.0)
     probe.spin(0.3)
     assert all(code == 0.0 for _, code in probe.hardware_state())      # waiting: no command yet
-    procs['low_level_controller'] = start('low_level_controller', 71)
-    assert probe.spin(30.0, until=lambda: any(code == 1.0 for _, code in probe.hardware_state()))
+    log = tmp_path / 'low_level_controller.log'
+    procs['low_level_controller'] = start('low_level_controller', 71, log=log)
+    assert probe.spin(30.0, until=lambda: any(code == 1.0 for _, code in probe.hardware_state())), (
+        log.read_text()[-3000:], probe.diagnostics.get('/hardware_node: loop'),
+        probe.diagnostics.get('/low_level_controller: loop'))
     probe.rx.clear()
     probe.spin(0.5)
     assert all(code == 1.0 for _, code in probe.hardware_state())
