@@ -216,6 +216,33 @@ def compiled_in_loop(node) -> list[str]:
     return grown
 
 
+class Sections:
+    """Where a slow cycle went: ``mark(name)`` after each part of a cycle (a perf_counter read,
+    ~0.1 us); ``done(limit)`` returns ``'name 1.2 ms, name 310.4 ms, ...'`` when the cycle
+    took longer than ``limit`` seconds, else ''.  A stall inside rclpy or the middleware
+    then names the call it happened in."""
+
+    def __init__(self):
+        self.t = [time.perf_counter()]
+        self.names: list[str] = []
+
+    def start(self) -> None:
+        self.t[:] = [time.perf_counter()]
+        self.names.clear()
+
+    def mark(self, name: str) -> None:
+        self.t.append(time.perf_counter())
+        self.names.append(name)
+
+    def total(self) -> float:
+        return self.t[-1] - self.t[0]
+
+    def done(self, limit: float) -> str:
+        if self.total() <= limit:
+            return ''
+        return ', '.join(f'{name} {(b - a) * 1e3:.1f} ms' for name, a, b in zip(self.names, self.t, self.t[1:]))
+
+
 class FixedPublisher:
     """A per-sample topic of fixed shape, published as pre-serialized CDR bytes.
 
@@ -344,7 +371,25 @@ def prepare_loop(node, this_thread_only: bool = False) -> None:
     summary = apply_realtime(priority, cpus, node.get_logger(), this_thread_only=this_thread_only)
     gc.collect()
     gc.freeze()
+    watch_collections(node.get_logger())
     node.get_logger().info(f'scheduling: {summary}')
+
+
+def watch_collections(logger, limit: float = 0.005) -> None:
+    """Log every garbage collection that takes longer than ``limit`` seconds (a pause of the
+    whole node): named, not guessed at, when a cycle stalls."""
+    import gc
+    started = {}
+
+    def callback(phase, info):
+        if phase == 'start':
+            started['t'] = time.perf_counter()
+        elif 't' in started:
+            took = time.perf_counter() - started.pop('t')
+            if took > limit:
+                logger.warning(f'garbage collection of generation {info.get("generation")} took '
+                               f'{took * 1e3:.1f} ms ({info.get("collected")} collected)')
+    gc.callbacks.append(callback)
 
 
 def init_with_stop_flag(args=None) -> list[int]:

@@ -129,6 +129,8 @@ class HardwareNode(Node):
         self.receipt_names = [f'command_{i + 1}' for i in range(64)]
         self.events = c.EventLog(self.get_logger())
         self.last_state = (self.supervisor.state, self.supervisor.stale)
+        self.parts = c.Sections()
+        self.loop_parts = c.Sections()
         self.get_logger().info(f'hardware ready: q(0) = {np.round(self.q0, 4).tolist()} rad, '
                                f'{1 / self.period:.0f} Hz, watchdog {timeout * 1e3:.0f} ms')
 
@@ -166,12 +168,15 @@ class HardwareNode(Node):
     # ------------------------------------------------------------------ the 4 ms tick
     def tick(self, stamp: int, late_ns: int = 0) -> None:
         """One cycle for the sample stamped ``stamp``; ``late_ns``: how late the loop woke."""
-        started = time.perf_counter()
+        parts = self.parts
+        parts.start()
         self.tick_ns = stamp
         m = self.plant.measure()
         tau = self.supervisor.torque(stamp, m.motor_position, m.motor_velocity, m.tau0)
+        parts.mark('supervisor')
         self.plant.step(tau, self.period)
         m = self.plant.measure()
+        parts.mark('plant')
         self.sample_ns = stamp
         self.pending[stamp] = self.published
         self.published += 1
@@ -182,10 +187,13 @@ class HardwareNode(Node):
                              ('cable_tensions', ((), (), m.tau0))):
             if name == 'cable_tensions':       # last: the low level computes on it
                 self.publish_pose(stamp, m.q)
+                parts.mark('end_effector')
             self.pubs[name].publish(stamp, *arrays)
+            parts.mark(name)
         self.publish_delay.append((self.clock.wall(time.monotonic_ns()) - stamp) * 1e-9)
         del self.publish_delay[:-2500]
         self.publish_receipts(stamp)
+        parts.mark('receipts')
         sup = self.supervisor
         self.state_pub.publish(stamp, {'state': c.STATE_CODES[sup.state], 'trips': sup.trips,
                                        'torque_clipped': sup.torque_clipped, 'samples': self.samples_since_commanded(),
@@ -193,11 +201,12 @@ class HardwareNode(Node):
                                        'stale': int(sup.stale), 'stale_events': sup.stale_events,
                                        'command_latency': self.latency, 'tick_late': late_ns * 1e-9,
                                        'applied_torque': tau})
-        elapsed = time.perf_counter() - started
+        parts.mark('state')
+        elapsed = parts.total()
         self.stats.compute(elapsed)
         if elapsed > self.period:
             self.events('overrun', f'tick for sample {stamp * 1e-9:.3f} took {elapsed * 1e3:.1f} ms '
-                        f'(period {self.period * 1e3:.0f} ms)')
+                        f'(period {self.period * 1e3:.0f} ms): {parts.done(0.0)}')
         if (sup.state, sup.stale) != self.last_state:
             self.state_changed(stamp)
 
@@ -271,11 +280,18 @@ class HardwareNode(Node):
             self.stats.tick(now)
             self.tick(clock.wall(deadline), now - deadline)
             deadline += period_ns
+            loop = self.loop_parts
+            loop.start()
             if self.markers is not None and now >= next_marker and deadline - time.monotonic_ns() > 1_000_000:
                 next_marker = now + self.marker_period_ns
                 m = self.plant.measure()
                 self.marker_pub.publish(self.markers.build(self.sample_ns, m.q, m.tau0))
+            loop.mark('markers')
             self.diag.maybe_publish()
+            loop.mark('diagnostics')
+            slow = loop.done(self.period)
+            if slow:
+                self.events('slow_loop', f'between ticks: {slow}')
 
 
 def main(args=None) -> int:

@@ -168,14 +168,24 @@ class HighLevelController(Node):
         (or at once when the next sample comes first), so this node's extra work does not
         compete with the low level and the hardware for the 2 cores while they finish the
         cycle."""
+        parts = c.Sections()
         while c.running():
             if self.deferred is None:
-                executor.spin_once(timeout_sec=0.05)
+                timeout = 0.05
             else:
-                executor.spin_once(timeout_sec=max(0.0, (self.deferred[0] - time.monotonic_ns()) * 1e-9))
-                if self.deferred is not None and time.monotonic_ns() >= self.deferred[0]:
-                    self.publish_observers()
+                timeout = max(0.0, (self.deferred[0] - time.monotonic_ns()) * 1e-9)
+            parts.start()
+            executor.spin_once(timeout_sec=timeout)
+            parts.mark('spin_once')
+            if self.deferred is not None and time.monotonic_ns() >= self.deferred[0]:
+                self.publish_observers()
+            parts.mark('observers')
             self.diag.maybe_publish()
+            parts.mark('diagnostics')
+            slow = parts.done(timeout + 0.02)      # a callback, or the wait overran by 20 ms
+            if slow:
+                self.events('slow_loop', f'loop iteration took {parts.total() * 1e3:.0f} ms '
+                            f'(waited for at most {timeout * 1e3:.0f} ms): {slow}')
 
 
 def main(args=None) -> int:

@@ -150,13 +150,22 @@ class LowLevelController(Node):
                                        'compute_time': compute})
 
     def run(self, executor) -> None:
+        parts = c.Sections()
         while c.running():
             deadline = self.pairer.deadline()
             timeout = 0.05 if deadline is None else max(0.0, (deadline - time.monotonic_ns()) * 1e-9)
+            parts.start()
             executor.spin_once(timeout_sec=timeout)
+            parts.mark('spin_once')
             if deadline is not None:
                 self.compute(self.pairer.flush(time.monotonic_ns()))
+            parts.mark('late samples')
             self.diag.maybe_publish()
+            parts.mark('diagnostics')
+            slow = parts.done(timeout + 0.02)      # a callback, or the wait overran by 20 ms
+            if slow:
+                self.events('slow_loop', f'loop iteration took {parts.total() * 1e3:.0f} ms '
+                            f'(waited for at most {timeout * 1e3:.0f} ms): {slow}')
 
 
 def main(args=None) -> int:
