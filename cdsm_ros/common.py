@@ -151,6 +151,7 @@ class Diagnostics:
         self.next_ns = time.monotonic_ns() + self.period_ns
         self.pub = node.create_publisher(DiagnosticArray, '/diagnostics', qos_profiles()['status'])
         self.extra = lambda: ({}, 0, '')  # () -> (values, level, message) from the node
+        self.parts = Sections()
 
     def maybe_publish(self, now_ns: int | None = None) -> None:
         now_ns = time.monotonic_ns() if now_ns is None else now_ns
@@ -161,7 +162,10 @@ class Diagnostics:
 
     def publish(self) -> None:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        parts = self.parts
+        parts.start()
         values = self.stats.values()
+        parts.mark('statistics')
         rejected = 0
         for guard in self.guards:
             values[f'accepted.{guard.topic}'] = guard.accepted
@@ -172,6 +176,7 @@ class Diagnostics:
         values['rejected_total'] = rejected
         extra, level, message = self.extra()
         values.update(extra)
+        parts.mark('node values')
         compiled = compiled_in_loop(self.node)
         if compiled:
             values['compiled_in_loop'] = ', '.join(compiled)
@@ -183,7 +188,12 @@ class Diagnostics:
                          for k, v in values.items()]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.node.get_clock().now().to_msg()
+        parts.mark('message')
         self.pub.publish(array)
+        parts.mark('publish')
+        slow = parts.done(0.02)
+        if slow:
+            self.node.get_logger().warning(f'diagnostics took {parts.total() * 1e3:.0f} ms: {slow}')
 
 
 class EventLog:
@@ -201,7 +211,15 @@ class EventLog:
         now = time.monotonic_ns()
         if count == 1 or now - self._last.get(key, 0) >= self.period_ns:
             self._last[key] = now
-            getattr(self.logger, level)(f'{message} [{key}: {count} so far]')
+            text = f'{message} [{key}: {count} so far]'
+            # one call site per severity: rclpy refuses a call site whose severity changes
+            # ("Logger severity cannot be changed between calls") -- it killed a low level
+            if level == 'error':
+                self.logger.error(text)
+            elif level == 'info':
+                self.logger.info(text)
+            else:
+                self.logger.warning(text)
 
 
 def compiled_in_loop(node) -> list[str]:
