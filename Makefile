@@ -40,7 +40,7 @@ test: install-self
 reference-bags: install-self
 	rm -rf bags/reference
 	$(PY) -m cdsm_ros.bringup --law all --out bags/reference --reference --no-analysis
-	rm -rf bags/reference/logs
+	rm -rf bags/reference/logs bags/reference/summary.json
 
 bench: install-self
 	$(PY) bench/model.py
