@@ -410,11 +410,18 @@ def test_run_without_hardware_topics_is_not_reported_healthy(tmp_path, synthetic
     assert len(run_problems(m, require_hardware_topics=True)) == 2     # ...unless the run must have them
 
 
-def test_reference_bag_reads_with_coverage_unavailable():
-    m = analyze_bag(ROOT / 'bags' / 'reference' / 'pid')
+def test_a_bag_without_receipts_reads_with_coverage_unavailable(tmp_path):
+    """A bag recorded before the hardware published its receipts (or by another driver):
+    coverage is reported as not checked, never as 100 %."""
+    t = np.arange(0, 1.0, DT)
+    q_d, e1 = truth(t)
+    with BagWriter(tmp_path / 'old') as bag:
+        bag.joint_states('/joint_states', T0 + t, JOINTS, q_d - np.column_stack([e1, 0 * t, 0 * t]))
+        bag.joint_trajectories('/joint_reference', T0 + t, JOINTS, q_d)
+    m = analyze_bag(tmp_path / 'old')
     assert not m.receipts_recorded and math.isnan(m.commanded) and math.isnan(m.in_time)
-    assert m.latency_source == 'recorder' and m.command_fraction > 0.99
     assert any(e.startswith('commands at the drive not checked') for e in m.health)
+    assert any('not checked' in p for p in run_problems(m, require_hardware_topics=True))
 
 
 def test_metrics_do_not_depend_on_time_from_start(tmp_path):

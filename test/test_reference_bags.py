@@ -13,8 +13,8 @@ ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / 'bags' / 'reference'
 CONFIG = ROOT / 'config'
 # The reference bags keep the topics the metrics read (`bringup --reference`: compressed,
-# without motor_states, ~/state, diagnostics and markers, to stay under 5 MB); each is
-# published once per 4 ms sample.
+# with the hardware's state, command receipts and diagnostics, without motor_states, the
+# controllers' ~/state and markers, to stay under 5 MB); each is published once per 4 ms sample.
 PERIODIC = ('/joint_states', '/cable_tensions', '/end_effector', '/end_effector_reference',
             '/joint_reference', '/tension_setpoint', '/motor_command')
 
@@ -46,7 +46,10 @@ def test_reference_bag_meets_the_graph_bar(law, headless):
     metrics = analyze_bag(bag, robot=load_robot(CONFIG / 'robot.yaml'))
     for topic in PERIODIC:
         assert abs(metrics.rates[topic] - 250.0) < 2.5, (topic, metrics.rates[topic])
-    assert metrics.command_fraction >= 0.99
+    # coverage and latency as the drives saw them (the hardware's command receipts)
+    assert metrics.receipts_recorded and metrics.latency_source == 'drive'
+    assert metrics.commanded >= 0.995 and metrics.in_time >= 0.98
     assert metrics.latency_p50 < 4e-3              # a command within the sample's own cycle
+    assert metrics.hardware_state_recorded and not metrics.trip_state
     # The graph is as good a controller as the headless loop: RMS ||q~|| within 20 %.
     assert abs(metrics.q_rms - headless[law]) <= 0.2 * headless[law], (metrics.q_rms, headless[law])
