@@ -1,15 +1,19 @@
 """Bring-up without ros2 launch: `cdsm run --law {theorem1,theorem2,pid,all} --out DIR`.
 
-Per law: starts the recorder, hardware_node, low_level_controller, high_level_controller and
-trajectory_publisher as separate processes (``python -m cdsm_ros.<node>`` with this
-interpreter, each in its own session so a Ctrl-C reaches only the bring-up), with
-config/nodes.yaml; the trajectory publisher starts the experiment once every node and the
-recorder are up (its readiness gate).  Progress comes from trajectory_publisher/state and
-the hardware's /diagnostics.  After ``--duration`` seconds of experiment time it stops the
-processes in order -- trajectory publisher, recorder (the bag closes while the loop still
-runs), high level, low level, hardware -- each with SIGINT, then SIGTERM, then SIGKILL.
-Then every bag is analysed with cdsm_core.analysis (the headless path's analyzer) and the
-comparison table printed.  Logs: DIR/logs/<law>/<node>.log.
+Per law: starts the low level, high level, hardware, recorder and trajectory publisher as
+separate processes (``python -m cdsm_ros.<node>`` with this interpreter, each in its own
+session so a Ctrl-C reaches only the bring-up; ``--deployment composed``: the four nodes in
+one process), with config/nodes.yaml and a second parameter file of per-node overrides
+(scheduling, the law, the readiness gate).  The trajectory publisher sends the trajectory
+once every node and the recorder are up.  Experiment time is read from the trajectory's own
+start stamp (``joint_trajectory``, transient local), so it keeps counting if the trajectory
+publisher dies; the hardware's /diagnostics give the progress line.  After ``--duration``
+seconds it stops the processes in order -- recorder (the bag closes while the loop still
+runs), trajectory publisher, hardware, high level, low level -- each with SIGINT, then
+SIGTERM, then SIGKILL.  Every bag is then analysed with cdsm_core.analysis and each law-run
+judged (cdsm_core.analysis.run_problems, against the headless run of the same law): the
+exit code is non-zero, with one line per bad law-run, if any failed.  Logs:
+DIR/logs/<law>/<node>.log; what was seen: DIR/summary.json.
 """
 from __future__ import annotations
 
