@@ -75,7 +75,8 @@ class TrajectoryPublisher(Node):
         self.pub = self.create_publisher(JointTrajectory, 'joint_trajectory', c.qos_profiles()['trajectory'])
         self.state_pub = c.StatePublisher(self)
         self.samples = 0
-        self.create_subscription(JointState, 'joint_states', self.on_sample, c.qos_profiles()['control_sub'])
+        self.sample_sub = self.create_subscription(JointState, 'joint_states', self.on_sample,
+                                                   c.qos_profiles()['control_sub'])
         self.stats = c.LoopStats(0.1)
         self.diag = c.Diagnostics(self, self.stats, [], diag_period)
         self.t0 = None
@@ -134,6 +135,10 @@ class TrajectoryPublisher(Node):
     def run(self, executor) -> None:
         if not self.wait_until_ready(executor):
             raise SystemExit(3)
+        # The samples were only a sign of life.  This process runs on the normal scheduler;
+        # as a 250 Hz reader it could be starved beside busy programs while the hardware's
+        # publishes wait on it (suspected in 250-330 ms publish stalls, bench/RESULTS.md).
+        self.destroy_subscription(self.sample_sub)
         started = time.perf_counter()
         msg = trajectory_message(self.joint_names, self.table, 0)     # built first: ~0.1 s of Python
         self.t0 = time.time_ns() + int(self.start_delay * 1e9)
