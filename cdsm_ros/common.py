@@ -34,10 +34,12 @@ SOURCE_ROOT = Path(__file__).resolve().parent.parent
 
 # ---------------------------------------------------------------------- config files
 def config_path(name: str) -> str:
-    """``share/cdsm_ros/config/<name>``: of the package the ament index finds, else of this
-    environment's prefix (a pip install into a venv puts it there, and the PyPI wheels do
-    not set AMENT_PREFIX_PATH), else the source tree's."""
-    candidates = []
+    """``config/<name>`` of the checkout this module runs from, if it runs from one; else
+    ``share/cdsm_ros/config/<name>`` of the package the ament index finds, else of this
+    environment's prefix (a pip install into a venv puts it there, and the PyPI wheels do not
+    set AMENT_PREFIX_PATH).  A checkout first: an older install in the venv must not shadow
+    the configs of the code being run (it did: a soak's headless reference came from them)."""
+    candidates = [SOURCE_ROOT / 'config' / name] if (SOURCE_ROOT / 'package.xml').is_file() else []
     try:
         from ament_index_python.packages import get_package_share_directory
         candidates.append(Path(get_package_share_directory(PACKAGE)) / 'config' / name)
