@@ -2,7 +2,7 @@
 """Median microseconds per call of M, C, g, Phi and J for the prototype and the generated arms.
 
 Usage: python bench/model.py [--repeat N]
-Targets (issue 2): Phi + J under 50 us at n = 3, under 1 ms at n = 24.
+Targets: Phi + J under 50 us at n = 3, under 1 ms at n = 24.
 """
 import argparse
 import sys

@@ -1,7 +1,7 @@
 """Metrics, comparison table and the paper's figures (7-18) from run bags.
 
 One analyzer for the headless simulation and the ROS graph: both write the same topics
-(DESIGN.md) into rosbag2/MCAP bags, read here with :func:`cdsm_core.bag.read_bag`.
+(README, "Topics") into rosbag2/MCAP bags, read here with :func:`cdsm_core.bag.read_bag`.
 
 Definitions (all over the run window: from the first to the last ``/joint_reference``
 stamp; ``t`` is measured from the first reference stamp, the trajectory's t = 0):

@@ -57,7 +57,7 @@ JOINT_TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
 POSE_STAMPED = 'geometry_msgs/msg/PoseStamped'
 DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 
-#: Topics of a run (DESIGN.md, "Topics"), as a node in the root namespace names them.
+#: Topics of a run (README, "Topics"), as a node in the root namespace names them.
 TOPIC_TYPES: dict[str, str] = {
     '/joint_states': JOINT_STATE,
     '/cable_tensions': JOINT_STATE,

@@ -7,7 +7,7 @@ measured tensions into motor torques; the command travels to the drives through
 the modelled loop (cdsm_core/loop_model.py: delay, jitter, loss, controller stalls,
 ``plant.loop`` in plant.yaml) and the hardware's drive supervisor (watchdog,
 stale-command hold, limits) before the plant integrates it.  Every quantity is
-recorded and written to a rosbag2 (MCAP) bag with the topics of DESIGN.md, stamped
+recorded and written to a rosbag2 (MCAP) bag with the graph's topics (README, "Topics"), stamped
 at the simulated sample times.
 """
 from __future__ import annotations
@@ -213,7 +213,7 @@ def _flat_values(state: dict) -> np.ndarray:
 
 
 def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
-    """Write a recording as a rosbag2 (MCAP) bag with DESIGN.md's topics.
+    """Write a recording as a rosbag2 (MCAP) bag with the graph's topics (README, "Topics").
 
     Header stamps and receive times are the simulated sample times; a command carries
     the stamp of the sample it was computed from, as in the ROS graph.  The per-cycle

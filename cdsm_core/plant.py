@@ -1,7 +1,7 @@
 """The simulated hardware: the true CDSM, elastic cables, ball-screw drives and sensors.
 
-This is the truth the controllers do not know (DESIGN.md, "The simulated
-hardware").  Equation numbers refer to Lou et al., Sensors 2021, 21, 1623.
+This is the truth the controllers do not know (README, "The experiment and
+the controllers").  Equation numbers refer to Lou et al., Sensors 2021, 21, 1623.
 
 Model
 -----

@@ -18,10 +18,10 @@ tau_min + 10 % of the range, i.e. 98 N for 20-800 N):
 * unlike minimising sum(tau0) (an LP whose answer jumps between vertices of the
   feasible polytope), a strictly convex QP has a unique solution that is
   Lipschitz continuous in (J, mu), so set-points stay smooth for the tension loop
-  (a jump of tau0_d excites the ~5-6 Hz slider-cable mode, DESIGN.md);
+  (a jump of tau0_d excites the ~5-6 Hz slider-cable mode, cdsm_core/low_level.py);
 * the reference sits well above tau_min so the tension loop's tracking error has
   room before a cable goes slack, and low pretension also leaks less through
-  unmodelled pulley friction into joint torque (DESIGN.md).
+  unmodelled pulley friction into joint torque.
 
 Infeasible demand (no tau0 in the box gives J tau0 = mu, e.g. beyond force closure
 or an excessive robust term): reported as :attr:`TensionStatus.INFEASIBLE`, never

@@ -22,7 +22,7 @@ tension_distribution:
   reference: 150.0
   # Plan set-points 20 N above the hardware's tau_min = 20 N: the tension loop's tracking
   # error in the first 0.5 s (the 0.15 rad initial error makes mu jump at t = 0) reaches
-  # ~20 N, and a measured tension must never fall below tau_min (issue 3).
+  # ~20 N, and a measured tension must never fall below tau_min.
   tension_min: 40.0
   # d tau0_d/dt is a finite difference of 4 ms set-points; 10 ms filter keeps encoder noise
   # (amplified 250x by the difference) out of the low level's damping reference.
@@ -46,7 +46,7 @@ theorem1:
   # in a 10 s run.  Here K_pi,i = max_j rms(Phi_ji)^2 / (K_D,j * 0.5 1/s) along the path (each
   # parameter's adaptation acts like an integral gain at most 0.5 K_D on any joint), floored at
   # 0.1 for columns the path barely excites (inertias, friction) and 1 for m_1 (never acts).
-  K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # 10x faster than the regressor-scaled start: tuned on the full plant (issue 3 closing note)
+  K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # 10x faster than the regressor-scaled start: tuned on the full plant
   # rho: Table 3's 130 N m exceeds the 17 N m of joint-3 headroom (an isotropic omega can point
   # along joint 3): infeasible demands.  rho/epsilon1 = 3250 N m s/rad inside the layer is ~8e4
   # rad/s on joint 3.  The binding limit is the linear gain rho/epsilon1, which adds to K_D on

@@ -50,8 +50,8 @@ plant:
 
   truth:
     # Mounting tolerance of eyelets, guides and pulleys: each attachment point moves by an
-    # independent uniform offset in [-3, +3] mm along both in-plane axes (x, z) -- "a few mm"
-    # (DESIGN.md); off-plane offsets do not change planar torques to first order.
+    # independent uniform offset in [-3, +3] mm along both in-plane axes (x, z) -- a few mm;
+    # off-plane offsets do not change planar torques to first order.
     attachment_offsets:
       range: 0.003
       # A fixed as-built robot for every run (so runs with different noise seeds compare the

@@ -1,5 +1,5 @@
 """The reference runs in bags/reference/ (recorded through the ROS graph, `make reference-bags`)
-meet issue 4's bar, read with the same analyzer as every other run."""
+meet the graph's bar, read with the same analyzer as every other run."""
 from pathlib import Path
 
 import numpy as np
