@@ -274,13 +274,18 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
     return path
 
 
+def rms_joint_error(rec: Recording) -> float:
+    """RMS over the run of ||q~|| = ||q_d - q|| [rad], at every sample."""
+    a = rec.arrays()
+    return float(np.sqrt(np.mean(np.sum((a['q_d'] - a['q']) ** 2, axis=1))))
+
+
 def run_summary(rec: Recording) -> str:
     """RMS ||q~|| and the drives' trips of one run, in one line."""
     a = rec.arrays()
-    error = np.linalg.norm(a['q_d'] - a['q'], axis=1)
     trips = int(rec.drive('trips')[-1])
     state = rec.drive('state')
-    text = (f'RMS ||q~|| {np.sqrt(np.mean(error ** 2)):.4f} rad, tension '
+    text = (f'RMS ||q~|| {rms_joint_error(rec):.4f} rad, tension '
             f'{a["tau0"].min():.1f}-{a["tau0"].max():.1f} N, ')
     if trips:
         first = int(np.argmax(rec.drive('trips') > 0))

@@ -32,8 +32,9 @@ from . import common as c
 
 LAWS = ('theorem1', 'theorem2', 'pid')
 # Stop order (start order is the reverse): the recorder closes its bag while the loop still
-# runs (so the bag ends on a running graph, not on its orderly stop); then the hardware, so its drives never see their controllers vanish (an orderly stop
-# is not a watchdog trip); then the controllers, which by then have nothing to do.
+# runs (so the bag ends on a running graph, not on its orderly stop); then the hardware, so
+# its drives never see their controllers vanish (an orderly stop is not a watchdog trip);
+# then the controllers, which by then have nothing to do.
 ORDER = ('recorder', 'trajectory_publisher', 'hardware_node', 'high_level_controller',
          'low_level_controller')
 
@@ -156,6 +157,7 @@ class LawRun:
     notes: list = field(default_factory=list)
     cpu: dict = field(default_factory=dict)    # node -> CPU seconds used (user + system)
     wall: float = math.nan                     # seconds from the start of the processes
+    hardware_problem: str = ''                 # the drives' last /diagnostics, if not running
 
 
 def cpu_seconds(pid: int) -> float:
@@ -193,6 +195,7 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
     deaths: dict[str, str] = {}
     monitor.reset()
     stop_at = None
+    started = time.monotonic()
     try:
         for name in processes:
             cmd = [sys.executable, '-m', f'cdsm_ros.{name}'] + common + (recorder if name == 'recorder' else [])
@@ -200,7 +203,6 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
                                            stderr=subprocess.STDOUT, start_new_session=True)
         print(f'[{law}] started {", ".join(f"{n} ({p.pid})" for n, p in procs.items())}; logs in {logs}',
               flush=True)
-        started = time.monotonic()
         last_print = 0.0
         while True:
             monitor.spin(0.1)
@@ -243,7 +245,7 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
     finally:
         hardware_status = monitor.hardware_message
         result.cpu = {name: cpu_seconds(proc.pid) for name, proc in procs.items() if proc.poll() is None}
-        result.wall = time.monotonic() - started if 'started' in locals() else math.nan
+        result.wall = time.monotonic() - started
         for name in ('recorder', 'trajectory_publisher', 'composed') + ORDER[2:]:
             if name in procs:
                 code = stop_process(name, procs[name])
@@ -258,21 +260,21 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
             except BagError as exc:
                 result.problems.append(f'bag unreadable: {exc}')
     if hardware_status and not hardware_status.startswith(('running', 'waiting')):
-        result.problems.append(f'hardware {hardware_status}')
+        result.hardware_problem = f'hardware {hardware_status}'
+        result.problems.append(result.hardware_problem)
     return result
 
 
 def headless_rms(laws, duration: float) -> dict[str, float]:
     """RMS ||q~|| of each law's headless run (the modelled loop): what the graph must match."""
-    import numpy as np
     from cdsm_core import experiment
     files = experiment.ExperimentFiles(*(Path(c.config_path(name)) for name in (
         'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml')))
     reference = experiment.reference_table(files)
     out = {}
     for law in laws:
-        run = experiment.run_law(law, files, reference=reference, duration=duration).arrays()
-        out[law] = float(np.sqrt(np.mean(np.sum((run['q_d'] - run['q']) ** 2, axis=1))))
+        out[law] = experiment.rms_joint_error(experiment.run_law(law, files, reference=reference,
+                                                                 duration=duration))
     return out
 
 
@@ -337,6 +339,8 @@ def main(argv=None) -> int:
         reference = headless_rms([r.law for r in readable], args.duration)
         for r, m in zip(readable, analysed):
             metrics[r.law] = m
+            if m.trip_state and r.hardware_problem in r.problems:   # the analysis says it with its time
+                r.problems.remove(r.hardware_problem)
             r.problems.extend(p for p in run_problems(m, min_commanded=args.min_commanded,
                                                       reference_rms=reference[r.law],
                                                       rms_tolerance=args.rms_tolerance,

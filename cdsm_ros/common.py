@@ -57,6 +57,14 @@ def set_stamp(stamp, ns: int) -> None:
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
 
 
+def fill_pose(msg, ns: int, placement) -> None:
+    """Stamp a geometry_msgs/PoseStamped and set its pose from a pinocchio SE3."""
+    position, orientation = msg.pose.position, msg.pose.orientation
+    position.x, position.y, position.z = placement.translation.tolist()
+    orientation.x, orientation.y, orientation.z, orientation.w = quaternion(placement.rotation)
+    set_stamp(msg.header.stamp, ns)
+
+
 def quaternion(rotation) -> tuple[float, float, float, float]:
     """(x, y, z, w) of a rotation matrix."""
     import pinocchio as pin
@@ -263,6 +271,9 @@ class Sections:
         return ', '.join(f'{name} {(b - a) * 1e3:.1f} ms' for name, a, b in zip(self.names, self.t, self.t[1:]))
 
 
+_EMPTY = np.zeros(0)     # the float array a message field leaves empty
+
+
 class FixedPublisher:
     """A per-sample topic of fixed shape, published as pre-serialized CDR bytes.
 
@@ -278,20 +289,16 @@ class FixedPublisher:
         kind = JOINT_STATE if msg_class.__name__ == 'JointState' else JOINT_TRAJECTORY
         self.lengths = tuple(lengths) + (0,) * (4 - len(lengths))
         self.template = cdr_serializer(kind, list(names), self.lengths[:3 if kind == JOINT_STATE else 4])
-        self.empty = np.zeros(0)
         self.pub = node.create_publisher(msg_class, topic, qos)
 
     def publish(self, ns: int, *arrays) -> None:
         filled = []
         for a, n in zip(arrays + ((),) * (len(self.template.slots) - len(arrays)), self.lengths):
-            a = np.ascontiguousarray(a, dtype=np.float64) if n else self.empty
+            a = np.ascontiguousarray(a, dtype=np.float64) if n else _EMPTY
             if a.size != n:          # a wrong length would write a corrupt message
                 raise ValueError(f'{self.pub.topic_name}: an array of {a.size} values, expected {n}')
             filled.append(a)
         self.pub.publish(self.template.one(int(ns), filled))
-
-    def get_subscription_count(self) -> int:
-        return self.pub.get_subscription_count()
 
 
 class StatePublisher:
@@ -316,9 +323,6 @@ class StatePublisher:
             self.template = cdr_serializer(JOINT_STATE, names, (len(names), 0, 0))
             self._layout = layout
         self.pub.publish(self.template.one(int(ns), (values, _EMPTY, _EMPTY)))
-
-
-_EMPTY = np.zeros(0)
 
 
 def parse_cpus(text: str) -> set[int]:

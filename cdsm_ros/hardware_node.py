@@ -245,11 +245,7 @@ class HardwareNode(Node):
         self.diag.publish()
 
     def publish_pose(self, stamp: int, q) -> None:
-        placement = self.robot.end_effector_placement(q)
-        p, o = self.pose_msg.pose.position, self.pose_msg.pose.orientation
-        p.x, p.y, p.z = placement.translation.tolist()
-        o.x, o.y, o.z, o.w = c.quaternion(placement.rotation)
-        c.set_stamp(self.pose_msg.header.stamp, stamp)
+        c.fill_pose(self.pose_msg, stamp, self.robot.end_effector_placement(q))
         self.pose_pub.publish(self.pose_msg)
 
     def diag_values(self):

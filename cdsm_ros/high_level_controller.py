@@ -138,11 +138,7 @@ class HighLevelController(Node):
                                        'phase': phase, 'input_latency': input_latency,
                                        'compute_time': compute})
         self.ref_pub.publish(stamp, q_d, dq_d, ddq_d)
-        placement = self.robot.end_effector_placement(q_d)
-        position, orientation = self.pose.pose.position, self.pose.pose.orientation
-        position.x, position.y, position.z = placement.translation.tolist()
-        orientation.x, orientation.y, orientation.z, orientation.w = c.quaternion(placement.rotation)
-        c.set_stamp(self.pose.header.stamp, stamp)
+        c.fill_pose(self.pose, stamp, self.robot.end_effector_placement(q_d))
         self.pose_pub.publish(self.pose)
 
     def diag_values(self):
