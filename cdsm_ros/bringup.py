@@ -61,9 +61,8 @@ class Monitor:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.experimental import EventsExecutor
-        from rclpy.signals import SignalHandlerOptions
         from trajectory_msgs.msg import JointTrajectory
-        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+        c.init_rclpy([])
         self.node = rclpy.create_node('cdsm_bringup')
         self.start_ns = None
         self.hardware = {}

@@ -416,14 +416,35 @@ def watch_collections(logger, limit: float = 0.005) -> None:
     gc.callbacks.append(callback)
 
 
+# Fast DDS's shared-memory transport blocks a publish when it first reaches a new reader:
+# opening that reader's port runs a health check that sleeps a third of a second
+# (healthy_check_timeout_ms / 3) each time the reader's listener thread has not ticked since
+# the middleware's watchdog last looked, which an idle or starved listener often has not.
+# Measured here as 248-335 ms hardware ticks (watchdog trips) whenever a recorder, the
+# trajectory publisher or the bring-up first subscribed to a node that was already in its
+# loop, and it would hit any `ros2 topic echo` started on a live graph.  Over UDP on the
+# loopback a send never waits for a reader, so the cdsm processes default to UDPv4 only;
+# other processes (a viewer, ros2cli) then reach them over UDP as well.  Set
+# FASTDDS_BUILTIN_TRANSPORTS yourself (e.g. DEFAULT) to override; docs/INTERFACES.md.
+TRANSPORT_VARIABLE = 'FASTDDS_BUILTIN_TRANSPORTS'
+DEFAULT_TRANSPORT = 'UDPv4'
+
+
+def init_rclpy(args=None) -> None:
+    """rclpy.init with the transport above and without rclpy's signal handlers (the
+    callers install their own: a signal only sets a flag the loops check)."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    os.environ.setdefault(TRANSPORT_VARIABLE, DEFAULT_TRANSPORT)
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+
+
 def init_with_stop_flag(args=None) -> list[int]:
-    """rclpy.init without its signal handlers; SIGINT/SIGTERM only append to the returned
+    """rclpy.init (init_rclpy); SIGINT/SIGTERM only append to the returned
     list, which the node's loop checks (an exception raised inside a write could corrupt
     a bag chunk or leave a message half sent)."""
     import signal
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    init_rclpy(args)
     stop: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
@@ -452,10 +473,9 @@ def run_node(make_node, args=None) -> int:
     from cdsm_core.config import ConfigError
 
     import signal
-    from rclpy.signals import SignalHandlerOptions
     # SIGINT/SIGTERM only set the stop flag the loops check (c.running()): a signal never
     # lands inside a callback halfway through a cycle or a publish.
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    init_rclpy(args)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: _STOP.append(signum))
     node = None

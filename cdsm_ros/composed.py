@@ -33,10 +33,9 @@ def _classes():
 def main(args=None) -> int:
     import rclpy
     from rclpy.experimental import EventsExecutor
-    from rclpy.signals import SignalHandlerOptions
     from cdsm_core.config import ConfigError
 
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    c.init_rclpy(args)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: c._STOP.append(signum))
     # A thread holding the GIL keeps it up to the switch interval (5 ms by default) while

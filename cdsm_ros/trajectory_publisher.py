@@ -135,9 +135,8 @@ class TrajectoryPublisher(Node):
     def run(self, executor) -> None:
         if not self.wait_until_ready(executor):
             raise SystemExit(3)
-        # The samples were only a sign of life.  This process runs on the normal scheduler;
-        # as a 250 Hz reader it could be starved beside busy programs while the hardware's
-        # publishes wait on it (suspected in 250-330 ms publish stalls, bench/RESULTS.md).
+        # The samples were only a sign of life: as a 250 Hz reader on the normal scheduler
+        # this process would only take CPU from the loop's neighbours.
         self.destroy_subscription(self.sample_sub)
         started = time.perf_counter()
         msg = trajectory_message(self.joint_names, self.table, 0)     # built first: ~0.1 s of Python
