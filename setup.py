@@ -22,7 +22,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', sorted(glob.glob('config/*.yaml'))),
+        ('share/' + package_name + '/config', sorted(glob.glob('config/*.yaml') + glob.glob('config/*.xml'))),
         ('lib/' + package_name, node_scripts),
     ],
     install_requires=['numpy', 'scipy', 'pyyaml', 'matplotlib', 'rosbags', 'mcap', 'numba', 'daqp'],

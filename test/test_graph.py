@@ -146,6 +146,19 @@ def graph():
         probe.close()
 
 
+def test_the_nodes_keep_shared_memory_out_of_the_loop(graph):
+    """Fast DDS's shared-memory transport can block a publish for 333 ms when a new reader
+    appears (cdsm_ros.common.init_rclpy): no node maps a Fast DDS shared-memory segment,
+    while this probe, on the middleware's defaults (shared memory and UDP), still hears them."""
+    probe, procs = graph
+    for name, proc in procs.items():
+        maps = Path(f'/proc/{proc.pid}/maps').read_text()
+        assert '/dev/shm/fastrtps' not in maps, f'{name} uses the shared-memory transport'
+    probe.rx.clear()
+    probe.spin(0.5)
+    assert len(probe.rx['joint_states']) > 50
+
+
 def named(msg) -> dict:
     return dict(zip(msg.name, msg.position))
 

@@ -166,3 +166,25 @@ def test_pre_serialized_messages_are_what_rclpy_reads(kind):
     finally:
         node.destroy_node()
         rclpy.shutdown()
+
+
+def test_middleware_environment_leaves_shared_memory_out_and_keeps_the_discovery_range():
+    from cdsm_ros.common import UDP_LOOPBACK_PROFILE, middleware_environment
+    # any range but LOCALHOST: Fast DDS's builtin transports, UDPv4 only
+    assert middleware_environment({}) == {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+    assert middleware_environment({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}) == {
+        'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+    # LOCALHOST (rmw_fastrtps would add shared memory): loopback UDP by profile, peers kept
+    for env in ({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_STATIC_PEERS': '10.0.0.2'},
+                {'ROS_LOCALHOST_ONLY': '1', 'ROS_STATIC_PEERS': '10.0.0.2'}):
+        got = middleware_environment(env)
+        assert got['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET' and got['ROS_LOCALHOST_ONLY'] is None
+        assert got['ROS_STATIC_PEERS'] == '10.0.0.2;127.0.0.1'
+        profile = Path(got['FASTRTPS_DEFAULT_PROFILES_FILE'])
+        assert profile.name == UDP_LOOPBACK_PROFILE and profile.is_file()
+        text = profile.read_text()
+        assert '<address>127.0.0.1</address>' in text and 'SHM' not in text
+        assert '<useBuiltinTransports>false</useBuiltinTransports>' in text
+    # the user's own choice wins
+    for name in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE', 'FASTDDS_BUILTIN_TRANSPORTS'):
+        assert middleware_environment({name: 'x', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}) == {}
