@@ -6,8 +6,8 @@ Three processes on SCHED_FIFO (80 / 75 / 70, as `cdsm run` sets them): a "hardwa
 publishes a sensor_msgs/JointState every 4 ms on an absolute-deadline loop, a "high level"
 that answers each with 60 us of busy work and a trajectory_msgs/JointTrajectory, a "low
 level" that answers that with 20 us and a JointState "command", which the hardware receives;
-best-effort QoS on every hop, EventsExecutor with spin_once, Fast DDS over UDPv4 (set
-FASTDDS_BUILTIN_TRANSPORTS to override), as the cdsm nodes do.  The
+best-effort QoS on every hop, EventsExecutor with spin_once, Fast DDS without shared memory
+(cdsm_ros.common.middleware_environment: its only cdsm import), as the cdsm nodes do.  The
 hardware records sample -> command latency at its own receive time and whether the command
 came before its next tick.  ``busy``: two normal-priority busy loops run beside it.  Prints
 p50 / p99 / max and the in-time fraction per run and the medians: the floor under cdsm's
@@ -42,8 +42,14 @@ def node_main(role: str, seconds: float, out: str) -> None:
             os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(priority))
     except OSError:
         pass
-    # the transport the cdsm nodes default to (cdsm_ros.common.init_rclpy), for equal terms
-    os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+    # the middleware settings the cdsm nodes use (no shared memory), for equal terms
+    sys.path.insert(0, str(ROOT))
+    from cdsm_ros.common import middleware_environment
+    for name, value in middleware_environment().items():
+        if value is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = value
     rclpy.init()
     node = rclpy.create_node(f'cascade_{role}')
     qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
