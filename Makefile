@@ -36,7 +36,7 @@ test: install-self
 	$(PY) -m pytest -q
 
 # The small reference runs kept in git (bags/reference/<law>, compressed, the metric topics
-# only; under 5 MB for all three); test/test_reference_bags.py reads them.
+# only; under 5 MB for all three); test/io/test_reference_bags.py reads them.
 reference-bags: install-self
 	rm -rf bags/reference
 	$(PY) -m cdsm_ros.bringup --law all --out bags/reference --reference --no-analysis

@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from cdsm_core import generated_robot, load_robot
-from cdsm_core.high_level import load_gains, make_high_level
-from cdsm_core.low_level import TensionController
-from cdsm_core.trajectory import load_path
+from cdsm_core.control.high_level import load_gains, make_high_level
+from cdsm_core.control.low_level import TensionController
+from cdsm_core.control.trajectory import load_path
 
 CONFIG = 'config/controllers.yaml'
 CONFIG_DIR = Path(__file__).resolve().parents[1] / 'config'
@@ -135,8 +135,8 @@ def core_cases(repeat: int):
 def extra_cases(repeat: int):
     """The plant step (4 ms of simulated hardware) at the experiment's start state."""
     from cdsm_core.config import load_yaml
-    from cdsm_core.plant import Plant
-    from cdsm_core.trajectory import load_path
+    from cdsm_core.sim.plant import Plant
+    from cdsm_core.control.trajectory import load_path
 
     robot = load_robot(CONFIG_DIR / 'robot.yaml')
     trajectory = load_path(CONFIG_DIR / 'experiment.yaml', robot)
@@ -152,7 +152,7 @@ def extra_cases(repeat: int):
 
 def whole_runs(runs: int = 5) -> list[tuple[str, float, float]]:
     """Headless experiment (10 s simulated) per law: median wall time and sim/wall ratio."""
-    from cdsm_core import experiment
+    from cdsm_core.sim import experiment
 
     files = experiment.ExperimentFiles(CONFIG_DIR / 'robot.yaml', CONFIG_DIR / 'experiment.yaml',
                                        CONFIG_DIR / 'controllers.yaml', CONFIG_DIR / 'plant.yaml')

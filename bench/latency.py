@@ -6,7 +6,7 @@
 1. Runs the bring-up (four nodes + recorder, one law, ``--duration`` s of experiment time)
    into a temporary directory and reads the bag:
    * sample -> command latency at the drive (the hardware's command receipts: arrival of
-     the command there minus the sample's stamp; what cdsm_core.analysis reports) and, for
+     the command there minus the sample's stamp; what cdsm_core.io.analysis reports) and, for
      comparison, from the recorder's receive times;
    * the hardware's tick period: scheduled stamp + how late the loop woke
      (``hardware_node/state`` tick_late), consecutive differences;
@@ -72,7 +72,7 @@ def graph_run(args, out: Path) -> dict:
         print(proc.stdout[-3000:])
         raise SystemExit(f'bring-up failed ({proc.returncode})')
 
-    from cdsm_core.analysis import command_receipts, load_run, recorder_latency
+    from cdsm_core.io.analysis import command_receipts, load_run, recorder_latency
     run = load_run(out / args.law)
     bag = recorder_latency(run)
     drive = command_receipts(run)

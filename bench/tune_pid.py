@@ -22,7 +22,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from cdsm_core import experiment  # noqa: E402
+from cdsm_core.sim import experiment  # noqa: E402
 from cdsm_core.config import load_yaml  # noqa: E402
 
 

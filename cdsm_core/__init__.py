@@ -4,9 +4,9 @@
     robot = load_robot('config/robot.yaml')
     M = robot.mass_matrix(q); J = robot.structure_matrix(q)
 """
-from .config import ConfigError
-from .generated import generated_config, generated_robot
-from .robot import Robot, load_robot, robot_from_dict
+from cdsm_core.config import ConfigError
+from cdsm_core.model.generated import generated_config, generated_robot
+from cdsm_core.model.robot import Robot, load_robot, robot_from_dict
 
 __all__ = ['ConfigError', 'Robot', 'load_robot', 'robot_from_dict', 'generated_robot',
            'generated_config']

@@ -11,7 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .config import ConfigError
+from cdsm_core.config import ConfigError
 
 
 def config_dir() -> Path:
@@ -24,9 +24,9 @@ def config_dir() -> Path:
 
 
 def _report(args) -> int:
-    from . import load_robot
-    from .report import model_report
-    from .trajectory import load_path
+    from cdsm_core import load_robot
+    from cdsm_core.model.report import model_report
+    from cdsm_core.control.trajectory import load_path
     robot = load_robot(args.robot)
     trajectory = load_path(args.experiment, robot)
     print(model_report(robot, trajectory))
@@ -34,12 +34,12 @@ def _report(args) -> int:
 
 
 def _sim(args) -> int:
-    from .experiment import sim_main
+    from cdsm_core.sim.experiment import sim_main
     return sim_main(args)
 
 
 def _recover(args) -> int:
-    from .bag import BagError, recover_bag
+    from cdsm_core.io.bag import BagError, recover_bag
     try:
         count = recover_bag(args.bag)
     except BagError as exc:
@@ -50,7 +50,7 @@ def _recover(args) -> int:
 
 
 def _analyze(argv) -> int:
-    from .analysis import analyze_main
+    from cdsm_core.io.analysis import analyze_main
     return analyze_main(argv)
 
 

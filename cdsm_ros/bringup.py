@@ -10,8 +10,8 @@ start stamp (``joint_trajectory``, transient local), so it keeps counting if the
 publisher dies; the hardware's /diagnostics give the progress line.  After ``--duration``
 seconds it stops the processes in order -- recorder (the bag closes while the loop still
 runs), trajectory publisher, hardware, high level, low level -- each with SIGINT, then
-SIGTERM, then SIGKILL.  Every bag is then analysed with cdsm_core.analysis and each law-run
-judged (cdsm_core.analysis.run_problems, against the headless run of the same law): the
+SIGTERM, then SIGKILL.  Every bag is then analysed with cdsm_core.io.analysis and each law-run
+judged (cdsm_core.io.analysis.run_problems, against the headless run of the same law): the
 exit code is non-zero, with one line per bad law-run, if any failed.  Logs:
 DIR/logs/<law>/<node>.log; what was seen: DIR/summary.json.
 """
@@ -252,7 +252,7 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
                     print(f'  {name} exited with {code}', flush=True)
         if bag.is_dir() and not (bag / 'metadata.yaml').exists():
             # The recorder did not close its bag (killed): rebuild it from its flushed chunks.
-            from cdsm_core.bag import BagError, recover_bag
+            from cdsm_core.io.bag import BagError, recover_bag
             try:
                 print(f'  {bag}: recorder did not close the bag; recovered '
                       f'{recover_bag(bag)} messages', flush=True)
@@ -266,7 +266,7 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
 
 def headless_rms(laws, duration: float) -> dict[str, float]:
     """RMS ||q~|| of each law's headless run (the modelled loop): what the graph must match."""
-    from cdsm_core import experiment
+    from cdsm_core.sim import experiment
     files = experiment.ExperimentFiles(*(Path(c.config_path(name)) for name in (
         'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml')))
     reference = experiment.reference_table(files)
@@ -314,8 +314,8 @@ def main(argv=None) -> int:
         except (OSError, ValueError) as exc:
             print(f'warning: --other-cpus {args.other_cpus!r} not applied ({exc})', flush=True)
     if args.duration is None:
-        from cdsm_core.robot import load_robot
-        from cdsm_core.trajectory import load_path
+        from cdsm_core.model.robot import load_robot
+        from cdsm_core.control.trajectory import load_path
         args.duration = load_path(c.config_path('experiment.yaml'), load_robot(c.config_path('robot.yaml'))).duration
     signal.signal(signal.SIGINT, lambda s, f: c._STOP.append(s))
     signal.signal(signal.SIGTERM, lambda s, f: c._STOP.append(s))
@@ -332,7 +332,7 @@ def main(argv=None) -> int:
     metrics = {}
     readable = [r for r in results if (r.bag / 'metadata.yaml').exists()]
     if not args.no_analysis and readable:
-        from cdsm_core.analysis import analyze_bags, run_problems
+        from cdsm_core.io.analysis import analyze_bags, run_problems
         analysed = analyze_bags([r.bag for r in readable], robot_path=c.config_path('robot.yaml'),
                                 figures_dir=Path(args.out) / 'figures')
         reference = headless_rms([r.law for r in readable], args.duration)

@@ -20,13 +20,13 @@ from pathlib import Path
 import numpy as np
 
 # The ROS-free logic of the nodes, re-exported so node code reads `c.Supervisor` etc.
-from cdsm_core.drive_supervisor import ESTOP, RUNNING, SAFE, STATE_CODES, WAITING, Supervisor  # noqa: F401
-from cdsm_core.input_checks import (InputGuard, Rejected, joint_state_fields,  # noqa: F401
+from cdsm_core.runtime.drive_supervisor import ESTOP, RUNNING, SAFE, STATE_CODES, WAITING, Supervisor  # noqa: F401
+from cdsm_core.runtime.input_checks import (InputGuard, Rejected, joint_state_fields,  # noqa: F401
                                     parse_joint_state, parse_trajectory_point, stamp_ns)
-from cdsm_core.loop_stats import LoopStats, numba_kernels  # noqa: F401
-from cdsm_core.named_values import flatten_state  # one flattening for bags and nodes
-from cdsm_core.held_trajectory import HeldTrajectory, parse_trajectory  # noqa: F401
-from cdsm_core.sample_pairing import SamplePairer  # noqa: F401
+from cdsm_core.runtime.loop_stats import LoopStats, numba_kernels  # noqa: F401
+from cdsm_core.runtime.named_values import flatten_state  # one flattening for bags and nodes
+from cdsm_core.runtime.held_trajectory import HeldTrajectory, parse_trajectory  # noqa: F401
+from cdsm_core.runtime.sample_pairing import SamplePairer  # noqa: F401
 
 PACKAGE = 'cdsm_ros'
 SOURCE_ROOT = Path(__file__).resolve().parent.parent
@@ -52,7 +52,7 @@ def config_path(name: str) -> str:
     return str(candidates[-1])
 
 
-# ---------------------------------------------------------------------- time (stamp_ns: cdsm_core.input_checks)
+# ---------------------------------------------------------------------- time (stamp_ns: cdsm_core.runtime.input_checks)
 def set_stamp(stamp, ns: int) -> None:
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
 
@@ -281,11 +281,11 @@ class FixedPublisher:
     trajectory_msgs/JointTrajectory (joint names; positions, velocities, accelerations,
     effort lengths; time_from_start 0).  Filling an rclpy message validates every array
     element in Python and converts the message again in C; the template
-    (cdsm_core.bag.cdr_serializer) writes the stamp and the floats into fixed bytes instead:
+    (cdsm_core.io.bag.cdr_serializer) writes the stamp and the floats into fixed bytes instead:
     a few microseconds on the control path.  Subscribers see an ordinary message."""
 
     def __init__(self, node, msg_class, topic: str, names, lengths, qos):
-        from cdsm_core.bag import JOINT_STATE, JOINT_TRAJECTORY, cdr_serializer
+        from cdsm_core.io.bag import JOINT_STATE, JOINT_TRAJECTORY, cdr_serializer
         kind = JOINT_STATE if msg_class.__name__ == 'JointState' else JOINT_TRAJECTORY
         self.lengths = tuple(lengths) + (0,) * (4 - len(lengths))
         self.template = cdr_serializer(kind, list(names), self.lengths[:3 if kind == JOINT_STATE else 4])
@@ -304,7 +304,7 @@ class FixedPublisher:
 class StatePublisher:
     """~/state: sensor_msgs/JointState used as named values (name[i], value in position[i]).
 
-    The names are fixed by the first state published (cdsm_core.named_values.flatten_state)
+    The names are fixed by the first state published (cdsm_core.runtime.named_values.flatten_state)
     and the message goes out as pre-serialized CDR (see FixedPublisher); a state with another
     layout rebuilds the template."""
 
@@ -315,7 +315,7 @@ class StatePublisher:
         self._layout = None
 
     def publish(self, ns: int, state: dict) -> None:
-        from cdsm_core.bag import JOINT_STATE, cdr_serializer
+        from cdsm_core.io.bag import JOINT_STATE, cdr_serializer
         values = np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in state.values()])
         layout = (tuple(state), values.size)
         if layout != self._layout:

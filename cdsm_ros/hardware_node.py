@@ -1,4 +1,4 @@
-"""hardware_node: the simulated POWERLINK drives, encoders and load cells (cdsm_core.plant.Plant).
+"""hardware_node: the simulated POWERLINK drives, encoders and load cells (cdsm_core.sim.plant.Plant).
 
 Every ``period`` (4 ms) on an absolute-deadline schedule (an rclpy timer skips ticks), from
 start, commanded or not, one tick: integrate the plant over the last period with the most
@@ -29,9 +29,9 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from cdsm_core.config import load_yaml
-from cdsm_core.plant import Plant
-from cdsm_core.robot import robot_from_dict
-from cdsm_core.trajectory import load_path
+from cdsm_core.sim.plant import Plant
+from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.control.trajectory import load_path
 
 from . import common as c
 from .markers import MarkerBuilder

@@ -1,6 +1,6 @@
-"""high_level_controller: Theorem 1 | Theorem 2 | PID (cdsm_core.high_level) + tension distribution (17).
+"""high_level_controller: Theorem 1 | Theorem 2 | PID (cdsm_core.control.high_level) + tension distribution (17).
 
-It holds the trajectory (``joint_trajectory``, sent whole ahead of time; cdsm_core.held_trajectory)
+It holds the trajectory (``joint_trajectory``, sent whole ahead of time; cdsm_core.runtime.held_trajectory)
 and, on every joint_states sample (stamp s), samples it at s itself, runs ``update`` and
 publishes tension_setpoint stamped s (its one point at time_from_start 0: the set-point for
 s, per the message's definition).  After that, off the critical path: ~/state,
@@ -13,7 +13,7 @@ velocity and acceleration.  No input is needed from a non-real-time process duri
 run: if the trajectory publisher dies, its loss is logged and reported on /diagnostics
 and the run goes on.  If joint_states stop, nothing is computed and the hardware's
 watchdog acts.  After a gap in the samples the law sees dt = the gap (the laws clamp it;
-cdsm_core.high_level).
+cdsm_core.control.high_level).
 """
 from __future__ import annotations
 
@@ -25,8 +25,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from cdsm_core.high_level import LAWS, load_gains, make_high_level
-from cdsm_core.robot import load_robot
+from cdsm_core.control.high_level import LAWS, load_gains, make_high_level
+from cdsm_core.model.robot import load_robot
 
 from . import common as c
 

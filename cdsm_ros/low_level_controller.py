@@ -1,4 +1,4 @@
-"""low_level_controller: Theorem 3 (cdsm_core.low_level.TensionController) on every hardware sample.
+"""low_level_controller: Theorem 3 (cdsm_core.control.low_level.TensionController) on every hardware sample.
 
 A sample is cable_tensions (stamp s; the hardware publishes it last in its tick) with the
 newest joint_states and motor_states (for the cable rate J^T q' and the motor velocity of
@@ -12,7 +12,7 @@ Bounded ages: the newest set-point is extrapolated for at most ``setpoint_max_ag
 (50 ms) past its time, and joint_states / motor_states may be at most as old; beyond that
 the sample gets no command (counted as setpoint_stale / aux_stale and logged at once), so a
 dead or stalled high level makes the hardware's watchdog trip -- and only then.  After a gap
-in the samples Theorem 3 sees dt = the gap (it clamps it; cdsm_core.low_level).
+in the samples Theorem 3 sees dt = the gap (it clamps it; cdsm_core.control.low_level).
 """
 from __future__ import annotations
 
@@ -23,9 +23,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from cdsm_core.high_level import load_gains
-from cdsm_core.low_level import TensionController
-from cdsm_core.robot import load_robot
+from cdsm_core.control.high_level import load_gains
+from cdsm_core.control.low_level import TensionController
+from cdsm_core.model.robot import load_robot
 
 from . import common as c
 

@@ -13,7 +13,7 @@ time of a message is this node's clock at reception.
 
 Shutdown: SIGINT or SIGTERM closes the bag cleanly (MCAP summary + metadata.yaml).  Against
 SIGKILL or a crash the pending chunk is written and flushed every ``flush_period`` seconds;
-``cdsm_core.bag.recover_bag(path)`` rebuilds a complete bag from the chunks on disk, so at
+``cdsm_core.io.bag.recover_bag(path)`` rebuilds a complete bag from the chunks on disk, so at
 most ``flush_period`` of the run is lost.
 """
 from __future__ import annotations
@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
-from cdsm_core.bag import flush_writer, typestore
+from cdsm_core.io.bag import flush_writer, typestore
 from cdsm_ros.common import ParameterError, close_node, declare, init_with_stop_flag, prepare_loop
 
 DEFAULT_EXCLUDE = ['/rosout', '/parameter_events']
@@ -80,7 +80,7 @@ class Recorder(Node):
         period = declare(self, 'discovery_period', 0.5, 'seconds between looks at the graph for new topics',
                          0.05, 60.0)
         flush = declare(self, 'flush_period', 1.0, 'seconds between chunk flushes: the most a SIGKILL can '
-                        'lose (recover with cdsm_core.bag.recover_bag)', 0.05, 600.0)
+                        'lose (recover with cdsm_core.io.bag.recover_bag)', 0.05, 600.0)
         self.depth = declare(self, 'queue_depth', 1000, 'keep-last depth of each subscription '
                              '(rides out machine stalls)', 1, 100000)
         compress = declare(self, 'compress', False, 'zstd-compress the MCAP chunks (~3x smaller; '

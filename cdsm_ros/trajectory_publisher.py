@@ -1,4 +1,4 @@
-"""trajectory_publisher: hands the experiment's reference (cdsm_core.trajectory, section 6.2.1)
+"""trajectory_publisher: hands the experiment's reference (cdsm_core.control.trajectory, section 6.2.1)
 to the high level ahead of time, as joint_trajectory_controller receives its trajectories.
 
 The whole trajectory is tabulated at start (a point every ``period``).  Nothing is sent
@@ -11,7 +11,7 @@ is set ``start_delay`` ahead and the trajectory goes out once on ``joint_traject
 (trajectory_msgs/JointTrajectory as the message defines it: header.stamp = the start
 time, time_from_start per point; reliable, transient local, so a late subscriber still
 gets it).  The high level holds it and samples it at each hardware sample's stamp
-(cdsm_core.held_trajectory): this node is not in the 4 ms cycle, and if it stalls or dies
+(cdsm_core.runtime.held_trajectory): this node is not in the 4 ms cycle, and if it stalls or dies
 after sending, the run goes on.
 
 Afterwards it only reports: ~/state at 10 Hz (experiment_time, phase 0 waiting,
@@ -26,8 +26,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from cdsm_core.robot import load_robot
-from cdsm_core.trajectory import load_path
+from cdsm_core.model.robot import load_robot
+from cdsm_core.control.trajectory import load_path
 
 from . import common as c
 

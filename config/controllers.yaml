@@ -10,13 +10,13 @@
 #     (reflected 40.9 kg on 5e4 N/m), damped to ~0.7 by active damping: the joint
 #     velocity loop (K_D + robust gain)/M_ii must stay near 10 rad/s or lower;
 #   * joint-torque headroom the cables (20-800 N) leave above the nominal torque along
-#     the path, worst case per joint: [143, 28, 17] N m (LP, cdsm_core.closure style).
+#     the path, worst case per joint: [143, 28, 17] N m (LP, cdsm_core.model.closure style).
 # Starting values come from a short search on a surrogate loop (rigid model, pi_hat(0) =
 # 0.9 pi, 4 ms sampling, 35 rad/s / 0.7 tension lag); the lead's documented gain search on
 # the full plant supersedes them.
 
 tension_distribution:
-  # tau_ref of (TD) in cdsm_core/tension_distribution.py: constant low pretension, 80 N above
+  # tau_ref of (TD) in cdsm_core/control/tension_distribution.py: constant low pretension, 80 N above
   # tau_min = 20 N so tension-tracking errors of tens of N never slacken a cable, yet low (the
   # paper's energy argument; less pretension leaking through pulley friction).
   reference: 150.0
@@ -121,7 +121,7 @@ low_level:
     Lambda1: [1, 1, 1, 1, 1, 1]
     K_s: [3, 3, 3, 3, 3, 3]
     K_r: [2, 2, 2, 2, 2, 2]
-  # scaled: (58) with the correction scaled by D and active damping (cdsm_core/low_level.py);
+  # scaled: (58) with the correction scaled by D and active damping (cdsm_core/control/low_level.py);
   # printed: (58) verbatim, unstable at 4 ms (integral gain (K_s+1)/D ~ 6e3 1/s).
   form: scaled
   # In tension units the integral part of the loop has characteristic polynomial

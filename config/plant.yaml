@@ -1,11 +1,11 @@
-# The simulated hardware (cdsm_core/plant.py): the truth the controllers do not know.
+# The simulated hardware (cdsm_core/sim/plant.py): the truth the controllers do not know.
 # Every value the paper leaves open is chosen here, with the reason next to it.  SI units.
 plant:
   # Default run seed (sensor noise) when a caller passes none: any fixed value makes runs
   # reproducible; vary it for Monte-Carlo runs.
   seed: 1
 
-  # The loop between the controllers and the drives (cdsm_core/loop_model.py), as the
+  # The loop between the controllers and the drives (cdsm_core/sim/loop_model.py), as the
   # headless run models it; the ROS graph has the real one.  Defaults stand for what the
   # graph measures at the hardware (~/state command_latency; bench/RESULTS.md: sample ->
   # command at the hardware p50 1.75 ms, p99 2.84 ms) until measured figures replace them.

@@ -1,0 +1,499 @@
+"""High-level (joint-space) controllers of Lou et al. 2021, section 4.1, plus a PID baseline.
+
+Each law turns the measured joint state and the reference into a joint torque mu,
+then the shared tension distribution (17) turns mu into cable set-points tau0_d:
+
+* :class:`Theorem1Controller` - (15)-(19) with the boundary-layer robust term (52);
+* :class:`Theorem2Controller` - (15)-(17), (20)-(22): adaptive bound zeta_hat, sigma-modification
+  and a continuous projection Proj;
+* :class:`PIDController` - the joint-space PID baseline of section 6.2.4 (no model).
+
+Symbols follow the paper: q~ = q_d - q (paper's sign), (16)
+    dq_r = dq_d + Lambda q~,  ddq_r = ddq_d + Lambda dq~,  sigma_q = dq~ + Lambda q~ = dq_r - dq,
+and (15)  mu = Phi(q, dq, dq_r, ddq_r) pi_hat + K_D sigma_q + omega.
+
+Life cycle (ros2_controllers style): build with :func:`make_high_level` (or a class's
+``from_config``), ``reset(t0, q, dq)``, then ``update(t, dt, q, dq, q_d, dq_d, ddq_d)``
+once per sample.  ``dt`` is the *measured* time since the previous sample (the ROS
+graph has jitter and the VM stalls); every integral (adaptation, PID integrator) uses
+it, capped at ``max_dt`` (default 8 ms, two samples).
+
+Across a gap (a controller stall: samples skipped while the drives hold, then one update
+with dt = the whole gap), stage by stage:
+
+* adaptation pi_hat (19)/(21), zeta_hat (22) and the PID integral: integrated over
+  min(dt, max_dt) only, with the rate of the first sample after the gap; nothing is
+  integrated for the skipped samples (their errors were never measured);
+* mu (15), omega (52)/(20) and the PID's P and D terms: static functions of the new
+  sample, no memory of the gap;
+* the set-point rate tau0_d' for the low level (SetpointRate): the finite difference
+  (tau0_d - previous)/dt uses the true dt, i.e. the mean slope over the gap (not divided
+  by the clamped dt, which would overstate it), and its first-order filter is discretised
+  exactly over the true dt (alpha = 1 - exp(-dt/T)): a gap much longer than T
+  = ``rate_filter_time_constant`` (10 ms) leaves ~no memory of the pre-gap rate;
+* ``state['dt']`` reports the true dt and ``state['dt_clamped']`` flags a clamped update.
+
+Adaptation is integrated with the current sample's rate (pi_hat_k = pi_hat_{k-1} +
+dt_k * pi_hat'(sigma_k, Phi_k)) before mu is formed, so mu uses the newest estimate.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cdsm_core.config import ConfigError, Fields, load_yaml
+from cdsm_core.control.tension_distribution import SetpointRate, TensionDistribution, TensionStatus, _reject_unknown
+
+LAWS = ('theorem1', 'theorem2', 'pid')
+
+
+# ---------------------------------------------------------------------- input checks
+def check_vector(name: str, value, length: int) -> np.ndarray:
+    """A finite float vector of the given length, or ValueError naming the input."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name}: not a numeric vector: {value!r}') from None
+    if array.shape != (length,):
+        raise ValueError(f'{name}: expected shape ({length},), got {array.shape}')
+    # Fast path (this runs on every input of every cycle): a finite sum means finite
+    # entries; only a non-finite sum (NaN, inf, or an overflow) needs the element check.
+    if not math.isfinite(sum(array.tolist())) and not np.isfinite(array).all():
+        raise ValueError(f'{name}: contains non-finite values: {array}')
+    return array
+
+
+def check_scalar(name: str, value, nonnegative: bool = False) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name}: not a number: {value!r}') from None
+    if not math.isfinite(number):
+        raise ValueError(f'{name}: must be finite, got {number}')
+    if nonnegative and number < 0.0:
+        raise ValueError(f'{name}: must be >= 0, got {number}')
+    return number
+
+
+# ---------------------------------------------------------------------- projection
+class SmoothBoxProjection:
+    """Continuous projection Proj of (21)-(22) onto a box [lower, upper].
+
+    The paper leaves Proj to its reference [23]; this is the standard
+    Lipschitz-continuous per-coordinate version: inside a boundary layer of width
+    ``layer`` below each face the outward component of the update is scaled down
+    linearly, to zero on the face itself.  Inward components pass unchanged.  Two
+    properties follow: the estimate cannot leave the box in continuous time, and
+    for any true value theta* at least ``layer`` inside the box
+    (theta - theta*)^T (Proj(u) - u) <= 0, so the Lyapunov derivative of the
+    unprojected law is not increased (the proofs of Theorems 1-2 still hold).
+
+    :meth:`step` integrates one explicit Euler step and clips to the box: a
+    discrete step of a large update can jump over the layer, and the box is a hard
+    guarantee (that clip is the only non-smooth part, and only for such steps)."""
+
+    def __init__(self, lower, upper, layer):
+        self.lower = np.array(lower, float)
+        self.upper = np.array(upper, float)
+        self.layer = np.broadcast_to(np.asarray(layer, float), self.lower.shape).copy()
+        if np.any(self.upper <= self.lower):
+            raise ValueError('projection box: every upper bound must exceed its lower bound')
+        if np.any(self.layer <= 0.0) or np.any(2.0 * self.layer > self.upper - self.lower):
+            raise ValueError('projection boundary layer must be positive and at most half the box')
+
+    def __call__(self, theta: np.ndarray, update: np.ndarray) -> np.ndarray:
+        # np.minimum/np.maximum: same result as np.clip at half its per-call cost
+        factor_up = np.minimum(np.maximum((self.upper - theta) / self.layer, 0.0), 1.0)
+        factor_down = np.minimum(np.maximum((theta - self.lower) / self.layer, 0.0), 1.0)
+        return np.where(update > 0.0, factor_up, factor_down) * update
+
+    def step(self, theta: np.ndarray, update: np.ndarray, dt: float) -> np.ndarray:
+        return np.minimum(np.maximum(theta + dt * self(theta, update), self.lower), self.upper)
+
+
+def parameter_box(pi_nominal: np.ndarray, relative_width: float, absolute_width: float):
+    """Box of half width relative_width |pi_i| + absolute_width around the nominal pi."""
+    half = relative_width * np.abs(pi_nominal) + absolute_width
+    return pi_nominal - half, pi_nominal + half
+
+
+# ---------------------------------------------------------------------- output
+@dataclass
+class HighLevelOutput:
+    mu: np.ndarray                  # (n,) joint torque command of (15) [N m]
+    tau0_d: np.ndarray              # (m,) tension set-point from (17) [N]
+    dtau0_d: np.ndarray             # (m,) its rate [N/s]
+    status: TensionStatus           # OK | INFEASIBLE | SOLVER_ERROR (never hidden)
+    state: dict = field(default_factory=dict)   # named internals for ~/state
+
+
+# ---------------------------------------------------------------------- base class
+class HighLevelController:
+    """Common life cycle: input checks, errors (16), tension distribution (17), set-point rate.
+
+    Subclasses implement :meth:`_joint_torque` (returns mu and the law's state entries)."""
+
+    law = ''
+    _GAIN_KEYS: set[str] = set()
+    _COMMON_KEYS = {'paper', 'tension_distribution', 'max_dt'}
+
+    def __init__(self, robot, tension: TensionDistribution, capstan_mu: float | None = None,
+                 rate_time_constant: float = 0.0, max_dt: float = 0.008):
+        self.robot = robot
+        self.n, self.m = robot.n, robot.m
+        self.tension = tension
+        self.capstan_mu = capstan_mu           # None: the robot's mu; 0: ignore capstan friction in J
+        self.rate = SetpointRate(self.m, rate_time_constant)
+        self.max_dt = float(max_dt)
+        self.t = None
+        self.state: dict = {}
+
+    # ---------------------------------------------------------------- construction
+    @classmethod
+    def from_config(cls, robot, gains: dict, path=None, prefix: str | None = None):
+        fields = Fields(gains, path, prefix or cls.law)
+        _reject_unknown(fields, cls._COMMON_KEYS | cls._GAIN_KEYS)
+        td_fields = fields.section('tension_distribution', {})
+        tension = TensionDistribution.from_config(robot, td_fields.data, path, td_fields.prefix)
+        capstan_mu = td_fields.raw('capstan_mu', None)
+        if capstan_mu is not None:
+            capstan_mu = td_fields.number('capstan_mu', nonnegative=True)
+        common = dict(capstan_mu=capstan_mu,
+                      rate_time_constant=td_fields.number('rate_filter_time_constant', 0.0,
+                                                          nonnegative=True),
+                      max_dt=fields.number('max_dt', 0.008, positive=True))
+        return cls(robot, tension, **cls._parse_gains(fields, robot), **common)
+
+    @classmethod
+    def _parse_gains(cls, fields: Fields, robot) -> dict:
+        raise NotImplementedError
+
+    # ---------------------------------------------------------------- life cycle
+    def reset(self, t0: float, q, dq) -> None:
+        """Start a run: estimates to their initial values, integrators and set-point rate to zero."""
+        self.t = check_scalar('t0', t0)
+        check_vector('q', q, self.n)
+        check_vector('dq', dq, self.n)
+        self.rate.reset()
+        self._reset_law()
+        self.state = {}
+
+    def _reset_law(self) -> None:
+        raise NotImplementedError
+
+    def update(self, t: float, dt: float, q, dq, q_d, dq_d, ddq_d) -> HighLevelOutput:
+        """One control cycle.  dt: measured time since the previous sample [s]."""
+        if self.t is None:
+            raise RuntimeError(f'{type(self).__name__}.update called before reset')
+        t = check_scalar('t', t)
+        dt = check_scalar('dt', dt, nonnegative=True)
+        q = check_vector('q', q, self.n)
+        dq = check_vector('dq', dq, self.n)
+        q_d = check_vector('q_d', q_d, self.n)
+        dq_d = check_vector('dq_d', dq_d, self.n)
+        ddq_d = check_vector('ddq_d', ddq_d, self.n)
+        dt_int = min(dt, self.max_dt)
+        self.t = t
+
+        mu, state = self._joint_torque(dt_int, q, dq, q_d, dq_d, ddq_d)
+        J = self.robot.structure_matrix(q, self.capstan_mu)
+        result = self.tension.solve(J, mu)
+        dtau0_d = self.rate.update(result.tau0, dt)
+        self._after_distribution(result.status)
+
+        state['mu'] = mu
+        state['status'] = int(result.status)
+        state['residual'] = result.residual
+        state['dt'] = dt
+        state['dt_clamped'] = float(dt > self.max_dt)
+        self.state = state
+        return HighLevelOutput(mu, result.tau0, dtau0_d, result.status, state)
+
+    def _joint_torque(self, dt, q, dq, q_d, dq_d, ddq_d):
+        raise NotImplementedError
+
+    def _after_distribution(self, status: TensionStatus) -> None:
+        """Hook for anti-windup (PID)."""
+
+
+# ---------------------------------------------------------------------- the adaptive laws
+class _SlotineLiController(HighLevelController):
+    """Shared part of Theorems 1 and 2: errors (16), regressor, mu of (15), adaptation of pi_hat."""
+
+    _GAIN_KEYS = {'Lambda', 'K_D', 'K_pi', 'pi_hat0_factor', 'projection'}
+
+    def __init__(self, robot, tension, *, Lambda, K_D, K_pi, pi_hat0_factor=0.9,
+                 projection: SmoothBoxProjection | None = None, **common):
+        super().__init__(robot, tension, **common)
+        self.Lambda = np.asarray(Lambda, float)       # diagonal of Lambda (16)
+        self.K_D = np.asarray(K_D, float)             # diagonal of K_D (15)
+        self.K_pi = np.asarray(K_pi, float)           # diagonal of K_pi (19)/(21)
+        self.K_pi_inv = 1.0 / self.K_pi
+        self.pi = robot.parameters()                  # nominal parameters of the controller's model
+        self.pi_hat0 = pi_hat0_factor * self.pi       # pi_hat(0) = 0.9 pi (section 6.2.2)
+        self.projection = projection
+        self.pi_hat = self.pi_hat0.copy()
+
+    @classmethod
+    def _parse_gains(cls, fields: Fields, robot) -> dict:
+        n, r = robot.n, robot.n_parameters
+        gains = dict(Lambda=fields.vector('Lambda', n, positive=True),
+                     K_D=fields.vector('K_D', n, nonnegative=True),
+                     K_pi=fields.vector('K_pi', r, positive=True),
+                     pi_hat0_factor=fields.number('pi_hat0_factor', 0.9, positive=True))
+        gains['projection'] = _parse_parameter_projection(fields, robot, gains['pi_hat0_factor'])
+        return gains
+
+    def _reset_law(self) -> None:
+        self.pi_hat = self.pi_hat0.copy()
+
+    def _errors(self, q, dq, q_d, dq_d, ddq_d):
+        q_tilde = q_d - q                             # paper's sign
+        dq_tilde = dq_d - dq
+        dq_r = dq_d + self.Lambda * q_tilde           # (16)
+        ddq_r = ddq_d + self.Lambda * dq_tilde
+        sigma_q = dq_r - dq                           # = dq~ + Lambda q~
+        return q_tilde, dq_r, ddq_r, sigma_q
+
+    def _adapt(self, dt, Phi, sigma_q, leakage=0.0) -> None:
+        """pi_hat' = [Proj](K_pi^-1 Phi^T sigma_q - beta0 K_pi^-1 pi_hat), integrated over dt."""
+        rate = self.K_pi_inv * (Phi.T @ sigma_q - leakage * self.pi_hat)
+        if self.projection is None:
+            self.pi_hat = self.pi_hat + dt * rate
+        else:
+            self.pi_hat = self.projection.step(self.pi_hat, rate, dt)
+
+
+class Theorem1Controller(_SlotineLiController):
+    """Theorem 1: (15)-(19) with the boundary layer (52) of Remark 2.
+
+    omega = rho sigma_q/||sigma_q|| outside ||sigma_q|| < epsilon1, rho/epsilon1 sigma_q
+    inside (52); pi_hat' = K_pi^-1 Phi^T sigma_q (19).  (19) has no projection in
+    the paper; the optional one here (on by default, a box around the nominal
+    parameters) keeps the proof's V' <= 0 whenever the true pi lies inside the box
+    (see SmoothBoxProjection) and stops drift along the 3 unidentifiable directions."""
+
+    law = 'theorem1'
+    _GAIN_KEYS = _SlotineLiController._GAIN_KEYS | {'rho', 'epsilon1'}
+
+    def __init__(self, robot, tension, *, rho, epsilon1, **kwargs):
+        super().__init__(robot, tension, **kwargs)
+        self.rho = float(rho)
+        self.epsilon1 = float(epsilon1)
+
+    @classmethod
+    def _parse_gains(cls, fields, robot):
+        gains = super()._parse_gains(fields, robot)
+        gains['rho'] = fields.number('rho', nonnegative=True)
+        gains['epsilon1'] = fields.number('epsilon1', positive=True)
+        return gains
+
+    def robust_term(self, sigma_q: np.ndarray) -> np.ndarray:
+        """omega of (52)."""
+        norm = float(np.sqrt(sigma_q @ sigma_q))
+        return (self.rho / max(norm, self.epsilon1)) * sigma_q
+
+    def _joint_torque(self, dt, q, dq, q_d, dq_d, ddq_d):
+        q_tilde, dq_r, ddq_r, sigma_q = self._errors(q, dq, q_d, dq_d, ddq_d)
+        Phi = self.robot.regressor(q, dq, dq_r, ddq_r)
+        self._adapt(dt, Phi, sigma_q)                               # (19)
+        omega = self.robust_term(sigma_q)                           # (52)
+        mu = Phi @ self.pi_hat + self.K_D * sigma_q + omega         # (15)
+        return mu, {'q_tilde': q_tilde, 'sigma_q': sigma_q, 'omega': omega,
+                    'pi_hat': self.pi_hat.copy(), 'rho': self.rho}
+
+
+class Theorem2Controller(_SlotineLiController):
+    """Theorem 2: (15)-(17) with the adaptive robust term (20) and laws (21)-(22).
+
+    omega = zeta_hat^2 sigma_q / (||sigma_q|| zeta_hat + epsilon2)             (20)
+    pi_hat'  = Proj(K_pi^-1 Phi^T sigma_q - beta0 K_pi^-1 pi_hat)               (21)
+    zeta_hat' = Proj(||sigma_q|| / lambda - beta zeta_hat / lambda)              (22)
+
+    (21) is printed with +beta0 K_pi^-1 pi_hat; the proof's step
+    beta0 pi~^T pi_hat <= -beta0/2 ||pi~||^2 + beta0/2 ||pi||^2 only holds for the
+    sigma-modification -beta0 (a + would be positive feedback on pi_hat), so the
+    sign the proof needs is used.  Proj for pi_hat: the smooth box around the
+    nominal parameters; for zeta_hat: the same onto [zeta_min, zeta_max].  The upper
+    bound matters in practice: inside ||sigma_q|| << epsilon2/zeta_hat, (20) is a
+    linear gain zeta_hat^2/epsilon2, and zeta_max caps it at what the loop supports."""
+
+    law = 'theorem2'
+    _GAIN_KEYS = _SlotineLiController._GAIN_KEYS | {'beta0', 'beta', 'lambda', 'epsilon2',
+                                                    'zeta_hat0', 'zeta_min', 'zeta_max',
+                                                    'zeta_layer'}
+
+    def __init__(self, robot, tension, *, beta0, beta, lambda_, epsilon2, zeta_hat0, zeta_min,
+                 zeta_max, zeta_layer=None, **kwargs):
+        super().__init__(robot, tension, **kwargs)
+        self.beta0 = float(beta0)
+        self.beta = float(beta)
+        self.lambda_ = float(lambda_)
+        self.epsilon2 = float(epsilon2)
+        self.zeta_hat0 = float(zeta_hat0)
+        if zeta_layer is None:
+            zeta_layer = 0.1 * (zeta_max - zeta_min)
+        self.zeta_projection = SmoothBoxProjection([zeta_min], [zeta_max], [zeta_layer])
+        self.zeta_hat = self.zeta_hat0
+
+    @classmethod
+    def _parse_gains(cls, fields, robot):
+        gains = super()._parse_gains(fields, robot)
+        gains.update(beta0=fields.number('beta0', nonnegative=True),
+                     beta=fields.number('beta', nonnegative=True),
+                     lambda_=fields.number('lambda', positive=True),
+                     epsilon2=fields.number('epsilon2', positive=True),
+                     zeta_min=fields.number('zeta_min', nonnegative=True),
+                     zeta_max=fields.number('zeta_max', positive=True),
+                     zeta_hat0=fields.number('zeta_hat0', nonnegative=True))
+        if gains['zeta_max'] <= gains['zeta_min']:
+            raise fields.error('zeta_max', f'must exceed zeta_min ({gains["zeta_min"]})')
+        if not gains['zeta_min'] <= gains['zeta_hat0'] <= gains['zeta_max']:
+            raise fields.error('zeta_hat0', f'must lie in [zeta_min, zeta_max] = '
+                                            f'[{gains["zeta_min"]}, {gains["zeta_max"]}]')
+        width = gains['zeta_max'] - gains['zeta_min']
+        gains['zeta_layer'] = fields.number('zeta_layer', 0.1 * width, positive=True)
+        if 2.0 * gains['zeta_layer'] > width:
+            raise fields.error('zeta_layer', f'must be at most half of zeta_max - zeta_min ({width})')
+        return gains
+
+    def _reset_law(self) -> None:
+        super()._reset_law()
+        self.zeta_hat = self.zeta_hat0
+
+    def robust_term(self, sigma_q: np.ndarray) -> np.ndarray:
+        """omega of (20)."""
+        norm = float(np.sqrt(sigma_q @ sigma_q))
+        return (self.zeta_hat ** 2 / (norm * self.zeta_hat + self.epsilon2)) * sigma_q
+
+    def _joint_torque(self, dt, q, dq, q_d, dq_d, ddq_d):
+        q_tilde, dq_r, ddq_r, sigma_q = self._errors(q, dq, q_d, dq_d, ddq_d)
+        Phi = self.robot.regressor(q, dq, dq_r, ddq_r)
+        self._adapt(dt, Phi, sigma_q, leakage=self.beta0)           # (21), -beta0 (see class doc)
+        norm = float(np.sqrt(sigma_q @ sigma_q))
+        zeta_rate = (norm - self.beta * self.zeta_hat) / self.lambda_   # (22)
+        self.zeta_hat = float(self.zeta_projection.step(np.array([self.zeta_hat]),
+                                                        np.array([zeta_rate]), dt)[0])
+        omega = self.robust_term(sigma_q)                           # (20)
+        mu = Phi @ self.pi_hat + self.K_D * sigma_q + omega         # (15)
+        return mu, {'q_tilde': q_tilde, 'sigma_q': sigma_q, 'omega': omega,
+                    'pi_hat': self.pi_hat.copy(), 'zeta_hat': self.zeta_hat}
+
+
+def _parse_parameter_projection(fields: Fields, robot, pi_hat0_factor: float):
+    """The ``projection`` section: box around the nominal pi; None if disabled."""
+    proj = fields.section('projection', {})
+    _reject_unknown(proj, {'enabled', 'relative_width', 'absolute_width', 'boundary_layer'})
+    enabled = proj.raw('enabled', True)
+    if not isinstance(enabled, bool):
+        raise proj.error('enabled', f'must be true or false, got {enabled!r}')
+    if not enabled:
+        return None
+    relative = proj.number('relative_width', 0.5, nonnegative=True)
+    absolute = proj.number('absolute_width', 0.05, nonnegative=True)
+    if relative == 0.0 and absolute == 0.0:
+        raise proj.error('relative_width', 'relative_width and absolute_width cannot both be 0')
+    layer_fraction = proj.number('boundary_layer', 0.1, positive=True)
+    if layer_fraction > 0.5:
+        raise proj.error('boundary_layer', f'is a fraction of the half width, at most 0.5, got {layer_fraction}')
+    pi = robot.parameters()
+    lower, upper = parameter_box(pi, relative, absolute)
+    pi_hat0 = pi_hat0_factor * pi
+    if np.any(pi_hat0 < lower) or np.any(pi_hat0 > upper):
+        raise fields.error('pi_hat0_factor', 'puts pi_hat(0) outside the projection box')
+    return SmoothBoxProjection(lower, upper, layer_fraction * 0.5 * (upper - lower))
+
+
+# ---------------------------------------------------------------------- PID baseline
+class PIDController(HighLevelController):
+    """Joint-space PID baseline (section 6.2.4): no model, no feed-forward.
+
+    mu = K_P q~ + K_I int q~ dt + K_D dq~,  q~ = q_d - q, dq~ = dq_d - dq (encoder
+    velocity, so no derivative filter is needed).  Anti-windup, two layers:
+    the integral term K_I int q~ is clamped to +-integral_limit [N m] per joint, and
+    integration is frozen (conditional integration) while the previous cycle's
+    tension distribution was infeasible or mu is clipped at +-mu_limit, i.e. while the
+    cables could not deliver more torque anyway.  Gains per joint, all configurable,
+    so the gain search can be documented in config."""
+
+    law = 'pid'
+    _GAIN_KEYS = {'K_P', 'K_I', 'K_D', 'integral_limit', 'mu_limit'}
+
+    def __init__(self, robot, tension, *, K_P, K_I, K_D, integral_limit, mu_limit=None, **common):
+        super().__init__(robot, tension, **common)
+        self.K_P = np.asarray(K_P, float)
+        self.K_I = np.asarray(K_I, float)
+        self.K_D = np.asarray(K_D, float)
+        self.integral_limit = np.asarray(integral_limit, float)
+        self.mu_limit = None if mu_limit is None else np.asarray(mu_limit, float)
+        self.integral = np.zeros(self.n)      # int q~ dt [rad s]
+        self._saturated = False
+
+    @classmethod
+    def _parse_gains(cls, fields, robot):
+        n = robot.n
+        gains = dict(K_P=fields.vector('K_P', n, nonnegative=True),
+                     K_I=fields.vector('K_I', n, nonnegative=True),
+                     K_D=fields.vector('K_D', n, nonnegative=True),
+                     integral_limit=fields.vector('integral_limit', n, nonnegative=True))
+        if fields.raw('mu_limit', None) is not None:
+            gains['mu_limit'] = fields.vector('mu_limit', n, positive=True)
+        return gains
+
+    def _reset_law(self) -> None:
+        self.integral = np.zeros(self.n)
+        self._saturated = False
+
+    def _joint_torque(self, dt, q, dq, q_d, dq_d, ddq_d):
+        q_tilde = q_d - q
+        dq_tilde = dq_d - dq
+        if not self._saturated:
+            self.integral = self.integral + dt * q_tilde
+        # clamp the integral *term*; joints with K_I = 0 keep a zero integral
+        bound = np.divide(self.integral_limit, self.K_I, out=np.zeros(self.n), where=self.K_I > 0)
+        self.integral = np.clip(self.integral, -bound, bound)
+        integral_term = self.K_I * self.integral
+        mu = self.K_P * q_tilde + integral_term + self.K_D * dq_tilde
+        clipped = False
+        if self.mu_limit is not None:
+            limited = np.clip(mu, -self.mu_limit, self.mu_limit)
+            clipped = bool(np.any(limited != mu))
+            mu = limited
+        self._saturated = clipped
+        return mu, {'q_tilde': q_tilde, 'sigma_q': dq_tilde, 'integral_term': integral_term}
+
+    def _after_distribution(self, status: TensionStatus) -> None:
+        self._saturated = self._saturated or status != TensionStatus.OK
+
+
+# ---------------------------------------------------------------------- factory and config
+_CLASSES = {'theorem1': Theorem1Controller, 'theorem2': Theorem2Controller, 'pid': PIDController}
+
+
+def make_high_level(law: str, robot, gains: dict, path=None) -> HighLevelController:
+    """Build the high-level controller ``law`` ('theorem1' | 'theorem2' | 'pid') from its gains.
+
+    ``gains`` is the law's section of config/controllers.yaml (see :func:`load_gains`);
+    a ``paper:`` sub-mapping (the published values, for reference) is ignored."""
+    if law not in _CLASSES:
+        raise ValueError(f'unknown high-level law {law!r}; expected one of {", ".join(LAWS)}')
+    return _CLASSES[law].from_config(robot, gains, path)
+
+
+def load_gains(path, law: str) -> dict:
+    """The ``law`` section of a controllers.yaml (``theorem1``, ``theorem2``, ``pid``, ``low_level``).
+
+    The file's top-level ``tension_distribution`` is merged under each high-level law
+    unless the law has its own."""
+    data = load_yaml(path)
+    if law not in data:
+        raise ConfigError(law, 'missing required section', path)
+    section = data[law]
+    if not isinstance(section, dict):
+        raise ConfigError(law, 'must be a mapping', path)
+    section = dict(section)
+    if law in LAWS and 'tension_distribution' in data and 'tension_distribution' not in section:
+        section['tension_distribution'] = data['tension_distribution']
+    return section

@@ -1,0 +1,195 @@
+"""Low-level tension controller: Theorem 3, (58)-(59), of Lou et al. 2021 (section 4.2).
+
+Per cable, with the tension error tau0~ = tau0_d - tau0 (53):
+
+    zeta(t) = (K_s + 1)(tau0~(t) - tau0~(0))
+              + int_0^t [(K_s + 1) Lambda1 tau0~ + 2 K_r sgn(tau0~)] ds          (59)
+    tau_m'  = D tau0_d' + tau_f' + zeta                                          (58)  [printed]
+
+Why (58) fails as printed, and the change made
+----------------------------------------------
+zeta is in newtons (it is built from tension errors) but (58) adds it to a motor
+*torque rate* [N m/s].  Through the drive, tension responds to torque by 1/D, so the
+loop tension error -> tension has an integral gain of (K_s + 1)/D ~ 4 / 0.6366e-3
+~ 6e3 1/s for Table 3's K_s = 3.  Sampled at 4 ms that is a gain-times-period of
+~25 (an Euler integrator is unstable beyond 2), and even in continuous time its
+crossover lies far above the slider-cable resonance sqrt(k / m_r) ~ 35 rad/s
+(m_r = (J_m + J_s)/D^2 + M_T ~ 40.9 kg reflected to the slider, k ~ 5e4 N/m), where
+the plant already lags 180 deg.  ``form: printed`` keeps this version for tests.
+
+``form: scaled`` (default) makes the two smallest physically sensible changes:
+
+1. the correction is scaled by D into torque units, tau_m' = D (tau0_d' + zeta) + tau_f';
+   the loop gain becomes (K_s + 1) [1/s] in tension units, as the proof's
+   "D sigma = ... - zeta" intends when D is a unit-free scale;
+2. active damping of the slider: - D c_a (D theta_m' - r), with the motor-encoder
+   velocity theta_m' and the cable rate r = J(q)^T q' [m/s] (the winding speed that
+   holds the tension constant while the arm moves; with mu = 0, J = -(dl/dq)^T so
+   r = -l').  D theta_m' - r is the cable's elongation rate: the term is a damper
+   across the cable spring, in parallel with the guide's C_T (~30 N s/m, damping
+   ratio ~0.01).  Without it the force-controlled slider rings at ~5-6 Hz at every
+   set-point change and the joint-level loop inherits the ringing.  Optionally the
+   damper references the elongation rate the set-point asks for, tau0_d'/k, when a
+   stiffness estimate ``damping_stiffness`` is given (otherwise it lags tension
+   ramps by c_a/k ~ 40 ms, which the integral removes).
+
+Both forms are integrated in position form: tau_m(t) = tau_m(0) + D (tau0_d(t) -
+tau0_d(0)) + [D] Z(t), Z' = zeta, which equals (58) exactly in continuous time and
+avoids integrating the (noisy) set-point rate.  tau_m(0) = D tau0(0): the drive
+holds the measured tension at reset (bumpless, (8) at rest); tau0~(0) and
+tau0_d(0) are taken at the first update after reset.  tau_f' of (58): only the
+viscous part of (9), D^2 C_T theta_m', is available without differentiating the
+encoder twice; it is optional (``friction_feedforward``).
+
+The motor torque is clipped to the drive's torque limit; the integrators of a
+clipped channel are held (conditional integration, anti-windup).
+
+Across a gap (a controller stall: the drives hold while samples are skipped, then one
+update with dt = the whole gap): the two integrators, I of (59) and Z (the position form
+of (58)), advance by min(dt, ``max_dt``) (default 8 ms, two samples) with the tension
+error of the first sample after the gap; integrating the whole gap in one step with that
+error (which grew while the drives held) is what drove a 48 ms stall into a tension trip.
+The feed-forward D (tau0_d - tau0_d(0)) and the active damping are static in the new
+sample, so they follow at once.  The recorded tension rate in ``sigma_tau0`` (54) is the
+finite difference (tau0 - previous)/dt over the true dt (the mean rate over the gap); it is
+for the state topic only and never enters tau_m.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from cdsm_core.config import Fields
+from cdsm_core.control.high_level import check_scalar, check_vector
+from cdsm_core.control.tension_distribution import _reject_unknown
+
+FORMS = ('scaled', 'printed')
+
+
+class TensionController:
+    """Theorem 3 for m cables; see the module docstring for the ``scaled`` / ``printed`` forms."""
+
+    def __init__(self, robot, *, Lambda1, K_s, K_r, form: str = 'scaled', active_damping=0.0,
+                 damping_stiffness: float | None = None, friction_feedforward: bool = False,
+                 torque_limit=None, max_dt: float = 0.008):
+        if form not in FORMS:
+            raise ValueError(f'form must be one of {FORMS}, got {form!r}')
+        self.m = robot.m
+        drive = robot.drive
+        self.D = np.asarray(drive.lead, float)
+        self.slider_damping = np.asarray(drive.slider_damping, float)
+        self.Lambda1 = _broadcast(Lambda1, self.m)
+        self.K_s = _broadcast(K_s, self.m)
+        self.K_r = _broadcast(K_r, self.m)
+        self.form = form
+        self.active_damping = _broadcast(active_damping, self.m)
+        self.damping_stiffness = damping_stiffness
+        self.friction_feedforward = bool(friction_feedforward)
+        self.torque_limit = (np.asarray(drive.torque_limit, float) if torque_limit is None
+                             else _broadcast(torque_limit, self.m))
+        self.max_dt = float(max_dt)
+        self.t = None
+        self.state: dict = {}
+
+    @classmethod
+    def from_config(cls, robot, gains: dict, path=None, prefix: str = 'low_level') -> 'TensionController':
+        fields = Fields(gains, path, prefix)
+        _reject_unknown(fields, {'paper', 'Lambda1', 'K_s', 'K_r', 'form', 'active_damping',
+                                 'damping_stiffness', 'friction_feedforward', 'torque_limit',
+                                 'max_dt'})
+        m = robot.m
+        kwargs = dict(Lambda1=fields.vector('Lambda1', m, positive=True),
+                      K_s=fields.vector('K_s', m, nonnegative=True),
+                      K_r=fields.vector('K_r', m, nonnegative=True),
+                      form=fields.string('form', 'scaled', choices=FORMS),
+                      active_damping=fields.vector('active_damping', m, [0.0] * m, nonnegative=True),
+                      max_dt=fields.number('max_dt', 0.008, positive=True))
+        if fields.raw('damping_stiffness', None) is not None:
+            kwargs['damping_stiffness'] = fields.number('damping_stiffness', positive=True)
+        feedforward = fields.raw('friction_feedforward', False)
+        if not isinstance(feedforward, bool):
+            raise fields.error('friction_feedforward', f'must be true or false, got {feedforward!r}')
+        kwargs['friction_feedforward'] = feedforward
+        if fields.raw('torque_limit', None) is not None:
+            kwargs['torque_limit'] = fields.vector('torque_limit', m, positive=True)
+        if kwargs['form'] == 'printed' and np.any(kwargs['active_damping'] > 0):
+            raise fields.error('active_damping', 'the printed form of (58) has no active damping; set 0')
+        return cls(robot, **kwargs)
+
+    # ---------------------------------------------------------------- life cycle
+    def reset(self, t0: float, tau0_measured, motor_velocity) -> None:
+        """Start holding the measured tension: tau_m(0) = D tau0(0) (+ viscous drive friction)."""
+        self.t = check_scalar('t0', t0)
+        tau0 = check_vector('tau0_measured', tau0_measured, self.m)
+        dtheta = check_vector('motor_velocity', motor_velocity, self.m)
+        self._tau0_start = tau0.copy()
+        self._first = True
+        self._tau0_d_start = None
+        self._error_start = None
+        self._Z = np.zeros(self.m)          # int zeta dt
+        self._I = np.zeros(self.m)          # the integral inside (59)
+        self._tau0_previous = tau0.copy()
+        self.tau_m = self.D * tau0 + self._friction(dtheta)
+        self.state = {}
+
+    def update(self, t: float, dt: float, tau0_measured, tau0_d, dtau0_d, motor_velocity,
+               cable_rate=None) -> np.ndarray:
+        """One cycle: motor torques tau_m [N m] so that tau0 follows tau0_d.
+
+        tau0_measured, tau0_d [N]; dtau0_d [N/s]; motor_velocity theta_m' [rad/s];
+        cable_rate J(q)^T q' [m/s] (None: taken as 0, i.e. damping against the slider's
+        absolute velocity).  dt: measured time since the previous update [s]."""
+        if self.t is None:
+            raise RuntimeError('TensionController.update called before reset')
+        t = check_scalar('t', t)
+        dt = check_scalar('dt', dt, nonnegative=True)
+        tau0 = check_vector('tau0_measured', tau0_measured, self.m)
+        tau0_d = check_vector('tau0_d', tau0_d, self.m)
+        dtau0_d = check_vector('dtau0_d', dtau0_d, self.m)
+        dtheta = check_vector('motor_velocity', motor_velocity, self.m)
+        rate = np.zeros(self.m) if cable_rate is None else check_vector('cable_rate', cable_rate, self.m)
+        h = min(dt, self.max_dt)
+        self.t = t
+
+        error = tau0_d - tau0                                         # (53)
+        if self._first:
+            self._tau0_d_start = tau0_d.copy()
+            self._error_start = error.copy()
+            self._first = False
+            h = 0.0                                                   # zeta(0) = 0: nothing to integrate yet
+        gain = self.K_s + 1.0
+        I_new = self._I + h * (gain * self.Lambda1 * error + 2.0 * self.K_r * np.sign(error))
+        zeta = gain * (error - self._error_start) + I_new             # (59)
+        Z_new = self._Z + h * zeta
+
+        scale = self.D if self.form == 'scaled' else 1.0              # the units fix (module doc)
+        tau_m = (self.D * (self._tau0_start + tau0_d - self._tau0_d_start) + scale * Z_new
+                 + self._friction(dtheta))
+        if self.form == 'scaled':
+            elongation_rate = self.D * dtheta - rate
+            if self.damping_stiffness is not None:
+                elongation_rate = elongation_rate - dtau0_d / self.damping_stiffness
+            tau_m = tau_m - self.D * self.active_damping * elongation_rate
+
+        saturated = np.abs(tau_m) > self.torque_limit
+        tau_m = np.minimum(np.maximum(tau_m, -self.torque_limit), self.torque_limit)
+        # anti-windup: hold both integrators of a clipped channel
+        self._I = np.where(saturated, self._I, I_new)
+        self._Z = np.where(saturated, self._Z, Z_new)
+        self.tau_m = tau_m
+
+        dtau0 = (tau0 - self._tau0_previous) / dt if dt > 0.0 else np.zeros(self.m)
+        self._tau0_previous = tau0.copy()
+        self.state = {'tau0_tilde': error,
+                      'sigma_tau0': (dtau0_d - dtau0) + self.Lambda1 * error,   # (54)
+                      'zeta': zeta, 'tau_m': tau_m.copy(), 'saturated': saturated.astype(float)}
+        return tau_m.copy()
+
+    def _friction(self, dtheta: np.ndarray) -> np.ndarray:
+        """Viscous part of tau_f (9): D^2 C_T theta_m' (x_T = -D theta_m)."""
+        if not self.friction_feedforward:
+            return np.zeros(self.m)
+        return self.D ** 2 * self.slider_damping * dtheta
+
+
+def _broadcast(value, m: int) -> np.ndarray:
+    return np.broadcast_to(np.asarray(value, float), (m,)).copy()

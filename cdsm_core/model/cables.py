@@ -1,0 +1,247 @@
+"""Multi-segment cables with capstan friction at every bend (section 2.1, Appendix A).
+
+Each cable i is an ordered list of attachment points A_ij, each fixed on a body
+(0 = base, k = link k) at a position in that body's frame.  Point 1 is where the
+input tension tau0_i enters (the load cell side); segment j joins A_ij and
+A_i(j+1).  Per configuration this module computes
+
+* segment vectors l_ij, unit vectors, lengths and the cable lengths l(q);
+* contact angles phi_ij = acos(l^_i(j-1) . l^_ij) at interior points (A4);
+* L (5): segment tensions tau = L tau0, T_ij = T_i(j-1) exp(-mu phi_ij);
+* V (4): link wrenches from segment tensions, omega_T = -V^T tau;
+* W (2): link wrenches -> joint torques (Gamma = W^T omega);
+* J = -(V W)^T L (3), the n x m structure matrix.
+
+Convention (ours, documented): wrenches are in base-frame axes, about each link
+frame origin O_k, and W stacks Pinocchio's LOCAL_WORLD_ALIGNED joint Jacobians.
+The paper expresses them in link frames; J is the same either way.
+
+The capstan law assumes, as the paper does, that the drive pulls the cable in, so
+tension falls away from the drive.  The hot path (:meth:`structure_matrix`, :meth:`cable_terms`)
+computes l, dl/dq and J in one compiled pass without forming V and W (``_cable_kernel``);
+:meth:`geometry` forms V, W and L with numpy, and the tests hold the two
+together and against virtual work.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from cdsm_core.model._cable_kernel import cable_terms, chain_arrays
+from cdsm_core.config import Fields
+
+
+@dataclass
+class CableGeometry:
+    """Everything cable-related at one configuration."""
+
+    points: np.ndarray           # (P, 3) attachment points in the base frame
+    segment_vectors: np.ndarray  # (S, 3) l_ij, from A_ij to A_i(j+1)
+    segment_lengths: np.ndarray  # (S,)
+    unit_vectors: np.ndarray     # (S, 3)
+    contact_angles: np.ndarray   # (P,) phi_ij (A4); zero at each cable's end points
+    cable_lengths: np.ndarray    # (m,)
+    L: np.ndarray                # (S, m) of (5)
+    V: np.ndarray                # (S, 6p) of (4)
+    W: np.ndarray                # (6p, n) of (2)
+    J: np.ndarray                # (n, m) of (3)
+
+
+class CableModel:
+    """Constant description of the cable routing; per-configuration work in methods."""
+
+    def __init__(self, names: list[str], points: list[list[tuple[int, np.ndarray]]], mu: float,
+                 tension_min: float, tension_max: float, n_bodies: int, stiffness: float | None = None):
+        self.names = list(names)
+        self.m = len(names)
+        self.mu = float(mu)
+        self.tension_min = float(tension_min)
+        self.tension_max = float(tension_max)
+        self.stiffness = stiffness
+        self.n_links = n_bodies - 1
+        self.point_body = np.array([body for cable in points for body, _ in cable], dtype=int)
+        self.point_local = np.array([xyz for cable in points for _, xyz in cable], dtype=float)
+        self.points_per_cable = np.array([len(cable) for cable in points], dtype=int)
+        self.point_start = np.concatenate([[0], np.cumsum(self.points_per_cable)[:-1]])
+        segment_start, segment_cable = [], []
+        for i, (first, count) in enumerate(zip(self.point_start, self.points_per_cable)):
+            segment_start.extend(range(first, first + count - 1))
+            segment_cable.extend([i] * (count - 1))
+        self.segment_a = np.array(segment_start, dtype=int)   # point index of A_ij
+        self.segment_b = self.segment_a + 1                    # point index of A_i(j+1)
+        self.segment_cable = np.array(segment_cable, dtype=int)
+        self.n_points = len(self.point_body)
+        self.n_segments = len(self.segment_a)
+        self.segments_per_cable = self.points_per_cable - 1
+        self.segment_first = np.concatenate([[0], np.cumsum(self.segments_per_cable)[:-1]])
+        # A segment whose predecessor is in the same cable bends at its start point.
+        self.segment_has_bend = np.ones(self.n_segments, dtype=bool)
+        self.segment_has_bend[self.segment_first] = False
+        self._bend_mask = self.segment_has_bend.astype(float)
+        self._first_of_segment = np.repeat(self.segment_first, self.segments_per_cable)
+        self._point_local_h = np.hstack([self.point_local, np.ones((self.n_points, 1))])
+        bodies = n_bodies
+        self._point_pick = (np.arange(self.n_points)[:, None] * 4 * bodies
+                            + 4 * self.point_body[:, None] + np.arange(3)).ravel()
+        self._model = None
+        self._last_key = None
+        self._last_terms = None
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_fields(cls, fields: Fields, body_names: list[str], n: int) -> 'CableModel':
+        mu = fields.number('friction_coefficient', nonnegative=True)
+        bounds = fields.section('tension_bounds')
+        tension_min = bounds.number('min', positive=True)
+        tension_max = bounds.number('max', positive=True)
+        if tension_max <= tension_min:
+            raise bounds.error('max', f'must exceed min ({tension_min}), got {tension_max}')
+        stiffness = fields.number('stiffness', None, positive=True) if fields.has('stiffness') else None
+        routing = fields.sections('routing', min_len=1)
+        if len(routing) < n + 1:
+            raise fields.error('routing', f'a fully constrained {n}-DOF CDSM needs at least '
+                               f'n + 1 = {n + 1} cables, has {len(routing)}')
+        names, points = [], []
+        for cable in routing:
+            names.append(cable.string('name'))
+            cable_points = cable.sections('points')
+            if len(cable_points) < 2:
+                raise cable.error('points', f'a cable needs at least two attachment points, '
+                                  f'has {len(cable_points)}')
+            parsed = []
+            for point in cable_points:
+                body = point.string('body')
+                if body not in body_names:
+                    raise point.error('body', f'no body named {body!r} (bodies: {", ".join(body_names)})')
+                parsed.append((body_names.index(body), point.vector('xyz', 3)))
+            points.append(parsed)
+        if len(set(names)) != len(names):
+            raise fields.error('routing', f'cable names must be unique, got {names}')
+        return cls(names, points, mu, tension_min, tension_max, len(body_names), stiffness)
+
+    def bind(self, model: pin.Model) -> None:
+        """Precompute which joints move each body (body k is carried by joint k)."""
+        self._model = model
+        n = model.nv
+        support = np.zeros((self.n_links + 1, n))
+        for body in range(1, self.n_links + 1):
+            for joint_id in model.supports[body][1:]:
+                support[body, model.joints[joint_id].idx_v] = 1.0
+        self._support = support
+        # The revolute chain for the compiled kernel: joint placements, axis index, parent.
+        self._placements, self._axes, self._parents = chain_arrays(model)
+        # +1 where only the first end's body moves with the joint, -1 where only the second's.
+        self._support_diff = (support[self.point_body[self.segment_a]]
+                              - support[self.point_body[self.segment_b]]).T  # (n, S)
+
+    # ------------------------------------------------------------------ per configuration
+    def _points(self, data: pin.Data) -> np.ndarray:
+        """Attachment points in the base frame, (P, 3)."""
+        # Transform every point by every body's placement in one matmul, then pick each
+        # point's own body: cheaper than per-point indexing of 3x3 blocks.
+        homogeneous = np.array([placement.homogeneous for placement in data.oMi])
+        every = self._point_local_h @ homogeneous.reshape(-1, 4).T
+        return every.ravel()[self._point_pick].reshape(-1, 3)
+
+    def _segments(self, points: np.ndarray):
+        vectors = (points[1:] - points[:-1])[self.segment_a]
+        lengths = np.sqrt((vectors * vectors).sum(axis=1))
+        if lengths.min() < 1e-12:
+            raise ValueError('a cable segment has zero length: two consecutive attachment points coincide')
+        return vectors, lengths, vectors / lengths[:, None]
+
+    def _bend_angles(self, unit: np.ndarray) -> np.ndarray:
+        """Contact angle (A4) at the start point of each segment (0 for a cable's first)."""
+        angles = np.zeros(self.n_segments)
+        cosines = (unit[:-1] * unit[1:]).sum(axis=1)
+        angles[1:] = np.arccos(np.clip(cosines, -1.0, 1.0))
+        return angles * self._bend_mask
+
+    def _friction_factors(self, unit: np.ndarray, mu: float) -> np.ndarray:
+        """T_ij / tau0_i = exp(-mu * sum of contact angles from the drive to segment j)."""
+        if mu == 0.0:
+            return np.ones(self.n_segments)
+        cumulative = np.cumsum(self._bend_angles(unit))
+        return np.exp(-mu * (cumulative - cumulative[self._first_of_segment]))
+
+    def lengths(self, model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
+        """l(q): cable lengths between first and last attachment points."""
+        return self.cable_terms(q, 0.0)[0]
+
+    def cable_terms(self, q: np.ndarray, mu: float | None = None):
+        """(l(q), dl/dq (m x n), J(q) (n x m)) in one compiled pass (``_cable_kernel``).
+
+        A control cycle asks for them several times at one q (J for the tension
+        distribution, dl/dq for the cable rate), so the last result is kept and handed
+        out again (as copies: callers may modify what they get)."""
+        q = np.asarray(q, dtype=float)
+        mu = float(self.mu if mu is None else mu)
+        key = (q.tobytes(), mu)
+        if self._last_key == key:
+            return tuple(array.copy() for array in self._last_terms)
+        n = len(self._parents) - 1
+        lengths = np.empty(self.m)
+        dl = np.empty((self.m, n))
+        J = np.empty((n, self.m))
+        if not cable_terms(q, self._placements, self._axes, self._parents,
+                           self._support, self.point_body, self.point_local, self.segment_a,
+                           self.segment_cable, self.segment_has_bend, mu, lengths, dl, J):
+            raise ValueError('a cable segment has zero length: two consecutive attachment points coincide')
+        self._last_key, self._last_terms = key, (lengths, dl, J)
+        return lengths.copy(), dl.copy(), J.copy()
+
+    def structure_matrix(self, model: pin.Model, data: pin.Data, q: np.ndarray,
+                         mu: float | None = None) -> np.ndarray:
+        """J = -(V W)^T L (3), compiled (no V, W formed; see :meth:`geometry` for those)."""
+        return self.cable_terms(q, mu)[2]
+
+    def _structure_from_data(self, data: pin.Data, mu: float):
+        points = self._points(data)
+        vectors, lengths, unit = self._segments(points)
+        # Unit tension in segment s pulls A_ij along +u and A_i(j+1) along -u.  Both
+        # forces lie on one line, so about the base origin they are the same line
+        # wrench w = [u; p_a x u] with opposite signs; data.J (spatial velocities at
+        # the base origin) turns it into joint torques on the joints carrying each end.
+        p = points[self.segment_a]
+        moment = np.empty_like(unit)
+        moment[:, 0] = p[:, 1] * unit[:, 2] - p[:, 2] * unit[:, 1]
+        moment[:, 1] = p[:, 2] * unit[:, 0] - p[:, 0] * unit[:, 2]
+        moment[:, 2] = p[:, 0] * unit[:, 1] - p[:, 1] * unit[:, 0]
+        jacobian = data.J.reshape(6, -1)
+        per_segment = (jacobian[:3].T @ unit.T + jacobian[3:].T @ moment.T) * self._support_diff
+        factors = self._friction_factors(unit, mu)
+        J = np.add.reduceat(per_segment * factors, self.segment_first, axis=1)
+        return J, points, vectors, lengths, unit, factors
+
+    def geometry(self, model: pin.Model, data: pin.Data, q: np.ndarray,
+                 mu: float | None = None) -> CableGeometry:
+        """All cable quantities, with V and W formed explicitly as in the paper."""
+        mu = self.mu if mu is None else mu
+        pin.computeJointJacobians(model, data, q)
+        J, points, vectors, lengths, unit, factors = self._structure_from_data(data, mu)
+        L = np.zeros((self.n_segments, self.m))
+        L[np.arange(self.n_segments), self.segment_cable] = factors
+        p = self.n_links
+        W = np.vstack([pin.getJointJacobian(model, data, k, pin.LOCAL_WORLD_ALIGNED)
+                       for k in range(1, p + 1)])
+        origins = np.array([data.oMi[k].translation for k in range(p + 1)])
+        # G = -V^T: column s is the wrench (force, moment about O_k) of unit tension in
+        # segment s on every link; the base rows are dropped.
+        G = np.zeros((6 * (p + 1), self.n_segments))
+        columns = np.arange(self.n_segments)[:, None]
+        for end, sign in ((self.segment_a, 1.0), (self.segment_b, -1.0)):
+            body = self.point_body[end]
+            force = sign * unit
+            moment = np.cross(points[end] - origins[body], force)
+            rows = 6 * body[:, None] + np.arange(6)
+            G[rows, columns] += np.hstack([force, moment])
+        V = -G[6:].T
+        bends = self._bend_angles(unit)
+        contact = np.zeros(self.n_points)
+        contact[self.segment_a[self.segment_has_bend]] = bends[self.segment_has_bend]
+        return CableGeometry(points=points, segment_vectors=vectors, segment_lengths=lengths,
+                             unit_vectors=unit, contact_angles=contact,
+                             cable_lengths=np.add.reduceat(lengths, self.segment_first),
+                             L=L, V=V, W=W, J=J)

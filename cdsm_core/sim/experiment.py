@@ -1,0 +1,321 @@
+"""The paper's experiment (section 6.2) run headless, in one process.
+
+The loop is the same cascade the ROS graph runs, with the same objects: every
+4 ms the plant is sampled; the high-level law turns (q, q') and the reference
+into mu and the tension set-point (17); Theorem 3 turns the set-point and the
+measured tensions into motor torques; the command travels to the drives through
+the modelled loop (cdsm_core/sim/loop_model.py: delay, jitter, loss, controller stalls,
+``plant.loop`` in plant.yaml) and the hardware's drive supervisor (watchdog,
+stale-command hold, limits) before the plant integrates it.  Every quantity is
+recorded and written to a rosbag2 (MCAP) bag with the graph's topics (README, "Topics"), stamped
+at the simulated sample times.
+"""
+from __future__ import annotations
+
+import gc
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cdsm_core.config import load_yaml
+from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
+from cdsm_core.runtime.named_values import flatten_state
+from cdsm_core.model.robot import load_robot, robot_from_dict
+from cdsm_core.control.trajectory import load_path
+
+LAWS = ('theorem1', 'theorem2', 'pid')
+SAMPLE_TIME = 0.004  # the paper's 4 ms control cycle (section 6.1)
+FRAME = 'base'  # frame of the end-effector poses, as the hardware node publishes them (frame_id)
+
+
+@dataclass
+class ExperimentFiles:
+    robot: Path
+    experiment: Path
+    controllers: Path
+    plant: Path
+
+
+@dataclass
+class Recording:
+    """Arrays of one run, one row per 4 ms sample."""
+
+    law: str
+    joint_names: list[str]
+    cable_names: list[str]
+    t: list = field(default_factory=list)
+    q: list = field(default_factory=list)
+    dq: list = field(default_factory=list)
+    tau0: list = field(default_factory=list)
+    motor_position: list = field(default_factory=list)
+    motor_velocity: list = field(default_factory=list)
+    motor_effort: list = field(default_factory=list)
+    q_d: list = field(default_factory=list)
+    dq_d: list = field(default_factory=list)
+    ddq_d: list = field(default_factory=list)
+    tau0_d: list = field(default_factory=list)
+    dtau0_d: list = field(default_factory=list)
+    tau_m: list = field(default_factory=list)
+    ee_pose: list = field(default_factory=list)      # (x, y, z, qx, qy, qz, qw) from measured q
+    ee_reference: list = field(default_factory=list)  # the same for q_d
+    high_state_names: list[str] = field(default_factory=list)
+    high_state: list = field(default_factory=list)
+    low_state_names: list[str] = field(default_factory=list)
+    low_state: list = field(default_factory=list)
+    controlled: list = field(default_factory=list)    # the controllers ran at this sample
+    # The drives (the hardware node's ~/state at this sample, same names)
+    drive_state_names: list[str] = field(default_factory=list)
+    drive_state: list = field(default_factory=list)
+    # Commands that reached the drives, one row per command: the sample row that reports
+    # it (arrived since the previous sample), latency = arrival - its sample's stamp [s],
+    # age = the reporting sample's stamp - its sample's stamp [s].
+    receipt_row: list = field(default_factory=list)
+    receipt_latency: list = field(default_factory=list)
+    receipt_age: list = field(default_factory=list)
+    commands_sent: int = 0
+    commands_lost: int = 0
+    wall_time: float = 0.0
+    compute_time: list = field(default_factory=list)  # controller wall time per cycle [s] (0: skipped)
+
+    def drive(self, name: str) -> np.ndarray:
+        """One named drive value per sample ('state', 'trips', 'applied_torque.1', ...)."""
+        return np.asarray(self.drive_state)[:, self.drive_state_names.index(name)]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v) for k, v in self.__dict__.items() if isinstance(v, list)}
+
+
+def reference_table(files: ExperimentFiles) -> dict:
+    """q_d, q_d', q_d'' on the 4 ms grid, planned once before any run (as a robot would)."""
+    robot = load_robot(files.robot)
+    return load_path(files.experiment, robot).table(SAMPLE_TIME)
+
+
+def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
+            duration: float | None = None, reference: dict | None = None,
+            loop: LoopModel | None = None) -> Recording:
+    """Run one law through the whole experiment and return its recording.
+
+    ``reference`` is the planned trajectory from :func:`reference_table` (computed here
+    when not given); the loop itself does no inverse kinematics.  ``loop`` overrides the
+    plant config's ``plant.loop`` (delay, jitter, loss, stalls; LoopModel() is the ideal
+    loop: each command acts from its own sample on)."""
+    from cdsm_core.control.high_level import load_gains, make_high_level
+    from cdsm_core.control.low_level import TensionController
+    from cdsm_core.sim.plant import Plant
+
+    if law not in LAWS:
+        raise ValueError(f'law must be one of {", ".join(LAWS)}, got {law!r}')
+    robot_data = load_yaml(files.robot)
+    robot = robot_from_dict(robot_data, files.robot)       # the controllers' (nominal) model
+    trajectory = load_path(files.experiment, robot)
+    plant_cfg = load_yaml(files.plant)
+    if seed is not None:
+        plant_cfg.setdefault('plant', {})['seed'] = seed
+    if loop is None:
+        loop = LoopModel.from_config(plant_cfg, files.plant)
+    plant = Plant.from_config(robot_data, plant_cfg, seed=plant_cfg.get('plant', {}).get('seed'))
+    high = make_high_level(law, robot, load_gains(files.controllers, law), path=files.controllers)
+    low = TensionController.from_config(robot, load_gains(files.controllers, 'low_level'),
+                                        path=files.controllers)
+
+    dt = SAMPLE_TIME
+    period_ns = int(round(dt * 1e9))
+    duration = trajectory.duration if duration is None else float(duration)
+    if reference is None:
+        reference = trajectory.table(dt)
+    steps = min(int(round(duration / dt)) + 1, len(reference['t']))
+    q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
+    plant.reset(q0)
+    drives = ModelledDrives(plant, make_supervisor(robot, plant), loop, dt, run_seed=plant.seed)
+    measurement = drives.measurement
+    high.reset(0.0, measurement.q, measurement.dq)
+    low.reset(0.0, measurement.tau0, measurement.motor_velocity)
+
+    rec = Recording(law, list(robot.joint_names), list(robot.cable_names))
+    rec.drive_state_names = flatten_state(drives.status.values())[0]
+    out = tau_m = None
+    last_ns = -period_ns        # as if the sample before the first one had been controlled
+    start = time.perf_counter()
+    # No cyclic garbage is made in the loop; the collector would only pause it (as the
+    # nodes do with gc.freeze()).
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        for k in range(steps):
+            t = k * dt
+            stamp_ns = k * period_ns
+            measurement = drives.measurement
+            q_d, dq_d, ddq_d = reference['q'][k], reference['dq'][k], reference['ddq'][k]
+            controlled = not loop.stalled(stamp_ns)
+            if not controlled and k == 0:
+                raise ValueError('loop: a controller stall cannot cover the first sample (t = 0)')
+            if controlled:
+                # dt: the measured time since the controllers' previous sample (a stall
+                # makes it the whole gap, as in the graph)
+                dt_k = (stamp_ns - last_ns) / 1e9
+                last_ns = stamp_ns
+                tic = time.perf_counter()
+                out = high.update(t, dt_k, measurement.q, measurement.dq, q_d, dq_d, ddq_d)
+                cable_rate = robot.cable_rate(measurement.q, measurement.dq)   # J(q; 0)^T q' = -l'
+                tau_m = low.update(t, dt_k, measurement.tau0, out.tau0_d, out.dtau0_d,
+                                   measurement.motor_velocity, cable_rate)
+                rec.compute_time.append(time.perf_counter() - tic)
+                drives.send(tau_m, stamp_ns)
+            else:
+                rec.compute_time.append(0.0)
+
+            rec.t.append(t)
+            rec.controlled.append(controlled)
+            rec.q.append(measurement.q)
+            rec.dq.append(measurement.dq)
+            rec.tau0.append(measurement.tau0)
+            rec.motor_position.append(measurement.motor_position)
+            rec.motor_velocity.append(measurement.motor_velocity)
+            rec.motor_effort.append(measurement.motor_effort)
+            rec.q_d.append(q_d)
+            rec.dq_d.append(dq_d)
+            rec.ddq_d.append(ddq_d)
+            # a skipped sample repeats the controllers' last outputs (not written to the bag)
+            rec.tau0_d.append(out.tau0_d)
+            rec.dtau0_d.append(out.dtau0_d)
+            rec.tau_m.append(np.asarray(tau_m, float).copy())
+            high_state = {**out.state, 'status': int(out.status)}
+            if k == 0:
+                rec.high_state_names = flatten_state(high_state)[0]
+                rec.low_state_names = flatten_state(low.state)[0]
+            rec.high_state.append(_flat_values(high_state))
+            rec.low_state.append(_flat_values(low.state))
+            status = drives.status
+            rec.drive_state.append(_flat_values(status.values()))
+            for receipt in status.receipts:
+                rec.receipt_row.append(k)
+                rec.receipt_latency.append((receipt.arrival_ns - receipt.stamp_ns) / 1e9)
+                rec.receipt_age.append((stamp_ns - receipt.stamp_ns) / 1e9)
+            if k < steps - 1:
+                drives.advance()
+    finally:
+        if collecting:
+            gc.enable()
+    rec.commands_sent, rec.commands_lost = drives.sent, drives.lost
+    # The poses are for the record only: computed after the loop, still inside the timing.
+    rec.ee_pose = list(robot.end_effector_poses(np.array(rec.q)))
+    rec.ee_reference = list(robot.end_effector_poses(np.array(rec.q_d)))
+    rec.wall_time = time.perf_counter() - start
+    return rec
+
+
+def _flat_values(state: dict) -> np.ndarray:
+    """The values of flatten_state, in its order, without building the names."""
+    return np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in state.values()])
+
+
+def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
+    """Write a recording as a rosbag2 (MCAP) bag with the graph's topics (README, "Topics").
+
+    Header stamps and receive times are the simulated sample times; a command carries
+    the stamp of the sample it was computed from, as in the ROS graph.  The per-cycle
+    trajectories (/joint_reference, /tension_setpoint) carry the sample's time in
+    header.stamp and time_from_start = 0 on their single point.  The controllers'
+    topics have no message at a sample they skipped (a stall), as in the graph.  The
+    drives publish /hardware_node/state (the node's named values) and
+    /hardware_node/command_receipts: per sample, one entry ``command_<i>`` per command
+    that reached the drives since the previous sample, position = its latency (arrival
+    - its sample's stamp) [s], velocity = this sample's stamp - its sample's stamp [s]."""
+    from cdsm_core.io.bag import BagWriter
+
+    a = rec.arrays()
+    joints, cables = rec.joint_names, rec.cable_names
+    motors = [f'motor_{i + 1}' for i in range(len(cables))]
+    t = a['t']
+    ran = a['controlled'].astype(bool)
+    tc = t[ran]
+    path = Path(path)
+    with BagWriter(path, custom_data={'cdsm.law': rec.law, 'cdsm.source': 'headless'},
+                   compress=compress) as bag:
+        bag.joint_states('/joint_states', t, joints, a['q'], a['dq'])
+        bag.joint_states('/cable_tensions', t, cables, effort=a['tau0'])
+        bag.joint_states('/motor_states', t, motors, a['motor_position'], a['motor_velocity'],
+                         a['motor_effort'])
+        bag.joint_trajectories('/joint_reference', t, joints, a['q_d'], a['dq_d'], a['ddq_d'],
+                               time_from_start=0.0)
+        bag.joint_trajectories('/tension_setpoint', tc, cables, a['tau0_d'][ran], a['dtau0_d'][ran],
+                               time_from_start=0.0)
+        bag.joint_states('/motor_command', tc, motors, effort=a['tau_m'][ran])
+        bag.poses('/end_effector', t, a['ee_pose'][:, :3], a['ee_pose'][:, 3:], frame_id=FRAME)
+        bag.poses('/end_effector_reference', t, a['ee_reference'][:, :3], a['ee_reference'][:, 3:],
+                  frame_id=FRAME)
+        bag.joint_states('/high_level_controller/state', tc, rec.high_state_names, a['high_state'][ran])
+        bag.joint_states('/low_level_controller/state', tc, rec.low_state_names, a['low_state'][ran])
+        bag.joint_states('/hardware_node/state', t, rec.drive_state_names, a['drive_state'])
+        # variable length per message: one by one
+        rows = a['receipt_row'].astype(int)
+        first = np.searchsorted(rows, np.arange(t.size + 1))
+        for k, stamp in enumerate(t.tolist()):
+            lo, hi = first[k], first[k + 1]
+            bag.joint_state('/hardware_node/command_receipts', stamp,
+                            [f'command_{i + 1}' for i in range(hi - lo)],
+                            a['receipt_latency'][lo:hi], a['receipt_age'][lo:hi])
+        # /diagnostics at 1 Hz, as the nodes publish it: the controllers' compute time.
+        compute = a['compute_time']
+        status = a['high_state'][:, rec.high_state_names.index('status')]
+        for second in range(int(t[-1]) + 1):
+            window = (t > second - 1.0) & (t <= second) & ran
+            if not window.any():
+                continue
+            bag.diagnostics(float(t[window][-1]), [{
+                'name': f'headless/{rec.law}', 'message': 'headless simulation',
+                'values': {'samples': int(window.sum()),
+                           'compute_time_p50_us': float(np.median(compute[window]) * 1e6),
+                           'compute_time_max_us': float(compute[window].max() * 1e6),
+                           'infeasible_cycles': int((status[window] != 0).sum())}}])
+    return path
+
+
+def rms_joint_error(rec: Recording) -> float:
+    """RMS over the run of ||q~|| = ||q_d - q|| [rad], at every sample."""
+    a = rec.arrays()
+    return float(np.sqrt(np.mean(np.sum((a['q_d'] - a['q']) ** 2, axis=1))))
+
+
+def run_summary(rec: Recording) -> str:
+    """RMS ||q~|| and the drives' trips of one run, in one line."""
+    a = rec.arrays()
+    trips = int(rec.drive('trips')[-1])
+    state = rec.drive('state')
+    text = (f'RMS ||q~|| {rms_joint_error(rec):.4f} rad, tension '
+            f'{a["tau0"].min():.1f}-{a["tau0"].max():.1f} N, ')
+    if trips:
+        first = int(np.argmax(rec.drive('trips') > 0))
+        return text + f'TRIP at t = {a["t"][first]:.3f} s (drives state code {int(state[-1])})'
+    return text + 'no trip'
+
+
+def sim_main(args) -> int:
+    """`cdsm sim`: run the chosen law(s), write one bag per law, print the metrics table."""
+    from cdsm_core.io.analysis import analyze_bags
+
+    files = ExperimentFiles(Path(args.robot), Path(args.experiment), Path(args.controllers), Path(args.plant))
+    laws = LAWS if args.law == 'all' else (args.law,)
+    out = Path(args.out)
+    bags = []
+    reference = reference_table(files)
+    for law in laws:
+        rec = run_law(law, files, seed=args.seed, duration=args.duration, reference=reference)
+        simulated = rec.t[-1]
+        a = rec.arrays()
+        ran = a['controlled'].astype(bool)
+        print(f'{law}: {len(rec.t)} samples, {simulated:.2f} s simulated in {rec.wall_time:.2f} s wall '
+              f'({simulated / rec.wall_time:.1f}x real time); controllers median '
+              f'{np.median(a["compute_time"][ran]) * 1e6:.0f} us/cycle', flush=True)
+        print(f'{law}: {run_summary(rec)}', flush=True)
+        bag_path = out / law
+        if bag_path.exists():
+            import shutil
+            shutil.rmtree(bag_path)
+        bags.append(write_bag(rec, bag_path))
+    analyze_bags(bags, robot_path=files.robot, figures_dir=(out / 'figures') if args.figures else None)
+    print(f'bags: {", ".join(str(b) for b in bags)}')
+    return 0

@@ -1,0 +1,249 @@
+"""The loop between the controllers and the drives, modelled for the headless run (ROS-free).
+
+On the hardware a motor command does not act at its sample instant: it reaches the drives
+``delay`` plus a random ``jitter`` after the sample it was computed from, some commands
+never arrive (``loss``), and the whole controller side can stall (the controllers skip every
+sample of the stall; the drives keep running on what they had).  The drives wrap every
+command in the hardware's :class:`~cdsm_core.runtime.drive_supervisor.Supervisor` (watchdog,
+stale-command hold, limits), built exactly as the hardware node builds it.
+
+Timing (integer nanoseconds, sample k at ``k * period_ns``).  The plant runs from sample k
+to sample k + 1 in segments: up to the first arrival inside the period it holds the torque
+the drives had, then the newly arrived command, and so on; a command whose latency is a
+period or more lands in a later period (a queue ordered by arrival).  The supervisor sees
+the node's time base: the torque applied between samples k and k + 1 is the hardware node's
+tick stamped ``(k + 1) period`` (that tick integrates the period that ends at its stamp), and
+a command arriving in that period carries ``tick_ns = k period`` (the node's last tick), so
+watchdog and stale-command decisions are those of the node, tick for tick.
+
+Sensors at sample k + 1 are the plant's, except that when the period was split the joint
+velocity is recomputed as the 4 ms backward difference of the joint encoder (the plant
+differences over its last ``step``, here a partial one).  The drive's motor-velocity
+estimate is the plant's own (a window of ``velocity_window`` at the end of the last
+segment, shorter when that segment is shorter).  With zero delay, jitter and loss and no
+stall, nothing is split: the loop is the plain zero-order-hold loop.
+"""
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from cdsm_core.config import Fields
+from cdsm_core.runtime.drive_supervisor import STATE_CODES, Supervisor
+from cdsm_core.control.tension_distribution import _reject_unknown
+
+JITTER_DISTRIBUTIONS = ('uniform', 'half_normal')
+
+# The hardware node's supervisor parameters at their defaults (config/nodes.yaml,
+# hardware_node; a test keeps the two equal).
+WATCHDOG_TIMEOUT = 0.1        # [s] no fresh command for longer -> safe (quick stop and hold)
+STALE_TIMEOUT = 0.02          # [s] newest command older than this at a tick -> tension hold
+STALE_DAMPING = 3.5e-4        # [N m s/rad] damping of the tension hold
+HOLD_STIFFNESS = 0.05         # [N m/rad] quick-stop hold of the motor angle
+HOLD_DAMPING = 0.005          # [N m s/rad]
+TENSION_LIMIT_FACTOR = 1.25   # tension trip at 1.25 x cables.tension_max (1000 N)
+
+
+@dataclass(frozen=True)
+class Stall:
+    """The controllers skip every sample with start <= t < start + duration [s]."""
+
+    start: float
+    duration: float
+
+
+@dataclass(frozen=True)
+class LoopModel:
+    """Command delay, jitter, loss and controller stalls (see the module docstring).
+
+    ``delay`` [s]: sample -> command at the drives; ``jitter`` [s]: random extra delay,
+    uniform on [0, jitter] or half-normal |N(0, jitter^2)| (``jitter_distribution``);
+    ``loss``: probability that a command never arrives; ``seed``: of the latency/loss
+    stream (None: derived from the run's seed)."""
+
+    delay: float = 0.0
+    jitter: float = 0.0
+    jitter_distribution: str = 'uniform'
+    loss: float = 0.0
+    stalls: tuple[Stall, ...] = ()
+    seed: int | None = None
+
+    def __post_init__(self):
+        if not (math.isfinite(self.delay) and self.delay >= 0.0):
+            raise ValueError(f'delay must be >= 0, got {self.delay}')
+        if not (math.isfinite(self.jitter) and self.jitter >= 0.0):
+            raise ValueError(f'jitter must be >= 0, got {self.jitter}')
+        if self.jitter_distribution not in JITTER_DISTRIBUTIONS:
+            raise ValueError(f'jitter_distribution must be one of {JITTER_DISTRIBUTIONS}')
+        if not 0.0 <= self.loss < 1.0:
+            raise ValueError(f'loss must lie in [0, 1), got {self.loss}')
+        object.__setattr__(self, 'stalls', tuple(Stall(float(s.start), float(s.duration))
+                                                 if isinstance(s, Stall) else Stall(*map(float, s))
+                                                 for s in self.stalls))
+
+    @classmethod
+    def from_config(cls, plant_cfg: dict, path: str | Path | None = None) -> 'LoopModel':
+        """The ``plant.loop`` section of plant.yaml's mapping; absent: the ideal loop."""
+        root = Fields(plant_cfg, path)
+        fields = root.section('plant') if root.has('plant') else root
+        if not fields.has('loop'):
+            return cls()
+        loop = fields.section('loop')
+        _reject_unknown(loop, {'delay', 'jitter', 'jitter_distribution', 'loss', 'stalls', 'seed'})
+        loss = loop.number('loss', 0.0, nonnegative=True)
+        if loss >= 1.0:
+            raise loop.error('loss', f'is the fraction of commands lost, must be < 1, got {loss}')
+        stalls = []
+        if loop.raw('stalls', None) is not None:
+            for item in loop.sections('stalls'):
+                _reject_unknown(item, {'start', 'duration'})
+                stalls.append(Stall(item.number('start', nonnegative=True),
+                                    item.number('duration', positive=True)))
+        seed = None
+        if loop.raw('seed', None) is not None:
+            seed = loop.integer('seed', minimum=0)
+        return cls(delay=loop.number('delay', 0.0, nonnegative=True),
+                   jitter=loop.number('jitter', 0.0, nonnegative=True),
+                   jitter_distribution=loop.string('jitter_distribution', 'uniform',
+                                                   choices=JITTER_DISTRIBUTIONS),
+                   loss=loss, stalls=tuple(stalls), seed=seed)
+
+    def with_(self, **changes) -> 'LoopModel':
+        """A copy with some values changed (Monte Carlo, tests)."""
+        return replace(self, **changes)
+
+    @property
+    def ideal(self) -> bool:
+        return self.delay == 0.0 and self.jitter == 0.0 and self.loss == 0.0 and not self.stalls
+
+    def stalled(self, stamp_ns: int) -> bool:
+        """True if the controllers skip the sample stamped ``stamp_ns``."""
+        return any(_ns(s.start) <= stamp_ns < _ns(s.start) + _ns(s.duration) for s in self.stalls)
+
+
+def _ns(seconds: float) -> int:
+    return int(round(seconds * 1e9))
+
+
+def make_supervisor(robot, plant) -> Supervisor:
+    """The drive supervisor exactly as the hardware node builds it at its default parameters
+    (``robot``: the nominal model; ``plant``: just reset)."""
+    drive = robot.drive
+    measurement = plant.measure()
+    return Supervisor(WATCHDOG_TIMEOUT, drive.torque_limit,
+                      TENSION_LIMIT_FACTOR * robot.cables.tension_max, drive.lead,
+                      HOLD_STIFFNESS, HOLD_DAMPING, measurement.motor_position,
+                      plant.holding_torque / drive.lead, STALE_TIMEOUT, STALE_DAMPING)
+
+
+@dataclass
+class Receipt:
+    """A command that reached the drives: its sample stamp and arrival time [ns]."""
+
+    stamp_ns: int
+    arrival_ns: int
+
+
+@dataclass
+class DriveStatus:
+    """What the hardware node publishes on ~/state at a sample (same names)."""
+
+    state: int
+    trips: int
+    torque_clipped: int
+    stale: int
+    stale_events: int
+    command_latency: float
+    applied_torque: np.ndarray
+    receipts: list[Receipt] = field(default_factory=list)   # accepted since the previous sample
+
+    def values(self) -> dict:
+        return {'state': self.state, 'trips': self.trips, 'torque_clipped': self.torque_clipped,
+                'stale': self.stale,
+                'stale_events': self.stale_events, 'command_latency': self.command_latency,
+                'tick_late': 0.0, 'applied_torque': self.applied_torque}
+
+
+class ModelledDrives:
+    """The plant behind the modelled link and the drive supervisor.
+
+    Life cycle: build after ``plant.reset``; per sample k read :attr:`measurement` and
+    :attr:`status`, :meth:`send` the command computed from it (if any), then :meth:`advance`
+    to sample k + 1."""
+
+    def __init__(self, plant, supervisor: Supervisor, model: LoopModel, period: float,
+                 run_seed: int = 0):
+        self.plant = plant
+        self.supervisor = supervisor
+        self.model = model
+        self.period_ns = _ns(period)
+        seed = run_seed if model.seed is None else model.seed
+        # A stream of its own (the plant uses children 0 and 1 of the same seed).
+        self.rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
+        self.k = 0
+        self.queue: list[tuple[int, int, int, np.ndarray]] = []   # (arrival, order, stamp, tau)
+        self._order = 0
+        self.measurement = plant.measure()
+        self.latency = 0.0
+        self.sent = self.lost = 0
+        self.status = self._status(np.array(plant.holding_torque, float), [])
+
+    @property
+    def stamp_ns(self) -> int:
+        return self.k * self.period_ns
+
+    def send(self, tau_m, stamp_ns: int) -> None:
+        """The controllers publish the command for the sample stamped ``stamp_ns``."""
+        # Both draws every time, so changing the loss does not shift the latency stream.
+        lost = self.rng.random() < self.model.loss
+        if self.model.jitter_distribution == 'uniform':
+            extra = self.model.jitter * self.rng.random()
+        else:
+            extra = self.model.jitter * abs(self.rng.standard_normal())
+        self.sent += 1
+        if lost:
+            self.lost += 1
+            return
+        arrival = stamp_ns + _ns(self.model.delay + extra)
+        heapq.heappush(self.queue, (arrival, self._order, stamp_ns, np.array(tau_m, float)))
+        self._order += 1
+
+    def advance(self) -> None:
+        """Integrate the plant from sample k to k + 1, delivering the commands due in between."""
+        sup, plant = self.supervisor, self.plant
+        start = self.stamp_ns
+        end = start + self.period_ns
+        tick = end                  # the node's tick that integrates this period
+        now = start
+        m = self.measurement
+        receipts: list[Receipt] = []
+        segments = 0
+        while True:
+            while self.queue and self.queue[0][0] <= now:
+                arrival, _, stamp, tau = heapq.heappop(self.queue)
+                if sup.command_received(tau, start, stamp):    # ignored while safe: no receipt
+                    self.latency = (arrival - stamp) * 1e-9
+                    receipts.append(Receipt(stamp, arrival))
+            torque = sup.torque(tick, m.motor_position, m.motor_velocity, m.tau0)
+            until = self.queue[0][0] if self.queue and self.queue[0][0] < end else end
+            plant.step(torque, (until - now) / 1e9)
+            segments += 1
+            now = until
+            if now == end:
+                break
+            m = plant.measure()
+        sample = plant.measure()
+        if segments > 1:       # joint velocity over the sample period, as the encoder read-out is
+            sample = replace(sample, dq=(sample.q - self.measurement.q) / (self.period_ns / 1e9))
+        self.measurement = sample
+        self.k += 1
+        self.status = self._status(np.asarray(torque, float).copy(), receipts)
+
+    def _status(self, torque: np.ndarray, receipts: list[Receipt]) -> DriveStatus:
+        sup = self.supervisor
+        return DriveStatus(STATE_CODES[sup.state], sup.trips, sup.torque_clipped, int(sup.stale), sup.stale_events, self.latency, torque, receipts)
+

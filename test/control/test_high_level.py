@@ -1,0 +1,305 @@
+"""High-level laws: Lyapunov decrease (27), projection bounds, sign of (21), input checks, config."""
+import copy
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cdsm_core import ConfigError, load_robot
+from cdsm_core.control.high_level import (HighLevelOutput, SmoothBoxProjection, Theorem1Controller,
+                                  load_gains, make_high_level)
+from cdsm_core.control.tension_distribution import TensionStatus
+from cdsm_core.control.trajectory import load_path
+
+CONFIG = 'config/controllers.yaml'
+LAWS = ('theorem1', 'theorem2', 'pid')
+
+
+@pytest.fixture(scope='module')
+def robot():
+    return load_robot('config/robot.yaml')
+
+
+@pytest.fixture(scope='module')
+def traj(robot):
+    return load_path('config/experiment.yaml', robot)
+
+
+def build(law, robot, **overrides):
+    gains = copy.deepcopy(load_gains(CONFIG, law))
+    gains.update(overrides)
+    return make_high_level(law, robot, gains)
+
+
+# ---------------------------------------------------------------------- Lyapunov (27)
+def _rk4(robot, q, dq, mu, h):
+    def f(q_, dq_):
+        return dq_, robot.forward_dynamics(q_, dq_, mu)
+    k1 = f(q, dq)
+    k2 = f(q + 0.5 * h * k1[0], dq + 0.5 * h * k1[1])
+    k3 = f(q + 0.5 * h * k2[0], dq + 0.5 * h * k2[1])
+    k4 = f(q + h * k3[0], dq + h * k3[1])
+    return (q + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+            dq + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
+
+
+def test_theorem1_lyapunov_function_does_not_increase(robot, traj):
+    """pi_hat(0) = pi, mu applied straight to the rigid model (eta = 0): V of (27) is non-increasing.
+
+    V is computed here from the model and the configured gains, not from the controller."""
+    gains = load_gains(CONFIG, 'theorem1')
+    ctrl = build('theorem1', robot, pi_hat0_factor=1.0)
+    Lambda = np.asarray(gains['Lambda'], float)
+    K_D = np.asarray(gains['K_D'], float)
+    K_pi = np.asarray(gains['K_pi'], float)
+    pi = robot.parameters()
+
+    def V(t, q, dq, pi_hat):
+        q_d, dq_d, _ = traj.sample(t)
+        q_tilde = q_d - q
+        sigma = dq_d - dq + Lambda * q_tilde
+        pi_tilde = pi_hat - pi
+        return (0.5 * sigma @ robot.mass_matrix(q) @ sigma + q_tilde @ (Lambda * K_D * q_tilde)
+                + 0.5 * pi_tilde @ (K_pi * pi_tilde))
+
+    h = 2.5e-4
+    q = traj.sample(0.0)[0] + 0.15          # q(0) = q_d(0) + 0.15 rad (section 6.2.2)
+    dq = np.zeros(robot.n)
+    ctrl.reset(0.0, q, dq)
+    values = []
+    for k in range(int(1.5 / h)):
+        t = k * h
+        out = ctrl.update(t, h, q, dq, *traj.sample(t))
+        values.append(V(t, q, dq, ctrl.pi_hat))   # the estimate this cycle's mu used
+        q, dq = _rk4(robot, q, dq, out.mu, h)
+    values = np.array(values)
+    increases = np.diff(values)
+    assert values[0] > 0.05
+    assert increases.max() <= 1e-6 * values[0], (increases.max(), int(np.argmax(increases)))
+    assert values[-1] < 0.05 * values[0]
+
+
+def test_theorem1_robust_term_is_equation_52(robot):
+    ctrl = build('theorem1', robot)
+    rho, eps1 = ctrl.rho, ctrl.epsilon1
+    outside = np.array([3.0, -4.0, 0.0]) * eps1           # ||sigma|| = 5 eps1
+    np.testing.assert_allclose(ctrl.robust_term(outside), rho * outside / (5 * eps1))
+    inside = np.array([0.1, 0.2, -0.1]) * eps1
+    np.testing.assert_allclose(ctrl.robust_term(inside), rho / eps1 * inside)
+    np.testing.assert_allclose(ctrl.robust_term(np.zeros(3)), 0.0)
+
+
+# ---------------------------------------------------------------------- projection
+box_values = st.floats(-1e6, 1e6, allow_nan=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(theta=st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3),
+       update=st.lists(box_values, min_size=3, max_size=3),
+       dt=st.floats(0.0, 10.0))
+def test_projection_keeps_estimate_in_box(theta, update, dt):
+    proj = SmoothBoxProjection([-1.0, 0.0, 2.0], [1.0, 0.5, 10.0], [0.2, 0.1, 1.0])
+    theta = np.clip(theta, proj.lower, proj.upper)
+    stepped = proj.step(theta, np.array(update), dt)
+    assert np.all(stepped >= proj.lower) and np.all(stepped <= proj.upper)
+
+
+@settings(max_examples=300, deadline=None)
+@given(theta=st.lists(st.floats(-1.0, 1.0), min_size=2, max_size=2),
+       update=st.lists(box_values, min_size=2, max_size=2),
+       star=st.lists(st.floats(-0.8, 0.8), min_size=2, max_size=2))
+def test_projection_never_increases_the_lyapunov_term(theta, update, star):
+    """(theta - theta*)^T (Proj(u) - u) <= 0 for theta* at least one layer inside the box."""
+    proj = SmoothBoxProjection([-1.0, -1.0], [1.0, 1.0], [0.2, 0.2])
+    theta, update, star = np.array(theta), np.array(update), np.array(star)
+    assert (theta - star) @ (proj(theta, update) - update) <= 1e-9 * (1 + np.abs(update).sum())
+
+
+def test_projection_is_identity_inside_and_continuous():
+    proj = SmoothBoxProjection([-1.0], [1.0], [0.2])
+    np.testing.assert_allclose(proj(np.array([0.5]), np.array([3.0])), [3.0])
+    np.testing.assert_allclose(proj(np.array([1.0]), np.array([3.0])), [0.0])     # on the face
+    np.testing.assert_allclose(proj(np.array([1.0]), np.array([-3.0])), [-3.0])   # inward passes
+    values = [proj(np.array([x]), np.array([1.0]))[0] for x in np.linspace(0.7, 1.0, 301)]
+    assert np.max(np.abs(np.diff(values))) < 0.02
+
+
+def test_theorem2_estimates_stay_in_bounds_under_adversarial_input(robot):
+    ctrl = build('theorem2', robot)
+    ctrl.reset(0.0, np.zeros(3), np.zeros(3))
+    rng = np.random.default_rng(3)
+    lower, upper = ctrl.projection.lower, ctrl.projection.upper
+    for _ in range(300):
+        q = rng.uniform(-3, 3, 3)
+        dq = rng.normal(scale=50.0, size=3)
+        ctrl.update(0.0, rng.choice([0.004, 0.05, 1.0]), q, dq, rng.uniform(-3, 3, 3),
+                    rng.normal(scale=50.0, size=3), rng.normal(scale=500.0, size=3))
+        assert np.all(ctrl.pi_hat >= lower) and np.all(ctrl.pi_hat <= upper)
+        assert ctrl.zeta_projection.lower[0] <= ctrl.zeta_hat <= ctrl.zeta_projection.upper[0]
+
+
+def test_theorem2_leakage_has_the_sign_the_proof_needs(robot, traj):
+    """sigma_q = 0: (21) reduces to pi_hat' = -beta0 K_pi^-1 pi_hat (sigma-modification)."""
+    ctrl = build('theorem2', robot, projection={'enabled': False})
+    q_d, dq_d, ddq_d = traj.sample(1.0)
+    ctrl.reset(0.0, q_d, dq_d)
+    before = ctrl.pi_hat.copy()
+    dt = 0.004
+    ctrl.update(1.0, dt, q_d, dq_d, q_d, dq_d, ddq_d)
+    expected = before - dt * ctrl.beta0 / ctrl.K_pi * before
+    np.testing.assert_allclose(ctrl.pi_hat, expected, rtol=1e-12)
+    assert np.all(np.abs(ctrl.pi_hat) <= np.abs(before))
+    # zeta_hat' = -beta zeta_hat / lambda when sigma_q = 0
+    assert ctrl.zeta_hat == pytest.approx(ctrl.zeta_hat0 * (1 - dt * ctrl.beta / ctrl.lambda_))
+
+
+def test_theorem2_robust_term_is_equation_20(robot):
+    ctrl = build('theorem2', robot)
+    sigma = np.array([0.3, -0.1, 0.2])
+    z, e2 = ctrl.zeta_hat, ctrl.epsilon2
+    np.testing.assert_allclose(ctrl.robust_term(sigma),
+                               z ** 2 * sigma / (np.linalg.norm(sigma) * z + e2))
+
+
+# ---------------------------------------------------------------------- PID
+def test_pid_integral_is_clamped_and_frozen_when_infeasible(robot, traj):
+    # fast windup and limits well inside the cables' torque headroom, for a short test
+    ctrl = build('pid', robot, K_I=[1000.0, 1000.0, 1000.0], integral_limit=[5.0, 3.0, 2.0])
+    q_d, dq_d, ddq_d = traj.sample(0.0)
+    ctrl.reset(0.0, q_d, dq_d)
+    q = q_d - 0.02                                      # persistent error
+    for k in range(1000):
+        ctrl.update(k * 0.004, 0.004, q, dq_d, q_d, dq_d, ddq_d)
+    assert np.all(np.abs(ctrl.state['integral_term']) <= ctrl.integral_limit + 1e-12)
+    assert np.allclose(np.abs(ctrl.state['integral_term']), ctrl.integral_limit)
+    # an infeasible demand: huge error -> the integrator must not move on the next cycle
+    ctrl.reset(0.0, q_d, dq_d)
+    far = q_d + np.array([0.0, 0.0, 50.0])
+    ctrl.update(0.0, 0.004, far, dq_d, q_d, dq_d, ddq_d)
+    assert ctrl.state['status'] == TensionStatus.INFEASIBLE
+    frozen = ctrl.integral.copy()
+    ctrl.update(0.004, 0.004, far, dq_d, q_d, dq_d, ddq_d)
+    np.testing.assert_array_equal(ctrl.integral, frozen)
+
+
+def test_pid_is_plain_pid(robot):
+    ctrl = build('pid', robot, K_I=[0.0, 0.0, 0.0])
+    ctrl.reset(0.0, np.zeros(3), np.zeros(3))
+    q = np.array([0.1, -0.2, 0.3])
+    dq = np.array([0.5, 0.0, -0.5])
+    out = ctrl.update(0.0, 0.004, q, dq, np.zeros(3), np.zeros(3), np.ones(3))   # ddq_d unused
+    np.testing.assert_allclose(out.mu, ctrl.K_P * (-q) + ctrl.K_D * (-dq))
+
+
+# ---------------------------------------------------------------------- outputs, inputs, config
+@pytest.mark.parametrize('law', LAWS)
+def test_output_is_distributed_and_complete(robot, traj, law):
+    ctrl = build(law, robot)
+    q_d, dq_d, ddq_d = traj.sample(0.0)
+    ctrl.reset(0.0, q_d, dq_d)
+    out = ctrl.update(0.0, 0.004, q_d, dq_d, q_d, dq_d, ddq_d)
+    assert isinstance(out, HighLevelOutput) and out.status == TensionStatus.OK
+    np.testing.assert_allclose(robot.structure_matrix(q_d) @ out.tau0_d, out.mu, atol=1e-8)
+    assert out.dtau0_d.shape == (robot.m,) and np.all(out.dtau0_d == 0.0)   # first sample
+    q2, dq2, ddq2 = traj.sample(0.004)
+    out2 = ctrl.update(0.004, 0.004, q2, dq2, q2, dq2, ddq2)
+    assert np.any(out2.dtau0_d != 0.0)
+    for key in ('mu', 'status', 'sigma_q', 'q_tilde'):
+        assert key in out2.state
+    if law != 'pid':
+        assert 'pi_hat' in out2.state and 'omega' in out2.state
+
+
+BAD_VALUES = {'wrong length': lambda n: np.zeros(n + 1), 'NaN': lambda n: np.full(n, np.nan),
+              'inf': lambda n: np.full(n, np.inf)}
+
+
+@pytest.mark.parametrize('law', LAWS)
+@pytest.mark.parametrize('name', ['q', 'dq', 'q_d', 'dq_d', 'ddq_d'])
+@pytest.mark.parametrize('kind', list(BAD_VALUES))
+def test_bad_input_names_the_input(robot, law, name, kind):
+    ctrl = build(law, robot)
+    ctrl.reset(0.0, np.zeros(3), np.zeros(3))
+    args = {key: np.zeros(3) for key in ('q', 'dq', 'q_d', 'dq_d', 'ddq_d')}
+    args[name] = BAD_VALUES[kind](3)
+    with pytest.raises(ValueError, match=f'^{name}:'):
+        ctrl.update(0.0, 0.004, **args)
+
+
+@pytest.mark.parametrize('law', LAWS)
+@pytest.mark.parametrize('name,value', [('t', np.nan), ('dt', np.inf), ('dt', -0.004)])
+def test_bad_time_names_the_input(robot, law, name, value):
+    ctrl = build(law, robot)
+    ctrl.reset(0.0, np.zeros(3), np.zeros(3))
+    times = {'t': 0.0, 'dt': 0.004, name: value}
+    with pytest.raises(ValueError, match=f'^{name}:'):
+        ctrl.update(times['t'], times['dt'], *[np.zeros(3)] * 5)
+
+
+def test_reset_checks_inputs(robot):
+    ctrl = build('theorem1', robot)
+    with pytest.raises(ValueError, match='^q:'):
+        ctrl.reset(0.0, np.zeros(2), np.zeros(3))
+    with pytest.raises(RuntimeError):
+        build('theorem2', robot).update(0.0, 0.004, *[np.zeros(3)] * 5)
+
+
+@pytest.mark.parametrize('law,key,value,field', [
+    ('theorem1', 'K_D', [1.0, 2.0], 'theorem1.K_D'),
+    ('theorem1', 'rho', 'big', 'theorem1.rho'),
+    ('theorem1', 'Lamda', 5.0, 'theorem1.Lamda'),
+    ('theorem2', 'zeta_hat0', 50.0, 'theorem2.zeta_hat0'),
+    ('theorem2', 'epsilon2', -1.0, 'theorem2.epsilon2'),
+    ('theorem2', 'projection', {'relative_widht': 0.5}, 'theorem2.projection.relative_widht'),
+    ('pid', 'K_I', [1.0, float('nan'), 1.0], 'pid.K_I'),
+])
+def test_config_errors_name_the_field(robot, law, key, value, field):
+    gains = copy.deepcopy(load_gains(CONFIG, law))
+    gains[key] = value
+    with pytest.raises(ConfigError, match=field.replace('.', r'\.')):
+        make_high_level(law, robot, gains)
+
+
+def test_missing_gain_and_unknown_law(robot):
+    gains = copy.deepcopy(load_gains(CONFIG, 'theorem1'))
+    del gains['epsilon1']
+    with pytest.raises(ConfigError, match=r'theorem1\.epsilon1'):
+        make_high_level('theorem1', robot, gains)
+    with pytest.raises(ValueError, match='theorem3'):
+        make_high_level('theorem3', robot, {})
+    assert isinstance(build('theorem1', robot), Theorem1Controller)
+
+
+def test_printed_leakage_sign_diverges_and_ours_stays_bounded(robot, traj):
+    """(21) as printed, pi_hat' = ... + beta0 K_pi^-1 pi_hat, makes pi_hat grow exponentially
+    whenever sigma_q ~ 0 (nothing in the proof bounds it); the -beta0 of the proof decays."""
+    ctrl = build('theorem2', robot, projection={'enabled': False})
+    q_d, dq_d, ddq_d = traj.sample(1.0)
+    ctrl.reset(0.0, q_d, dq_d)
+    start = ctrl.pi_hat.copy()
+    printed = start.copy()
+    dt = 0.004
+    for k in range(2500):                               # 10 s on the reference: sigma_q = 0
+        ctrl.update(1.0 + k * dt, dt, q_d, dq_d, q_d, dq_d, ddq_d)
+        printed = printed + dt * ctrl.beta0 / ctrl.K_pi * printed
+    assert np.all(np.abs(ctrl.pi_hat) <= np.abs(start))
+    growth = np.abs(printed) / np.maximum(np.abs(start), 1e-12)
+    assert growth.max() > 10.0                          # e^(beta0 / K_pi * 10 s) for the smallest K_pi
+
+
+@pytest.mark.parametrize('law', LAWS)
+def test_a_gap_integrates_at_most_two_samples(robot, traj, law):
+    """The first update after a stall sees dt = the gap; adaptation and integral take 8 ms."""
+    gains = {k: v for k, v in load_gains(CONFIG, law).items() if k != 'max_dt'}
+    q_d, dq_d, ddq_d = traj.sample(1.0)
+    q, dq = q_d - 0.05, dq_d - 0.1
+    outputs = {}
+    for dt in (0.006, 0.008, 0.048):
+        high = make_high_level(law, robot, gains)                # the code's default clamp
+        high.reset(0.0, q, dq)
+        high.update(0.0, 0.004, q, dq, q_d, dq_d, ddq_d)
+        outputs[dt] = high.update(dt, dt, q, dq, q_d, dq_d, ddq_d)
+    np.testing.assert_array_equal(outputs[0.048].mu, outputs[0.008].mu)
+    assert not np.array_equal(outputs[0.006].mu, outputs[0.008].mu)
+    assert outputs[0.048].state['dt'] == 0.048 and outputs[0.048].state['dt_clamped'] == 1.0

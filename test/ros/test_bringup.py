@@ -1,0 +1,120 @@
+"""`cdsm run` (cdsm_ros.bringup) when nodes stall or die mid-run, with real processes.
+
+Each test runs one short law-run through the bring-up on its own ROS_DOMAIN_ID, reads its
+progress lines for the node PIDs and the experiment time, and signals a node mid-run:
+
+* the trajectory publisher stopped (SIGSTOP) for 2 s and later killed: the high level
+  holds the trajectory, so the run completes with no trip, and the loss is reported;
+* the high level, or the low level, killed: the hardware's watchdog trips, the bag is
+  closed (recovered if need be) and analysed, and `cdsm run` exits non-zero naming the
+  watchdog and the dead node.
+
+Margins are for a loaded CI machine (the soak benchmark holds the strict figures)."""
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+class BringUp:
+    def __init__(self, out: Path, domain: int, duration: float):
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                   PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''),
+                   PYTHONUNBUFFERED='1')
+        self.out = out
+        self.proc = subprocess.Popen(
+            [sys.executable, '-m', 'cdsm_ros.bringup', '--law', 'theorem1', '--out', str(out),
+             '--duration', str(duration), '--min-commanded', '0.97', '--rms-tolerance', '0.5'],
+            env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            start_new_session=True)
+        self.pids: dict[str, int] = {}
+        self.lines: list[str] = []
+
+    def wait_for_time(self, t: float, timeout: float = 120.0) -> None:
+        """Read progress lines until experiment time t (the bring-up prints it every second)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            line = self.proc.stdout.readline()
+            if not line:
+                raise AssertionError('bring-up ended early:\n' + ''.join(self.lines))
+            self.lines.append(line)
+            if ' started ' in line and not self.pids:
+                self.pids = {name: int(pid) for name, pid in re.findall(r'(\w+) \((\d+)\)', line)}
+            found = re.search(r't = +(-?[\d.]+) /', line)
+            if found and float(found.group(1)) >= t:
+                return
+        raise AssertionError('no progress:\n' + ''.join(self.lines))
+
+    def signal(self, node: str, sig) -> None:
+        os.kill(self.pids[node], sig)
+
+    def finish(self, timeout: float = 120.0):
+        stdout, stderr = self.proc.communicate(timeout=timeout)
+        self.lines.append(stdout)
+        summary = json.loads((self.out / 'summary.json').read_text())
+        return self.proc.returncode, ''.join(self.lines), stderr, summary[0]
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait()
+
+
+@pytest.fixture
+def bringup(tmp_path):
+    runs = []
+
+    def start(domain: int, duration: float) -> BringUp:
+        runs.append(BringUp(tmp_path / 'run', domain, duration))
+        return runs[-1]
+    yield start
+    for run in runs:      # a failed test must not leave a graph running
+        run.kill()
+        for pid in run.pids.values():
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+def test_a_stopped_then_killed_trajectory_publisher_does_not_affect_the_run(bringup):
+    run = bringup(domain=81, duration=6.0)
+    run.wait_for_time(1.0)
+    run.signal('trajectory_publisher', signal.SIGSTOP)
+    time.sleep(2.0)
+    run.signal('trajectory_publisher', signal.SIGCONT)
+    run.wait_for_time(4.0)
+    run.signal('trajectory_publisher', signal.SIGKILL)
+    code, stdout, stderr, summary = run.finish()
+    assert code == 0, stdout + stderr
+    assert summary['completed'] and summary['problems'] == [], summary
+    assert any('trajectory_publisher died' in note and 'SIGKILL' in note for note in summary['notes'])
+    assert 'trajectory_publisher died' in stdout
+    metrics = summary['metrics']
+    assert metrics['trip_time'] is None and metrics['commanded'] >= 0.97
+    assert metrics['duration'] >= 5.9          # the high level kept sampling to the end
+
+
+@pytest.mark.parametrize('node, domain', [('high_level_controller', 82), ('low_level_controller', 83)])
+def test_a_killed_controller_trips_the_watchdog_and_fails_the_run(bringup, node, domain):
+    run = bringup(domain=domain, duration=5.0)
+    run.wait_for_time(2.0)
+    run.signal(node, signal.SIGKILL)
+    code, stdout, stderr, summary = run.finish()
+    assert code == 1, stdout + stderr
+    failed = [line for line in stderr.splitlines() if line.startswith('FAILED theorem1')]
+    assert len(failed) == 1, stderr
+    assert f'{node} died' in failed[0] and 'SIGKILL' in failed[0] and 'watchdog' in failed[0], failed
+    assert (run.out / 'theorem1' / 'metadata.yaml').is_file()     # bag closed (or recovered)
+    metrics = summary['metrics']
+    assert metrics is not None and metrics['trip_time'] is not None, summary
+    assert 2.0 <= metrics['trip_time'] <= 4.5
+    assert 'watchdog' in metrics['trip_reason']

@@ -1,0 +1,340 @@
+"""The ROS graph with real processes (each its own ROS_DOMAIN_ID, localhost discovery).
+
+One graph (hardware, both controllers, trajectory publisher) is started for the module;
+the tests run in file order against it: a short run (every sample answered with its own
+stamp, no trip, health reported), a stall of the low level, the watchdog (the low level
+killed), then the e-stop and its reset.  A second, tiny graph (the hardware alone) takes
+bad motor commands.
+
+Function, not timing: coverage and trip times come from the hardware's own counters and
+reasons (hardware_node/state, /diagnostics), never from this test's probe, a
+normal-priority process that SCHED_FIFO nodes may starve on 2 cores and that may miss
+messages.  Timing figures belong to bench/soak.py."""
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+PERIOD = 0.004
+NODES = ('hardware_node', 'low_level_controller', 'high_level_controller', 'trajectory_publisher')
+
+
+def ros_env(domain: int) -> dict:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    return env
+
+
+def start(name: str, domain: int, *params: str, log: Path | None = None) -> subprocess.Popen:
+    cmd = [sys.executable, '-m', f'cdsm_ros.{name}', '--ros-args', '--params-file',
+           str(ROOT / 'config' / 'nodes.yaml'), *params]
+    out = open(log, 'w') if log is not None else subprocess.PIPE
+    return subprocess.Popen(cmd, env=ros_env(domain), stdout=out, stderr=subprocess.STDOUT,
+                            cwd=ROOT, start_new_session=True)
+
+
+def stop(procs) -> None:
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    for proc in procs:
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+class Probe:
+    """A node in the test process, in its own rclpy Context on the test's domain."""
+
+    def __init__(self, domain: int):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.experimental import EventsExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node('test_probe', context=self.context)
+        self.rx = defaultdict(list)     # topic -> [(stamp ns, receive ns, msg)]
+        self.diagnostics = {}
+        # best effort, as the streams are published: a reliable reader would not match
+        qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
+        topics = [('joint_states', JointState), ('cable_tensions', JointState), ('motor_states', JointState),
+                  ('motor_command', JointState), ('tension_setpoint', JointTrajectory),
+                  ('joint_reference', JointTrajectory), ('hardware_node/state', JointState),
+                  ('hardware_node/command_receipts', JointState),
+                  ('high_level_controller/state', JointState), ('low_level_controller/state', JointState)]
+        for topic, kind in topics:
+            self.node.create_subscription(kind, topic, self._callback(topic), qos)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 50)
+        self.executor = EventsExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _callback(self, topic):
+        def callback(msg):
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            self.rx[topic].append((stamp, time.time_ns(), msg))
+        return callback
+
+    def _diag(self, msg):
+        for status in msg.status:
+            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+
+    def spin(self, seconds: float, until=None) -> bool:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+            if until is not None and until():
+                return True
+        return until is None
+
+    def hardware_state(self):
+        """[(stamp, state code)] from hardware_node/state."""
+        out = []
+        for stamp, _, msg in self.rx['hardware_node/state']:
+            out.append((stamp, msg.position[list(msg.name).index('state')]))
+        return out
+
+    def call(self, service: str, timeout: float = 5.0):
+        from std_srvs.srv import Trigger
+        client = self.node.create_client(Trigger, service)
+        assert client.wait_for_service(timeout_sec=timeout), service
+        future = client.call_async(Trigger.Request())
+        end = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+        return future.result()
+
+    def close(self):
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.fixture(scope='module')
+def graph():
+    domain = 71
+    # As `cdsm run` starts them: the control processes on SCHED_FIFO (a node that may not
+    # falls back to the normal scheduler with a warning).
+    from cdsm_ros.bringup import PRIORITIES
+    procs = {name: start(name, domain, '-p', f'realtime_priority:={PRIORITIES.get(name, 0)}')
+             for name in NODES}
+    probe = Probe(domain)
+    try:
+        started = probe.spin(60, until=lambda: len(probe.rx['motor_command']) > 10)
+        if not started:
+            stop(procs.values())
+            logs = {n: p.stdout.read().decode(errors='replace')[-2000:] for n, p in procs.items()}
+            pytest.fail(f'graph did not start: {logs}')
+        # Let the nodes finish warming up (first cycles load compiled kernels at real-time
+        # priority and can starve this normal-priority probe) before anything is measured.
+        probe.spin(2.0)
+        yield probe, procs
+    finally:
+        stop(procs.values())
+        probe.close()
+
+
+def test_the_nodes_keep_shared_memory_out_of_the_loop(graph):
+    """Fast DDS's shared-memory transport can block a publish for 333 ms when a new reader
+    appears (cdsm_ros.common.init_rclpy): no node maps a Fast DDS shared-memory segment,
+    while this probe, on the middleware's defaults (shared memory and UDP), still hears them."""
+    probe, procs = graph
+    for name, proc in procs.items():
+        maps = Path(f'/proc/{proc.pid}/maps').read_text()
+        assert '/dev/shm/fastrtps' not in maps, f'{name} uses the shared-memory transport'
+    probe.rx.clear()
+    probe.spin(0.5)
+    assert len(probe.rx['joint_states']) > 50
+
+
+def named(msg) -> dict:
+    return dict(zip(msg.name, msg.position))
+
+
+def test_full_graph_answers_every_sample_with_its_own_stamp(graph):
+    probe, procs = graph
+    probe.rx.clear()
+    probe.spin(3.0)
+    states = [(s, named(m)) for s, _, m in probe.rx['hardware_node/state']]
+    assert len(states) > 100, 'no hardware state reached the probe'
+    # the hardware's own counters: every sample since the first command got a command
+    # carrying its stamp (the newest one may still be in flight); margins for a loaded CI
+    first, last = states[0][1], states[-1][1]
+    samples = last['samples'] - first['samples']
+    commanded = last['commanded'] - first['commanded']
+    in_time = last['in_time'] - first['in_time']
+    assert samples >= 0.9 * 3.0 / PERIOD, samples
+    assert commanded >= samples - 3 and commanded <= samples + 1, (commanded, samples, first, last,
+                                                                   probe.diagnostics)
+    assert in_time >= 0.9 * samples, (in_time, samples)
+    assert all(r['state'] == 1.0 for _, r in states), 'the drives left the running state'
+    assert last['trips'] == 0
+    # the hardware stamps on its 4 ms grid; every command it received carries the stamp
+    # of one of its samples (receipt age a whole number of periods)
+    stamps = np.array([s for s, _ in states])
+    ticks = (stamps - stamps[0]) * 1e-9 / PERIOD
+    assert np.allclose(ticks, np.round(ticks), atol=1e-3)
+    ages = np.concatenate([np.array(m.velocity) for _, _, m in probe.rx['hardware_node/command_receipts']])
+    assert len(ages) > 100
+    assert np.allclose(ages / PERIOD, np.round(ages / PERIOD), atol=1e-3) and ages.min() >= PERIOD - 1e-9
+    # set-points and references are stamped with the samples they are for
+    sample_stamps = {s for s, _, _ in probe.rx['joint_states']}
+    for topic in ('tension_setpoint', 'joint_reference', 'motor_command'):
+        got = {s for s, _, _ in probe.rx[topic]}
+        assert got and len(got - sample_stamps) <= 3, (topic, len(got - sample_stamps))
+    for topic in ('tension_setpoint', 'joint_reference'):     # one point, for the header's time
+        assert all(len(m.points) == 1 and m.points[0].time_from_start.sec == 0
+                   and m.points[0].time_from_start.nanosec == 0 for _, _, m in probe.rx[topic])
+    assert 'status' in probe.rx['high_level_controller/state'][-1][2].name
+    hw = probe.diagnostics.get('/hardware_node: loop')
+    assert hw is not None and hw['state'] == 'running' and int(hw['rejected_total']) == 0
+    for node in ('/high_level_controller: loop', '/low_level_controller: loop', '/trajectory_publisher: loop'):
+        assert node in probe.diagnostics, probe.diagnostics.keys()
+    assert probe.diagnostics['/high_level_controller: loop']['trajectory_publisher'] == 'present'
+    for name, values in probe.diagnostics.items():     # every numba kernel compiled before the loop
+        assert 'compiled_in_loop' not in values, (name, values['compiled_in_loop'])
+
+
+def test_a_60_ms_stall_of_the_low_level_holds_the_drives_and_resumes(graph):
+    """SIGSTOP the low level for ~60 ms (a machine stall shorter than the watchdog): the
+    drives hold (stale_timeout 10 ms) instead of applying the last torque open-loop, nothing
+    trips, and commands carrying fresh stamps take over again right after SIGCONT."""
+    probe, procs = graph
+    probe.rx.clear()
+    probe.spin(0.3)
+    low = procs['low_level_controller']
+    low.send_signal(signal.SIGSTOP)
+    time.sleep(0.06)
+    low.send_signal(signal.SIGCONT)
+    probe.spin(0.7)
+    names = list(probe.rx['hardware_node/state'][-1][2].name)
+    rows = [(s, dict(zip(names, m.position))) for s, _, m in probe.rx['hardware_node/state']]
+    assert all(r['state'] == 1.0 for _, r in rows), 'a 60 ms stall must not trip the drives'
+    held = [s for s, r in rows if r['stale'] == 1.0]
+    assert held, 'the drives never held during the stall'
+    assert rows[-1][1]['stale_events'] > rows[0][1]['stale_events']
+    assert (max(held) - min(held)) * 1e-9 < 0.3        # one stretch: the stall and the catching up
+    commands = sorted(s for s, _, _ in probe.rx['motor_command'])
+    resumed = [s for s in commands if s > max(held)]
+    assert len(resumed) > 100                                          # running again, at 250 Hz
+    assert rows[-1][1]['stale'] == 0.0
+    tension = np.array([m.effort for _, _, m in probe.rx['cable_tensions']])
+    assert tension.min() > 0.0 and tension.max() < 1000.0
+
+
+def test_watchdog_trips_within_one_cycle_after_timeout(graph):
+    probe, procs = graph
+    probe.rx.clear()
+    probe.spin(0.3)
+    procs['low_level_controller'].send_signal(signal.SIGKILL)
+    procs['low_level_controller'].wait(5)
+    probe.spin(1.0)
+    states = probe.hardware_state()
+    tripped = [stamp for stamp, code in states if code == 2.0]
+    assert tripped, 'the hardware never entered its safe state'
+    # the hardware's own account: a command for sample s arrives in tick s; the trip comes
+    # at the first tick more than watchdog_timeout (0.1 s) after the last one
+    hw = probe.diagnostics['/hardware_node: loop']
+    assert hw['state'] == 'safe' and 'watchdog' in hw['reason']
+    silent_ms = float(re.search(r'no motor command for (\d+) ms', hw['reason']).group(1))
+    assert 100 < silent_ms <= 100 + 2 * PERIOD * 1e3, hw['reason']
+    after = [m for s, _, m in probe.rx['joint_states'] if s >= tripped[0]]
+    q = np.array([m.position for m in after])
+    assert len(after) > 100 and np.ptp(q, axis=0).max() < 0.05      # the hold keeps the arm still
+    tension = np.array([m.effort for s, _, m in probe.rx['cable_tensions'] if s >= tripped[0]])
+    assert tension.min() > 0.0 and tension.max() < 1000.0
+
+
+def settle(probe, code: float, timeout: float = 5.0) -> None:
+    """Spin until the hardware reports state ``code``, then forget everything received: a
+    message published before the change may still be in flight when a service call returns."""
+    assert probe.spin(timeout, until=lambda: any(c == code for _, c in probe.hardware_state())), code
+    probe.spin(0.05)
+    probe.rx.clear()
+
+
+def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_path):
+    """After the watchdog test: hardware safe, low level dead.  E-stop latches over safe;
+    reset -> waiting (holding); a restarted low level's first command -> running."""
+    probe, procs = graph
+    response = probe.call('/hardware_node/estop')
+    assert response.success
+    settle(probe, 3.0)
+    probe.spin(0.5)
+    states = [code for _, code in probe.hardware_state()]
+    assert states and all(code == 3.0 for code in states), states
+    q = np.array([m.position for _, _, m in probe.rx['joint_states']])
+    assert np.ptp(q, axis=0).max() < 0.05                              # holding, not falling
+    tension = np.array([m.effort for _, _, m in probe.rx['cable_tensions']])
+    assert tension.min() > 0.0
+    response = probe.call('/hardware_node/reset')
+    assert response.success and 'reset' in response.message
+    settle(probe, 0.0)
+    probe.spin(0.3)
+    assert all(code == 0.0 for _, code in probe.hardware_state())      # waiting: no command yet
+    log = tmp_path / 'low_level_controller.log'
+    procs['low_level_controller'] = start('low_level_controller', 71, log=log)
+    assert probe.spin(30.0, until=lambda: any(code == 1.0 for _, code in probe.hardware_state())), (
+        log.read_text()[-3000:], probe.diagnostics.get('/hardware_node: loop'),
+        probe.diagnostics.get('/low_level_controller: loop'))
+    probe.rx.clear()
+    probe.spin(0.5)
+    assert all(code == 1.0 for _, code in probe.hardware_state())
+    tension = np.array([m.effort for _, _, m in probe.rx['cable_tensions']])
+    assert tension.min() > 0.0 and tension.max() < 1000.0              # bumpless restart
+
+
+def test_bad_motor_commands_are_rejected_counted_and_never_applied():
+    from sensor_msgs.msg import JointState
+    domain = 72
+    hardware = start('hardware_node', domain, '-p', 'diagnostics_period:=0.2')
+    probe = Probe(domain)
+    try:
+        pub = probe.node.create_publisher(JointState, 'motor_command', 10)
+        assert probe.spin(30, until=lambda: len(probe.rx['joint_states']) > 5 and pub.get_subscription_count() > 0)
+        probe.spin(0.3)
+        names = [f'motor_{i}' for i in range(1, 7)]
+        now = time.time_ns()
+        bad = [(names, [0.1] * 5, now), (names, [0.1, float('nan'), 0.1, 0.1, 0.1, 0.1], now + 1),
+               (names, [0.1] * 5 + [float('inf')], now + 2), (names[::-1], [0.1] * 6, now + 3),
+               (names, [0.1] * 6, 0)]
+        for msg_names, effort, stamp in bad:
+            msg = JointState(name=msg_names, effort=effort)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
+            pub.publish(msg)
+            probe.spin(0.05)
+        good = JointState(name=names, effort=[0.05] * 6)
+        good.header.stamp.sec, good.header.stamp.nanosec = divmod(now + 10, 10**9)
+        backwards = JointState(name=names, effort=[0.05] * 6)
+        backwards.header.stamp.sec, backwards.header.stamp.nanosec = divmod(now + 5, 10**9)
+        probe.rx.clear()
+        probe.spin(0.3)
+        assert all(code == 0.0 for _, code in probe.hardware_state())     # still waiting: nothing applied
+        pub.publish(good)
+        probe.spin(0.1)
+        pub.publish(backwards)
+        probe.spin(0.6)
+        diag = probe.diagnostics['/hardware_node: loop']
+        assert diag['rejected.motor_command.length'] == '1'
+        assert diag['rejected.motor_command.nonfinite'] == '2'
+        assert diag['rejected.motor_command.names'] == '1'
+        assert diag['rejected.motor_command.stamp'] == '2'             # unstamped + backwards
+        assert diag['accepted.motor_command'] == '1'
+        out = hardware.stdout
+    finally:
+        stop([hardware])
+        probe.close()
+    log = out.read().decode(errors='replace')
+    assert 'rejected a message on motor_command' in log

@@ -1,0 +1,280 @@
+"""recorder and player nodes with real processes (each test its own ROS_DOMAIN_ID in 40-59).
+
+Every process a test starts is stopped by its PID in a finally block."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import QosDurability, QosReliability
+
+from cdsm_core.io.bag import BagError, BagWriter, read_bag, recover_bag, qos_profile
+
+ROOT = Path(__file__).resolve().parents[2]
+PY = sys.executable
+
+PUBLISHER = r'''
+import sys, time
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+count, period, wait_both = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3] == 'both'
+rclpy.init()
+node = rclpy.create_node('test_publisher')
+reliable = node.create_publisher(JointState, '/joint_states', QoSProfile(depth=10))
+best_effort = node.create_publisher(JointState, '/cable_tensions',
+                                    QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
+deadline = time.monotonic() + 20
+while reliable.get_subscription_count() == 0 or (wait_both and best_effort.get_subscription_count() == 0):
+    if time.monotonic() > deadline:
+        sys.exit(3)
+    time.sleep(0.02)
+time.sleep(0.5)     # both sides of the reliable match settle
+print('start', flush=True)
+a, b = JointState(), JointState()
+a.name, b.name = ['j1', 'j2'], ['c1']
+t0 = time.monotonic()
+for k in range(count):
+    a.header.stamp.sec, a.header.stamp.nanosec = divmod(time.time_ns(), 10**9)
+    b.header.stamp = a.header.stamp
+    a.position = [float(k), -0.5 * k]
+    b.effort = [100.0 + k]
+    reliable.publish(a)
+    best_effort.publish(b)
+    if k % 20 == 19:
+        print('sent', k + 1, flush=True)
+    time.sleep(max(0.0, t0 + (k + 1) * period - time.monotonic()))
+print('done', flush=True)
+time.sleep(60)
+'''
+
+SUBSCRIBER = r'''
+import sys, time
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from geometry_msgs.msg import PoseStamped
+expected = int(sys.argv[1])
+rclpy.init()
+node = rclpy.create_node('test_subscriber')
+got = []
+def on_js(msg):
+    got.append(1)
+    print('js', time.monotonic(), msg.position[0], msg.header.stamp.sec, msg.header.stamp.nanosec, flush=True)
+def on_pose(msg):
+    got.append(1)
+    print('pose', time.monotonic(), msg.pose.position.x, flush=True)
+node.create_subscription(JointState, '/joint_states', on_js, QoSProfile(depth=100))
+# the bag stores /end_effector as best effort: a reliable subscriber would not match the player
+node.create_subscription(PoseStamped, '/end_effector', on_pose,
+                         QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
+print('ready', flush=True)
+deadline = time.monotonic() + 30
+while len(got) < expected and time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.05)
+print('end', len(got), flush=True)
+'''
+
+
+def ros_env(domain: int) -> dict:
+    assert 40 <= domain <= 59
+    return {**os.environ, 'PYTHONPATH': str(ROOT), 'ROS_DOMAIN_ID': str(domain),
+            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1'}
+
+
+class Procs:
+    """Processes of one test; ``stop_all`` kills (by PID) whatever is still running."""
+
+    def __init__(self, domain: int, tmp: Path):
+        self.env, self.tmp, self.procs = ros_env(domain), tmp, []
+
+    def start(self, name: str, argv: list[str], pipe: bool = False) -> subprocess.Popen:
+        log = None if pipe else open(self.tmp / f'{name}.log', 'w')
+        proc = subprocess.Popen([PY, *argv], env=self.env, cwd=self.tmp, text=True,
+                                stdout=subprocess.PIPE if pipe else log, stderr=subprocess.STDOUT)
+        proc.log_path = self.tmp / f'{name}.log'
+        self.procs.append(proc)
+        return proc
+
+    def stop_all(self) -> None:
+        for proc in self.procs:
+            if proc.poll() is None:
+                os.kill(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
+
+
+def wait_for_line(proc, prefix: str, timeout: float = 30.0) -> str:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            raise AssertionError(f'process exited (rc {proc.poll()}) before printing {prefix!r}')
+        if line.startswith(prefix):
+            return line
+    raise AssertionError(f'no {prefix!r} within {timeout} s')
+
+
+def wait_for_log(path: Path, text: str, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and text in path.read_text():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f'{text!r} not in {path}: {path.read_text() if path.exists() else ""}')
+
+
+def recorder_argv(out: Path, *params: str) -> list[str]:
+    args = [str(ROOT / 'scripts' / 'recorder'), '--ros-args', '-p', f'output:={out}']
+    for p in params:
+        args += ['-p', p]
+    return args
+
+
+@pytest.mark.parametrize('signum,domain', [(signal.SIGINT, 41), (signal.SIGTERM, 42)])
+def test_recorder_round_trip(tmp_path, signum, domain):
+    procs = Procs(domain, tmp_path)
+    out = tmp_path / 'run'
+    count = 150
+    try:
+        rec = procs.start('recorder', recorder_argv(out, 'discovery_period:=0.1'))
+        wall_before = time.time_ns()
+        pub = procs.start('publisher', ['-c', PUBLISHER, str(count), '0.005', 'both'], pipe=True)
+        wait_for_line(pub, 'done')
+        time.sleep(0.5)                          # last reliable messages reach the recorder
+        rec.send_signal(signum)
+        assert rec.wait(timeout=15) == 0, rec.log_path.read_text()
+        wall_after = time.time_ns()
+    finally:
+        procs.stop_all()
+    log = rec.log_path.read_text()
+    assert 'closed' in log
+    with AnyReader([out]) as reader:             # an independent reader of the bag
+        conns = {c.topic: c for c in reader.connections}
+        assert {'/joint_states', '/cable_tensions'} <= set(conns)
+        js = [(t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages([conns['/joint_states']])]
+        ct = [(t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages([conns['/cable_tensions']])]
+        qos_js = conns['/joint_states'].ext.offered_qos_profiles[0]
+        qos_ct = conns['/cable_tensions'].ext.offered_qos_profiles[0]
+    # reliable: every message, in order, values exact
+    assert [m.position.tolist() for _, m in js] == [[float(k), -0.5 * k] for k in range(count)]
+    assert all(list(m.name) == ['j1', 'j2'] for _, m in js)
+    # best effort over localhost: nearly all, each value exact
+    values = [m.effort[0] for _, m in ct]
+    assert len(values) >= 0.9 * count and set(values) <= {100.0 + k for k in range(count)}
+    # the publishers' offered QoS is in the bag (discovery carries no history/depth, as for rosbag2)
+    assert qos_js.reliability == QosReliability.RELIABLE and qos_ct.reliability == QosReliability.BEST_EFFORT
+    assert qos_js.durability == qos_ct.durability == QosDurability.VOLATILE
+    # receive time = recorder clock at reception: after the header stamp, within the test window
+    log_times = np.array([t for t, _ in js])
+    stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in js])
+    assert wall_before < log_times.min() and log_times.max() < wall_after
+    assert np.all(np.diff(log_times) >= 0)
+    delay = (log_times - stamps) * 1e-9
+    assert delay.min() >= 0 and np.median(delay) < 0.02
+    # and our reader agrees
+    data = read_bag(out)
+    assert np.array_equal(data['/joint_states'].position[:, 0], np.arange(count))
+
+
+def test_recorder_sigkill_leaves_a_recoverable_bag(tmp_path):
+    procs = Procs(43, tmp_path)
+    out = tmp_path / 'killed'
+    try:
+        rec = procs.start('recorder', recorder_argv(out, 'discovery_period:=0.1', 'flush_period:=0.25',
+                                                    'topics:=[/joint_states]'))
+        pub = procs.start('publisher', ['-c', PUBLISHER, '100000', '0.005', 'js'], pipe=True)
+        wait_for_line(pub, 'start')
+        sent = 0
+        while sent < 400:                          # 2 s of publishing at 200 Hz
+            sent = int(wait_for_line(pub, 'sent').split()[1])
+        os.kill(rec.pid, signal.SIGKILL)
+        rec.wait(timeout=10)
+    finally:
+        procs.stop_all()
+    assert rec.returncode == -signal.SIGKILL
+    assert not (out / 'metadata.yaml').exists()
+    with pytest.raises(BagError, match='was not closed'):
+        read_bag(out)
+    recovered = recover_bag(out)
+    data = read_bag(out)
+    assert set(data) == {'/joint_states'}        # the topics parameter filters
+    values = data['/joint_states'].position[:, 0]
+    # contiguous from the first message; at most flush_period (+ scheduling slack) lost
+    assert np.array_equal(values, np.arange(len(values)))
+    assert recovered == len(values)
+    assert len(values) >= sent - 200 * (0.25 + 0.5), (len(values), sent)
+    assert data['/joint_states'].qos[0].reliability == QosReliability.RELIABLE
+
+
+def _player_bag(path: Path) -> tuple[np.ndarray, int]:
+    """30 joint states with irregular spacing (20 / 60 ms) and 10 poses in between."""
+    gaps = np.where(np.arange(30) % 2 == 0, 0.02, 0.06)
+    t = 50.0 + np.concatenate([[0.0], np.cumsum(gaps[:-1])])
+    with BagWriter(path, qos={'/end_effector': qos_profile('best_effort', 1)}) as bag:
+        bag.joint_states('/joint_states', t, ['j1'], position=np.arange(30.0)[:, None])
+        bag.poses('/end_effector', t[::3] + 0.001, np.column_stack([np.arange(10.0), np.zeros(10), np.zeros(10)]))
+    return t, 40
+
+
+def test_player_republishes_with_original_spacing(tmp_path):
+    bag = tmp_path / 'replay'
+    t, expected = _player_bag(bag)
+    rate = 2.0
+    procs = Procs(44, tmp_path)
+    try:
+        sub = procs.start('subscriber', ['-c', SUBSCRIBER, str(expected)], pipe=True)
+        wait_for_line(sub, 'ready')
+        player = procs.start('player', [str(ROOT / 'scripts' / 'player'), '--ros-args', '-p', f'bag:={bag}',
+                                        '-p', f'rate:={rate}', '-p', 'wait_for_subscribers:=20.0',
+                                        '-p', 'start_delay:=0.5'])
+        lines = []
+        while True:
+            line = sub.stdout.readline()
+            if not line or line.startswith('end'):
+                break
+            lines.append(line.split())
+        assert player.wait(timeout=20) == 0, player.log_path.read_text()
+    finally:
+        procs.stop_all()
+    js = [(float(w[1]), float(w[2]), int(w[3]) * 10**9 + int(w[4])) for w in lines if w[0] == 'js']
+    poses = [float(w[2]) for w in lines if w[0] == 'pose']
+    assert [v for _, v, _ in js] == list(np.arange(30.0))            # every message, in order
+    assert [s for _, _, s in js] == list(np.rint(t * 1e9).astype(np.int64))   # original stamps
+    assert len(poses) >= 8 and poses == sorted(poses)
+    recv = np.array([r for r, _, _ in js])
+    spacing_error = np.diff(recv) - np.diff(t) / rate
+    print(f'\nplayer spacing error: median {np.median(np.abs(spacing_error)) * 1e3:.2f} ms, '
+          f'max {np.abs(spacing_error).max() * 1e3:.2f} ms over {spacing_error.size} gaps')
+    assert np.median(np.abs(spacing_error)) < 0.003, spacing_error
+    assert np.mean(np.abs(spacing_error) < 0.010) >= 0.9, spacing_error
+    total = recv[-1] - recv[0]
+    assert total == pytest.approx((t[-1] - t[0]) / rate, abs=0.03)
+
+
+def test_player_rejects_a_path_that_is_not_a_bag(tmp_path):
+    procs = Procs(45, tmp_path)
+    (tmp_path / 'notabag').mkdir()
+    try:
+        player = procs.start('player', [str(ROOT / 'scripts' / 'player'), '--ros-args', '-p',
+                                        f'bag:={tmp_path / "notabag"}'])
+        assert player.wait(timeout=20) == 2
+    finally:
+        procs.stop_all()
+    log = player.log_path.read_text()
+    assert "parameter 'bag'" in log and 'is not a rosbag2 bag' in log
+
+
+def test_recorder_refuses_an_existing_output(tmp_path):
+    procs = Procs(46, tmp_path)
+    (tmp_path / 'exists').mkdir()
+    try:
+        rec = procs.start('recorder', recorder_argv(tmp_path / 'exists'))
+        assert rec.wait(timeout=20) == 2
+    finally:
+        procs.stop_all()
+    assert 'exists already' in rec.log_path.read_text()
