@@ -69,11 +69,11 @@ class BringUp:
 
 
 @pytest.fixture
-def bringup(tmp_path):
+def bringup(tmp_path, ros_domain):
     runs = []
 
-    def start(domain: int, duration: float) -> BringUp:
-        runs.append(BringUp(tmp_path / 'run', domain, duration))
+    def start(duration: float) -> BringUp:
+        runs.append(BringUp(tmp_path / 'run', ros_domain, duration))
         return runs[-1]
     yield start
     for run in runs:      # a failed test must not leave a graph running
@@ -86,7 +86,7 @@ def bringup(tmp_path):
 
 
 def test_a_stopped_then_killed_trajectory_publisher_does_not_affect_the_run(bringup):
-    run = bringup(domain=81, duration=6.0)
+    run = bringup(duration=6.0)
     run.wait_for_time(1.0)
     run.signal('trajectory_publisher', signal.SIGSTOP)
     time.sleep(2.0)
@@ -103,9 +103,9 @@ def test_a_stopped_then_killed_trajectory_publisher_does_not_affect_the_run(brin
     assert metrics['duration'] >= 5.9          # the high level kept sampling to the end
 
 
-@pytest.mark.parametrize('node, domain', [('high_level_controller', 82), ('low_level_controller', 83)])
-def test_a_killed_controller_trips_the_watchdog_and_fails_the_run(bringup, node, domain):
-    run = bringup(domain=domain, duration=5.0)
+@pytest.mark.parametrize('node', ['high_level_controller', 'low_level_controller'])
+def test_a_killed_controller_trips_the_watchdog_and_fails_the_run(bringup, node):
+    run = bringup(duration=5.0)
     run.wait_for_time(2.0)
     run.signal(node, signal.SIGKILL)
     code, stdout, stderr, summary = run.finish()

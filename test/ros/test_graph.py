@@ -123,8 +123,8 @@ class Probe:
 
 
 @pytest.fixture(scope='module')
-def graph():
-    domain = 71
+def graph(module_ros_domain):
+    domain = module_ros_domain
     # As `cdsm run` starts them: the control processes on SCHED_FIFO (a node that may not
     # falls back to the normal scheduler with a warning).
     from cdsm_ros.bringup import PRIORITIES
@@ -296,9 +296,9 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_pat
     assert tension.min() > 0.0 and tension.max() < 1000.0              # bumpless restart
 
 
-def test_bad_motor_commands_are_rejected_counted_and_never_applied():
+def test_bad_motor_commands_are_rejected_counted_and_never_applied(ros_domain):
     from sensor_msgs.msg import JointState
-    domain = 72
+    domain = ros_domain
     hardware = start('hardware_node', domain, '-p', 'diagnostics_period:=0.2')
     probe = Probe(domain)
     try:

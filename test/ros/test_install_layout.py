@@ -82,13 +82,13 @@ def test_ament_index_finds_the_package(prefix):
 
 
 @pytest.mark.parametrize('name', EXECUTABLES)
-def test_each_executable_is_in_lib_and_starts_the_node(prefix, name):
+def test_each_executable_is_in_lib_and_starts_the_node(prefix, name, ros_domain):
     exe = prefix / 'lib' / 'cdsm_ros' / name
     assert exe.is_file() and os.access(exe, os.X_OK), exe
     assert exe.read_text().startswith('#!/usr/bin/env python3')
     # what `ros2 run` does with the venv active: exec the script; here with the venv's python
     env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix), PYTHONPATH=str(site_packages(prefix)),
-               ROS_DOMAIN_ID='74', ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+               ROS_DOMAIN_ID=str(ros_domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     proc = subprocess.run([sys.executable, str(exe), '--ros-args', '-p', 'diagnostics_period:=1000.0'],
                           env=env, capture_output=True, text=True, timeout=60, cwd=prefix)
     assert proc.returncode == 2, proc.stdout + proc.stderr

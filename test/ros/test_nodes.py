@@ -41,11 +41,11 @@ def test_nodes_yaml_lists_every_node_in_the_standard_form():
     ('low_level_controller', 'controller_config', '/nonexistent.yaml', ['controller_config', 'no such file']),
     ('trajectory_publisher', 'start_delay', -1.0, ['start_delay', 'out of range']),
 ])
-def test_malformed_parameter_file_fails_before_any_motion_naming_the_parameter(node, key, value, words):
+def test_malformed_parameter_file_fails_before_any_motion_naming_the_parameter(node, key, value, words, ros_domain):
     data = yaml.safe_load((ROOT / 'config' / 'nodes.yaml').read_text())
     params = copy.deepcopy(data)
     params[node]['ros__parameters'][key] = value
-    proc = run_node(node, {node: params[node]}, domain=73)
+    proc = run_node(node, {node: params[node]}, domain=ros_domain)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     message = proc.stderr
     for word in words:

@@ -1,4 +1,4 @@
-"""recorder and player nodes with real processes (each test its own ROS_DOMAIN_ID in 40-59).
+"""recorder and player nodes with real processes (each test its own ROS_DOMAIN_ID, the ros_domain fixture).
 
 Every process a test starts is stopped by its PID in a finally block."""
 import os
@@ -82,7 +82,6 @@ print('end', len(got), flush=True)
 
 
 def ros_env(domain: int) -> dict:
-    assert 40 <= domain <= 59
     return {**os.environ, 'PYTHONPATH': str(ROOT), 'ROS_DOMAIN_ID': str(domain),
             'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1'}
 
@@ -135,9 +134,9 @@ def recorder_argv(out: Path, *params: str) -> list[str]:
     return args
 
 
-@pytest.mark.parametrize('signum,domain', [(signal.SIGINT, 41), (signal.SIGTERM, 42)])
-def test_recorder_round_trip(tmp_path, signum, domain):
-    procs = Procs(domain, tmp_path)
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
+def test_recorder_round_trip(tmp_path, signum, ros_domain):
+    procs = Procs(ros_domain, tmp_path)
     out = tmp_path / 'run'
     count = 150
     try:
@@ -181,8 +180,8 @@ def test_recorder_round_trip(tmp_path, signum, domain):
     assert np.array_equal(data['/joint_states'].position[:, 0], np.arange(count))
 
 
-def test_recorder_sigkill_leaves_a_recoverable_bag(tmp_path):
-    procs = Procs(43, tmp_path)
+def test_recorder_sigkill_leaves_a_recoverable_bag(tmp_path, ros_domain):
+    procs = Procs(ros_domain, tmp_path)
     out = tmp_path / 'killed'
     try:
         rec = procs.start('recorder', recorder_argv(out, 'discovery_period:=0.1', 'flush_period:=0.25',
@@ -221,11 +220,11 @@ def _player_bag(path: Path) -> tuple[np.ndarray, int]:
     return t, 40
 
 
-def test_player_republishes_with_original_spacing(tmp_path):
+def test_player_republishes_with_original_spacing(tmp_path, ros_domain):
     bag = tmp_path / 'replay'
     t, expected = _player_bag(bag)
     rate = 2.0
-    procs = Procs(44, tmp_path)
+    procs = Procs(ros_domain, tmp_path)
     try:
         sub = procs.start('subscriber', ['-c', SUBSCRIBER, str(expected)], pipe=True)
         wait_for_line(sub, 'ready')
@@ -256,8 +255,8 @@ def test_player_republishes_with_original_spacing(tmp_path):
     assert total == pytest.approx((t[-1] - t[0]) / rate, abs=0.03)
 
 
-def test_player_rejects_a_path_that_is_not_a_bag(tmp_path):
-    procs = Procs(45, tmp_path)
+def test_player_rejects_a_path_that_is_not_a_bag(tmp_path, ros_domain):
+    procs = Procs(ros_domain, tmp_path)
     (tmp_path / 'notabag').mkdir()
     try:
         player = procs.start('player', [str(ROOT / 'scripts' / 'player'), '--ros-args', '-p',
@@ -269,8 +268,8 @@ def test_player_rejects_a_path_that_is_not_a_bag(tmp_path):
     assert "parameter 'bag'" in log and 'is not a rosbag2 bag' in log
 
 
-def test_recorder_refuses_an_existing_output(tmp_path):
-    procs = Procs(46, tmp_path)
+def test_recorder_refuses_an_existing_output(tmp_path, ros_domain):
+    procs = Procs(ros_domain, tmp_path)
     (tmp_path / 'exists').mkdir()
     try:
         rec = procs.start('recorder', recorder_argv(tmp_path / 'exists'))
