@@ -38,10 +38,6 @@ _Loader.add_implicit_resolver(
     list('-+0123456789.'))
 
 
-def parse_yaml(text: str):
-    return yaml.load(text, Loader=_Loader)
-
-
 def load_yaml(path: str | Path) -> dict:
     path = Path(path)
     try:

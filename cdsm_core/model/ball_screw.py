@@ -50,9 +50,6 @@ class BallScrewDrive:
         """(J_m + J_s) / D^2 + M_T: the mass the cable feels at the slider [kg] (~40.9 kg for Table 2)."""
         return (self.motor_inertia + self.screw_inertia) / self.lead ** 2 + self.slider_mass
 
-    def slider_position(self, theta_m: np.ndarray) -> np.ndarray:
-        return -self.lead * np.asarray(theta_m, float)
-
     def friction_torque(self, ddtheta_m, dtheta_m) -> np.ndarray:
         """tau_f of (9) for motor acceleration and velocity (x_T = -D theta_m)."""
         ddtheta_m = np.asarray(ddtheta_m, float)

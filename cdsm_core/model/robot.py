@@ -341,9 +341,6 @@ class Robot:
         sign = -1.0 if self._planar_axis == 'y' else 1.0
         return np.vstack([J6[b], J6[c], sign * J6[3 + a]])
 
-    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
-        return rng.uniform(-np.pi, np.pi, self.n)
-
 
 def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
     """Unit quaternions (x, y, z, w) of rotation matrices R (N, 3, 3), w >= 0.
