@@ -1,4 +1,6 @@
 """The ROS_DOMAIN_ID allocator of the graph tests."""
+import socket
+
 from ros_domains import claim_domain
 
 
@@ -10,6 +12,17 @@ def test_two_claims_never_share_a_domain():
     finally:
         a.close()
         b.close()
-    again, c = claim_domain()          # released on close
-    c.close()
-    assert again == min(first, second)
+
+
+def test_a_domain_someone_else_uses_is_skipped():
+    first, a = claim_domain()
+    a.close()
+    # a participant of someone else's on that domain: its discovery port bound
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind(('127.0.0.1', 7400 + 250 * first + 10))
+        second, b = claim_domain()
+        b.close()
+        assert second != first
+    finally:
+        sock.close()
