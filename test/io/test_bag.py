@@ -327,8 +327,9 @@ def test_import_loads_no_ros_module():
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-def test_write_speed_of_a_10s_run(tmp_path):
-    """A 10 s run at 250 Hz (10 topics, 25k messages) one message at a time, then batched."""
+def test_a_10s_run_written_one_at_a_time_and_batched_reads_back_whole(tmp_path):
+    """A 10 s run at 250 Hz (10 topics, 25k messages) one message at a time, then batched:
+    every message reads back.  The times are printed; speed is bench/'s job, not a test's."""
     n = 2500
     t = np.arange(n) * 0.004
     q, c = np.ones(3), np.ones(6)
@@ -366,4 +367,3 @@ def test_write_speed_of_a_10s_run(tmp_path):
     read = time.perf_counter() - start
     assert sum(len(v) for v in data.values()) == 25_000
     print(f'\n25k messages: {single:.3f} s one at a time, {batch:.3f} s batched; read {read:.3f} s')
-    assert single < 1.0 and batch < 0.5 and read < 1.0
