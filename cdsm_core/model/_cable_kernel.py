@@ -117,6 +117,16 @@ def chain_arrays(model):
     return placements, axes, np.array(list(model.parents), dtype=np.int64)
 
 
+def support_matrix(model) -> np.ndarray:
+    """(njoints, nv): 1 where joint j moves body k (body k is carried by joint k; row 0 is
+    the base), the ``support`` argument of :func:`cable_terms`."""
+    support = np.zeros((model.njoints, model.nv))
+    for body in range(1, model.njoints):
+        for joint_id in model.supports[body][1:]:
+            support[body, model.joints[joint_id].idx_v] = 1.0
+    return support
+
+
 @njit(cache=True)
 def frame_placements(Q, placements, axes, parents, body, local, out):
     """Homogeneous placement of a frame fixed on `body` (offset `local`, 4x4) for every row of Q."""

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from cdsm_core.model._cable_kernel import cable_terms, chain_arrays
+from cdsm_core.model._cable_kernel import cable_terms, chain_arrays, support_matrix
 from cdsm_core.config import Fields
 
 
@@ -124,11 +124,9 @@ class CableModel:
     def bind(self, model: pin.Model) -> None:
         """Precompute which joints move each body (body k is carried by joint k)."""
         self._model = model
-        n = model.nv
-        support = np.zeros((self.n_links + 1, n))
-        for body in range(1, self.n_links + 1):
-            for joint_id in model.supports[body][1:]:
-                support[body, model.joints[joint_id].idx_v] = 1.0
+        support = support_matrix(model)
+        if support.shape[0] != self.n_links + 1:
+            raise ValueError(f'the model has {support.shape[0] - 1} bodies, the routing {self.n_links}')
         self._support = support
         # The revolute chain for the compiled kernel: joint placements, axis index, parent.
         self._placements, self._axes, self._parents = chain_arrays(model)

@@ -69,7 +69,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from cdsm_core.model._cable_kernel import cable_terms as _cable_terms, chain_arrays
+from cdsm_core.model._cable_kernel import cable_terms as _cable_terms, chain_arrays, support_matrix
 from cdsm_core.config import ConfigError, Fields, load_yaml
 from cdsm_core.model.robot import Robot, robot_from_dict
 
@@ -363,11 +363,7 @@ class Plant:
         # Kinematic chain and routing for the compiled kernels.
         model = robot.model
         self._placements, self._axes, self._parents = chain_arrays(model)
-        support = np.zeros((model.njoints, n))
-        for body in range(1, model.njoints):
-            for joint_id in model.supports[body][1:]:
-                support[body, model.joints[joint_id].idx_v] = 1.0
-        self._support = support
+        self._support = support_matrix(model)
         self._point_body = cables.point_body.astype(np.int64)
         self._point_local = cables.point_local.copy()
         self._segment_a = cables.segment_a.astype(np.int64)
