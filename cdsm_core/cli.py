@@ -11,16 +11,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-from cdsm_core.config import ConfigError
+from cdsm_core.config import ConfigError, config_file
 
 
 def config_dir() -> Path:
-    """The source tree's config/ when run from a checkout, else the installed share/cdsm_ros/config."""
-    here = Path(__file__).resolve().parents[1] / 'config'
-    if (here / 'robot.yaml').exists():
-        return here
-    installed = Path(sys.prefix) / 'share' / 'cdsm_ros' / 'config'
-    return installed
+    """The folder of the default configs (cdsm_core.config.config_file)."""
+    return config_file('robot.yaml').parent
 
 
 def _report(args) -> int:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,25 @@ class ConfigError(ValueError):
         self.field = field
         self.path = str(path) if path is not None else '<dict>'
         super().__init__(f'{self.path}: {field}: {message}')
+
+
+PACKAGE = 'cdsm_ros'                                  # the ament package that ships config/
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]    # a checkout, or site-packages when installed
+
+
+def config_candidates(name: str) -> list[Path]:
+    """Where ``config/<name>`` may be, in order: the checkout this code runs from (if it runs
+    from one: an older install must not shadow the configs of the code being run), then
+    ``share/cdsm_ros/config`` of this environment's prefix (where a pip install puts it)."""
+    here = [PACKAGE_ROOT / 'config' / name] if (PACKAGE_ROOT / 'package.xml').is_file() else []
+    return here + [Path(sys.prefix) / 'share' / PACKAGE / 'config' / name]
+
+
+def config_file(name: str, candidates: list[Path] | None = None) -> Path:
+    """The first of ``candidates`` (default :func:`config_candidates`) that exists, else the
+    last (so an error names where the file was expected)."""
+    candidates = config_candidates(name) if candidates is None else candidates
+    return next((c for c in candidates if c.is_file()), candidates[-1])
 
 
 class _Loader(yaml.SafeLoader):

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cdsm_core.config import PACKAGE, config_candidates, config_file
 # The ROS-free logic of the nodes, re-exported so node code reads `c.Supervisor` etc.
 from cdsm_core.runtime.drive_supervisor import ESTOP, RUNNING, SAFE, STATE_CODES, WAITING, Supervisor  # noqa: F401
 from cdsm_core.runtime.input_checks import (InputGuard, Rejected, joint_state_fields,  # noqa: F401
@@ -28,28 +29,22 @@ from cdsm_core.runtime.named_values import flatten_state  # one flattening for b
 from cdsm_core.runtime.held_trajectory import HeldTrajectory, parse_trajectory  # noqa: F401
 from cdsm_core.runtime.sample_pairing import SamplePairer  # noqa: F401
 
-PACKAGE = 'cdsm_ros'
-SOURCE_ROOT = Path(__file__).resolve().parent.parent
 
 
 # ---------------------------------------------------------------------- config files
 def config_path(name: str) -> str:
-    """``config/<name>`` of the checkout this module runs from, if it runs from one; else
-    ``share/cdsm_ros/config/<name>`` of the package the ament index finds, else of this
-    environment's prefix (a pip install into a venv puts it there, and the PyPI wheels do not
-    set AMENT_PREFIX_PATH).  A checkout first: an older install in the venv must not shadow
-    the configs of the code being run (it did: a soak's headless reference came from them)."""
-    candidates = [SOURCE_ROOT / 'config' / name] if (SOURCE_ROOT / 'package.xml').is_file() else []
-    try:
+    """``config/<name>``: of the checkout this code runs from, if it runs from one; else of
+    the package the ament index finds; else of this environment's prefix (a pip install into
+    a venv puts it there, and the PyPI wheels do not set AMENT_PREFIX_PATH).  The one
+    resolver of cdsm_core.config plus the ament index, which only the ROS layer has."""
+    candidates = config_candidates(name)
+    try:                 # the package the ament index finds, after a checkout, before the prefix
         from ament_index_python.packages import get_package_share_directory
-        candidates.append(Path(get_package_share_directory(PACKAGE)) / 'config' / name)
+        share = Path(get_package_share_directory(PACKAGE)) / 'config' / name
+        candidates.insert(len(candidates) - 1, share)
     except Exception:  # PackageNotFoundError, or no ament index at all
         pass
-    candidates += [Path(sys.prefix) / 'share' / PACKAGE / 'config' / name, SOURCE_ROOT / 'config' / name]
-    for candidate in candidates:
-        if candidate.is_file():
-            return str(candidate)
-    return str(candidates[-1])
+    return str(config_file(name, candidates))
 
 
 # ---------------------------------------------------------------------- time (stamp_ns: cdsm_core.runtime.input_checks)

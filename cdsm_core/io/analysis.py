@@ -52,6 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cdsm_core.config import config_file
 from cdsm_core.io.bag import BagError, TopicData, bag_info, read_bag
 from cdsm_core.runtime.drive_supervisor import ESTOP, RUNNING, SAFE, STATE_CODES
 
@@ -90,7 +91,7 @@ MIN_COMMANDED = 0.995
 MIN_IN_TIME = 0.98
 _STATE_NAMES = {code: name for name, code in STATE_CODES.items()}
 _TRIPPED = (STATE_CODES[SAFE], STATE_CODES[ESTOP])
-DEFAULT_ROBOT = Path(__file__).resolve().parent.parent / 'config' / 'robot.yaml'
+DEFAULT_ROBOT = config_file('robot.yaml')      # the nominal model, where no bag names one
 
 NAN = float('nan')
 
