@@ -90,7 +90,7 @@ MIN_COMMANDED = 0.995
 MIN_IN_TIME = 0.98
 _STATE_NAMES = {code: name for name, code in STATE_CODES.items()}
 _TRIPPED = (STATE_CODES[SAFE], STATE_CODES[ESTOP])
-DEFAULT_ROBOT = Path(__file__).resolve().parent.parent / 'config' / 'robot.yaml'
+DEFAULT_ROBOT = Path(__file__).resolve().parents[2] / 'config' / 'robot.yaml'   # the checkout's config/
 
 NAN = float('nan')
 
