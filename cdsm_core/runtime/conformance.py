@@ -1,0 +1,306 @@
+"""A conformance suite any hardware backend runs (cdsm_core.runtime.hardware_interface).
+
+``check_backend(make_backend, robot, q0)`` builds a fresh backend per rule with
+``make_backend()`` (configured, not yet active), runs the rule and returns one
+:class:`Failure` per broken rule, naming it; an empty list means the backend conforms.
+ROS-free, so a driver can be checked on the bench before any node runs it::
+
+    from cdsm_core.runtime.conformance import check_backend
+    failures = check_backend(lambda: my_configured_driver(), robot, q0)
+    assert not failures, '\\n'.join(map(str, failures))
+
+Rules (``RULES``):
+
+* ``stamps_advance_by_period`` -- each read's stamp is the previous one plus one period
+  (within ``stamp_tolerance``).
+* ``names_match_robot`` -- every sample names each joint, motor and cable of the robot
+  config exactly once, with one value per name.
+* ``names_map_channels`` -- matching by name in any order: the torque reported under each
+  motor's name is the torque written for that motor (distinct torques per motor), so a
+  backend that reorders its channels must reorder their names with them.
+* ``hold_keeps_still`` -- after activation ``hold`` keeps the arm still, and after a burst of
+  commands that set it moving it stops it: joint motion under ``hold_tolerance`` over 0.5 s
+  (from 1 s after the hold began), every cable taut.
+* ``limits_respected`` -- a command at the drive's torque limit is accepted and applied; one
+  beyond it is refused or applied no further than the limit; no sample (holds included)
+  reports a torque beyond the limit, and every value is finite.
+* ``bad_command_refused`` -- a command with a NaN, an infinity, the wrong length or an entry
+  beyond the torque limit raises CommandRejected, and the next sample shows the drives still
+  applying the previous command: it never reached the actuators.
+* ``lifecycle`` -- read, write and hold before activate and after deactivate raise
+  HardwareError (nothing moves outside the active state).
+
+Timing: a step-driven backend (the simulation) is read back to back; pass ``realtime=True``
+for a clock-driven one (a real fieldbus), and the suite reads on a ``period`` schedule.
+Tolerances are arguments: a real drive reports its torque from its current loop, not the
+command bit for bit (``torque_tolerance``).
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from cdsm_core.runtime.hardware_interface import CommandRejected, HardwareError, Measurement, motor_names
+
+RULES = ('stamps_advance_by_period', 'names_match_robot', 'names_map_channels', 'hold_keeps_still',
+         'limits_respected', 'bad_command_refused', 'lifecycle')
+
+
+@dataclass(frozen=True)
+class Failure:
+    rule: str
+    message: str
+
+    def __str__(self) -> str:
+        return f'{self.rule}: {self.message}'
+
+
+class _Broken(Exception):
+    """A rule's own verdict (as opposed to the backend raising something unexpected)."""
+
+
+def _check(condition: bool, message: str) -> None:
+    if not condition:
+        raise _Broken(message)
+
+
+class _Session:
+    """One backend under test: reads on schedule, matches samples by name, logs every sample."""
+
+    def __init__(self, backend, robot, period: float, realtime: bool):
+        self.backend = backend
+        self.robot = robot
+        self.period = period
+        self.realtime = realtime
+        self.names = (tuple(robot.joint_names), motor_names(robot), tuple(robot.cable_names))
+        self.samples: list[Measurement] = []
+        self._deadline = None
+
+    def activate(self, q0) -> Measurement:
+        first = self.backend.activate(q0)
+        self._deadline = time.monotonic() + self.period
+        self.samples.append(first)
+        return first
+
+    def read(self) -> Measurement:
+        if self.realtime:
+            delay = self._deadline - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            self._deadline += self.period
+        sample = self.backend.read()
+        self.samples.append(sample)
+        return sample
+
+    def aligned(self, sample: Measurement) -> Measurement:
+        return sample.aligned(*self.names)
+
+
+def check_backend(make_backend: Callable[[], object], robot, q0=None, *, period: float = 0.004,
+                  realtime: bool = False, stamp_tolerance: float | None = None,
+                  hold_tolerance: float = 1e-3, torque_tolerance: float = 1e-9,
+                  rules: tuple[str, ...] = RULES) -> list[Failure]:
+    """Run ``rules`` on fresh backends from ``make_backend()`` (configured for ``robot`` and
+    ``period``, not active); return the failures, each naming its rule.
+
+    ``q0`` [rad]: the pose to activate at (None: the backend's own); ``stamp_tolerance`` [s]:
+    allowed deviation of a stamp step from the period (default 1 us, a quarter period with
+    ``realtime``); ``hold_tolerance`` [rad]: the largest joint motion while held;
+    ``torque_tolerance`` [N m]: reported vs written torque."""
+    unknown = [rule for rule in rules if rule not in RULES]
+    if unknown:
+        raise ValueError(f'unknown conformance rules {unknown}; known: {", ".join(RULES)}')
+    tolerance = stamp_tolerance if stamp_tolerance is not None else (0.25 * period if realtime else 1e-6)
+    failures = []
+    for rule in rules:
+        backend = make_backend()
+        session = _Session(backend, robot, period, realtime)
+        try:
+            _RULES[rule](session, q0, {'stamp': tolerance, 'hold': hold_tolerance,
+                                       'torque': torque_tolerance})
+        except _Broken as broken:
+            failures.append(Failure(rule, str(broken)))
+        except Exception as exc:     # noqa: BLE001 -- the backend broke the rule by raising
+            failures.append(Failure(rule, f'raised {type(exc).__name__}: {exc}'))
+        finally:
+            try:
+                backend.deactivate()
+            except Exception as exc:     # noqa: BLE001 -- "safe to call twice" is the contract
+                failures.append(Failure('lifecycle', f'deactivate raised {type(exc).__name__}: {exc}'))
+    return failures
+
+
+# ---------------------------------------------------------------------- the rules
+def _static_torque(session: _Session, sample: Measurement) -> np.ndarray:
+    """D tau0 of a sample, in motor order: the torque that holds the tensions it measured."""
+    return np.asarray(session.robot.drive.lead, float) * session.aligned(sample).cable_tension
+
+
+def _limit(session: _Session) -> np.ndarray:
+    return np.broadcast_to(np.asarray(session.robot.drive.torque_limit, float), (session.robot.m,))
+
+
+def _stamps(session: _Session, q0, tol) -> None:
+    session.activate(q0)
+    for _ in range(50):
+        session.read()
+    stamps = np.array([s.stamp_ns for s in session.samples], dtype=np.int64)
+    steps = np.diff(stamps) * 1e-9
+    bad = np.flatnonzero(np.abs(steps - session.period) > tol['stamp'])
+    _check(not bad.size, f'stamp step {steps[bad[0]] * 1e3:.6g} ms after read {bad[0]} '
+                         f'(period {session.period * 1e3:g} ms, tolerance {tol["stamp"] * 1e3:g} ms)'
+           if bad.size else '')
+
+
+def _names(session: _Session, q0, tol) -> None:
+    session.activate(q0)
+    session.read()
+    expected = dict(zip(('joint', 'motor', 'cable'), session.names))
+    for sample in session.samples:
+        got = {'joint': sample.joint_names, 'motor': sample.motor_names, 'cable': sample.cable_names}
+        for kind, names in got.items():
+            _check(sorted(names) == sorted(expected[kind]) and len(set(names)) == len(names),
+                   f'{kind} names {list(names)} are not the robot config\'s {list(expected[kind])} '
+                   '(each exactly once, any order)')
+        for field, kind in (('joint_position', 'joint'), ('joint_velocity', 'joint'),
+                            ('motor_position', 'motor'), ('motor_velocity', 'motor'),
+                            ('motor_torque', 'motor'), ('cable_tension', 'cable')):
+            _check(np.shape(getattr(sample, field)) == (len(expected[kind]),),
+                   f'{field} has shape {np.shape(getattr(sample, field))}, expected '
+                   f'({len(expected[kind])},)')
+
+
+def _mapping(session: _Session, q0, tol) -> None:
+    first = session.activate(q0)
+    # distinct torques per motor around the static ones: +-1 % steps, small enough to keep
+    # the arm where it is for the two reads
+    static = _static_torque(session, first)
+    command = static * (1.0 + 0.01 * (np.arange(session.robot.m) - 0.5 * (session.robot.m - 1)))
+    command = np.clip(command, -0.9 * _limit(session), 0.9 * _limit(session))
+    session.backend.write(command)
+    for _ in range(2):
+        got = session.aligned(session.read()).motor_torque
+        worst = int(np.argmax(np.abs(got - command)))
+        _check(np.all(np.abs(got - command) <= tol['torque']),
+               f'{session.names[1][worst]} reports {got[worst]:.6g} N m, written {command[worst]:.6g} N m '
+               '(values matched by name)')
+
+
+def _still(session: _Session, q0, tol, what: str) -> None:
+    start = len(session.samples)
+    for _ in range(int(round(0.5 / session.period))):
+        session.read()
+    held = [session.aligned(s) for s in session.samples[start:]]
+    q = np.array([s.joint_position for s in held])
+    tension = np.array([s.cable_tension for s in held])
+    motion = float(np.ptp(q, axis=0).max())
+    _check(motion <= tol['hold'], f'{what}: the joints moved {motion:.3g} rad in 0.5 s of hold '
+                                  f'(tolerance {tol["hold"]:g} rad)')
+    _check(tension.min() > 0.0, f'{what}: a cable went slack ({tension.min():.3g} N) while held')
+
+
+def _hold(session: _Session, q0, tol) -> None:
+    first = session.activate(q0)
+    session.backend.hold()
+    _still(session, q0, tol, 'after activate')
+    # a burst of commands that sets the arm moving (the static torques, 2 % up and down on
+    # alternate motors for 0.1 s: ~0.13 rad/s on the plant), then hold: the arm is stopped and
+    # still 1 s later (the plant's elastic cables settle within it)
+    sign = np.where(np.arange(session.robot.m) % 2 == 0, 1.0, -1.0)
+    command = np.clip(_static_torque(session, first) * (1.0 + 0.02 * sign),
+                      -0.9 * _limit(session), 0.9 * _limit(session))
+    session.backend.write(command)
+    for _ in range(int(round(0.1 / session.period))):
+        session.read()
+    session.backend.hold()
+    for _ in range(int(round(1.0 / session.period))):
+        session.read()
+    _still(session, q0, tol, 'after commands')
+
+
+def _limits(session: _Session, q0, tol) -> None:
+    first = session.activate(q0)
+    limit = _limit(session)
+    command = np.clip(_static_torque(session, first), -0.9 * limit, 0.9 * limit)
+    command[0] = limit[0]                      # motor 1 at its limit: must be accepted
+    session.backend.write(command)
+    for _ in range(3):
+        session.read()
+    beyond = command.copy()
+    beyond[0] = 1.1 * limit[0]                 # beyond it: refused, or applied no further than it
+    try:
+        session.backend.write(beyond)
+    except CommandRejected:
+        pass
+    for _ in range(3):
+        session.read()
+    session.backend.hold()
+    for _ in range(20):
+        session.read()
+    for k, sample in enumerate(session.samples):
+        s = session.aligned(sample)
+        for field in ('joint_position', 'joint_velocity', 'motor_position', 'motor_velocity',
+                      'motor_torque', 'cable_tension'):
+            _check(np.all(np.isfinite(getattr(s, field))), f'sample {k}: {field} not finite')
+        over = np.abs(s.motor_torque) - limit
+        worst = int(np.argmax(over))
+        _check(over[worst] <= tol['torque'], f'sample {k}: {session.names[1][worst]} applied '
+                                             f'{s.motor_torque[worst]:.6g} N m, beyond its limit '
+                                             f'{limit[worst]:.6g} N m')
+    reached = [session.aligned(s).motor_torque[0] for s in session.samples[1:4]]
+    _check(all(abs(r - limit[0]) <= tol['torque'] for r in reached),
+           f'a command at the limit was not applied: motor 1 reported {reached} N m, written '
+           f'{limit[0]:.6g} N m')
+
+
+def _bad_command(session: _Session, q0, tol) -> None:
+    first = session.activate(q0)
+    m = session.robot.m
+    good = np.clip(_static_torque(session, first), -0.9 * _limit(session), 0.9 * _limit(session))
+    session.backend.write(good)
+    session.read()
+    beyond = good.copy()
+    beyond[-1] = 1.5 * _limit(session)[-1]
+    bad_commands = {'a NaN': np.where(np.arange(m) == 1, np.nan, good),
+                    'an infinity': np.where(np.arange(m) == 2, -np.inf, good),
+                    'one entry too few': good[:-1], 'one entry too many': np.append(good, 0.0),
+                    'an entry beyond the torque limit': beyond}
+    for what, command in bad_commands.items():
+        try:
+            session.backend.write(command)
+        except CommandRejected:
+            pass
+        else:
+            raise _Broken(f'a command with {what} was accepted (expected CommandRejected)')
+        got = session.aligned(session.read()).motor_torque
+        _check(np.all(np.abs(got - good) <= tol['torque']),
+               f'after refusing a command with {what} the drives apply {np.round(got, 6).tolist()} '
+               f'N m, not the previous command {np.round(good, 6).tolist()}: it reached the actuators')
+
+
+def _lifecycle(session: _Session, q0, tol) -> None:
+    backend = session.backend
+    zero = np.zeros(session.robot.m)
+    for what, call in (('read', backend.read), ('write', lambda: backend.write(zero)), ('hold', backend.hold)):
+        try:
+            call()
+        except HardwareError:
+            continue
+        raise _Broken(f'{what} before activate did not raise HardwareError')
+    session.activate(q0)
+    session.read()
+    backend.deactivate()
+    for what, call in (('read', backend.read), ('write', lambda: backend.write(zero)), ('hold', backend.hold)):
+        try:
+            call()
+        except HardwareError:
+            continue
+        raise _Broken(f'{what} after deactivate did not raise HardwareError')
+
+
+_RULES = {'stamps_advance_by_period': _stamps, 'names_match_robot': _names,
+          'names_map_channels': _mapping, 'hold_keeps_still': _hold, 'limits_respected': _limits,
+          'bad_command_refused': _bad_command, 'lifecycle': _lifecycle}
