@@ -9,10 +9,11 @@ stamp; ``t`` is measured from the first reference stamp, the trajectory's t = 0)
 - q~ = q_d - q at every ``/joint_states`` stamp, q_d linearly interpolated from
   ``/joint_reference``; RMS ||q~|| = sqrt(mean ||q~||^2), max ||q~||; over the whole run,
   for t >= 1 s and for t >= the arc-to-line switch (5 s by default).
-- End-effector path error: ||p - p_ref|| with the reference position interpolated at each
-  ``/end_effector`` stamp: RMS, max, and the error at the plugging position P2 = its mean
-  over the final hold (the trailing samples where the reference stays within 1 um of its
-  last position).
+- End-effector path error: ||p - p_ref|| with p the plug pose of the measured joints
+  (``/joint_states``, nominal kinematics: :func:`plug_pose`; without a robot, the recorded
+  ``/end_effector``) and the reference position interpolated at its stamps: RMS, max, and
+  the error at the plugging position P2 = its mean over the final hold (the trailing
+  samples where the reference stays within 1 um of its last position).
 - Tension tracking: ``/cable_tensions`` effort minus ``/tension_setpoint`` positions at
   equal stamps, RMS over samples and cables; min/max measured tension; mean total tension
   (sum over cables, the paper's energy argument).
@@ -58,7 +59,7 @@ from cdsm_core.runtime.drive_supervisor import ESTOP, RUNNING, SAFE, STATE_CODES
 __all__ = ['RunMetrics', 'Run', 'load_run', 'compute_metrics', 'analyze_bag', 'format_table',
            'print_table', 'plot_runs', 'analyze_main', 'analyze_bags', 'joint_error', 'path_error',
            'tension_error', 'latency', 'recorder_latency', 'command_receipts', 'hardware_health',
-           'health_spans', 'health_events', 'run_problems', 'topic_rates', 'planar_pose',
+           'health_spans', 'health_events', 'run_problems', 'topic_rates', 'planar_pose', 'plug_pose',
            'HOLD_TOLERANCE', 'MIN_COMMANDED']
 
 JOINT_STATES = '/joint_states'
@@ -204,12 +205,34 @@ def planar_pose(position: np.ndarray, orientation: np.ndarray, approach_axis=(0.
     return np.column_stack([position[:, b], position[:, c], np.arctan2(axis[:, c], axis[:, b])])
 
 
-def path_error(run: Run) -> dict | None:
+def plug_pose(run: Run, robot) -> TopicData | None:
+    """The plug pose at every ``/joint_states`` stamp, through the nominal kinematics.
+
+    Robot.end_effector_poses of the measured joints (matched by name), as the hardware
+    computed ``/end_effector`` before the robot-state node did: the metric never depends on
+    whether a viewer-side node kept up.  A TopicData like a PoseStamped topic (``position``
+    (N, 3), ``orientation`` (N, 4) x, y, z, w); rows with a non-finite joint are left out.
+    None when the bag has no joint positions."""
+    js = run.get(JOINT_STATES)
+    if js is None or js.position is None:
+        return None
+    q = _align_columns(js, list(robot.joint_names), js.position) if js.names else js.position
+    finite = np.all(np.isfinite(q), axis=1)
+    poses = robot.end_effector_poses(q[finite]) if finite.any() else np.zeros((0, 7))
+    return TopicData(topic=f'{JOINT_STATES} (plug pose)', msgtype='geometry_msgs/msg/PoseStamped',
+                     log_time=js.log_time[finite], stamp_ns=js.stamp_ns[finite],
+                     position=poses[:, :3], orientation=poses[:, 3:])
+
+
+def path_error(run: Run, robot=None) -> dict | None:
     """End-effector position error vs the reference interpolated at the actual stamps.
 
+    The actual pose: :func:`plug_pose` of ``/joint_states`` when ``robot`` (the nominal
+    model) is given, else the recorded ``/end_effector``.
     Returns t, error (N,), actual and reference positions (N, 3), and the final hold start."""
-    ee, ref = run.get(END_EFFECTOR), run.get(END_EFFECTOR_REFERENCE)
-    if ee is None or ref is None:
+    ee = plug_pose(run, robot) if robot is not None else run.get(END_EFFECTOR)
+    ref = run.get(END_EFFECTOR_REFERENCE)
+    if ee is None or not len(ee) or ref is None:
         return None
     order = np.argsort(ref.stamp, kind='stable')
     t_ref, p_ref = ref.stamp[order], ref.position[order]
@@ -575,7 +598,7 @@ def compute_metrics(run: Run, switch_time: float = DEFAULT_SWITCH_TIME, robot=No
         m.q_rms_after_1s, m.q_max_after_1s = _rms(norm[t >= 1.0]), _max(norm[t >= 1.0])
         after = t >= switch_time
         m.q_rms_after_switch, m.q_max_after_switch = _rms(norm[after]), _max(norm[after])
-    pe = path_error(run)
+    pe = path_error(run, robot)
     if pe is not None:
         m.ee_rms, m.ee_max = _rms(pe['error']), _max(pe['error'])
         hold = pe['t'] >= pe['hold_start'] - 1e-12
@@ -880,7 +903,7 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
                                label=label if k == 0 else None)
 
     # Figs. 7/12/17: paths
-    paths = [(r, path_error(r)) for r in runs]
+    paths = [(r, path_error(r, robot)) for r in runs]
     if any(pe is not None for _, pe in paths):
         fig, ax = plt.subplots(figsize=(6.4, 5.2))
         drawn_ref = False

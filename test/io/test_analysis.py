@@ -9,7 +9,8 @@ import pytest
 
 from cdsm_core import load_robot
 from cdsm_core.io.analysis import (COMMAND_RECEIPTS, HARDWARE_STATE, analyze_bag, analyze_main, command_receipts,
-                                compute_metrics, format_table, health_spans, load_run, plot_runs, run_problems)
+                                compute_metrics, format_table, health_spans, load_run, plot_runs, plug_pose,
+                                run_problems)
 from cdsm_core.io.bag import BagWriter, qos_profile
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -20,7 +21,6 @@ JOINTS = ['joint_1', 'joint_2', 'joint_3']
 CABLES = [f'cable_{i + 1}' for i in range(6)]
 MOTORS = [f'motor_{i + 1}' for i in range(6)]
 A1, A2 = 0.02, 0.004          # joint error amplitude before / after the 5 s switch [rad]
-EE_OFFSET, EE_HOLD_OFFSET = 0.003, 0.002   # [m]
 T0 = 100.0                    # the run starts at stamp 100 s (not 0): metrics use t - t0
 
 
@@ -46,8 +46,11 @@ def synthetic(tmp_path_factory):
     ref_rows = k[::2]                             # reference every 8 ms only
     # end effector: reference moves until 9 s, then holds at P2
     p_ref = np.column_stack([0.3 + 0.01 * np.minimum(t, 9.0), np.zeros_like(t), -0.5 + 0.02 * np.minimum(t, 9.0)])
-    offset = np.where((t < 9.0)[:, None], [EE_OFFSET, 0, 0], [0, 0, EE_HOLD_OFFSET])
-    p = p_ref + offset
+    # the plug pose the metrics use: the measured joints through the nominal kinematics
+    # (Pinocchio here, the compiled kernel in the analysis); /end_effector is recorded as a
+    # starved viewer-side node would leave it -- every 10th sample, 1 m off -- and must not count
+    p = np.array([robot.end_effector_placement(qk).translation for qk in q])
+    viewer = k % 10 == 0
     # tensions: planned 100 + 10 sin, measured = planned + 2 sin(6 pi t + j)
     planned = 100 + 10 * np.sin(t[:, None] + np.arange(6))
     track = 2.0 * np.sin(6 * np.pi * t[:, None] + np.arange(6))
@@ -64,7 +67,7 @@ def synthetic(tmp_path_factory):
     with BagWriter(path, qos={'/cable_tensions': qos_profile('best_effort', 5)}) as bag:
         bag.joint_states('/joint_states', stamps, JOINTS, q, np.zeros_like(q), log_time=js_log)
         bag.joint_trajectories('/joint_reference', stamps[ref_rows], JOINTS, q_d[ref_rows])
-        bag.poses('/end_effector', stamps, p, np.tile([0, 0, 0, 1.0], (t.size, 1)))
+        bag.poses('/end_effector', stamps[viewer], p[viewer] + 1.0, np.tile([0, 0, 0, 1.0], (viewer.sum(), 1)))
         bag.poses('/end_effector_reference', stamps, p_ref)
         bag.joint_states('/cable_tensions', stamps, CABLES, effort=measured)
         bag.joint_trajectories('/tension_setpoint', stamps[sp_rows], CABLES, planned[sp_rows])
@@ -74,7 +77,7 @@ def synthetic(tmp_path_factory):
                                {'sigma_q': np.zeros((t.size, 3)), 'pi_hat': pi_hat, 'zeta_hat': zeta,
                                 'status': status})
     expected = {
-        't': t, 'e1': e1, 'ee_err': np.linalg.norm(offset, axis=1), 'track': track, 'measured': measured,
+        't': t, 'e1': e1, 'ee_err': np.linalg.norm(p - p_ref, axis=1), 'track': track, 'measured': measured,
         'sp_rows': sp_rows, 'lat': (lat_ns * 1e-9)[got_cmd], 'pi': pi, 'zeta_end': zeta[-1],
     }
     return path, robot, expected
@@ -97,8 +100,8 @@ def test_metrics_match_independent_values(synthetic):
     assert m.q_rms == pytest.approx(math.sqrt((A1 ** 2 + A2 ** 2) / 4), rel=2e-3)
     # end effector
     assert m.ee_rms == pytest.approx(np.sqrt(np.mean(x['ee_err'] ** 2)), rel=1e-9)
-    assert m.ee_max == pytest.approx(EE_OFFSET, rel=1e-9)
-    assert m.ee_final == pytest.approx(EE_HOLD_OFFSET, rel=1e-9)
+    assert m.ee_max == pytest.approx(x['ee_err'].max(), rel=1e-9)
+    assert m.ee_final == pytest.approx(x['ee_err'][t >= 9.0 - 1e-9].mean(), rel=1e-9)
     assert m.ee_hold_duration == pytest.approx(1.0, abs=1e-9)
     # tensions: error only where a set-point exists; min/max/total over all measurements
     err = x['track'][x['sp_rows']]
@@ -133,6 +136,29 @@ def test_headless_bag_has_no_latency_and_missing_topics_are_dashes(tmp_path):
     assert m.q_rms == pytest.approx(np.sqrt(np.mean(e1 ** 2)), rel=1e-9)
     table = format_table([m])
     assert 'RMS ||q~||' in table and 'latency' not in table and 'tension' not in table
+
+
+def test_plug_pose_is_the_nominal_kinematics_of_the_joints_matched_by_name(tmp_path):
+    """plug_pose: at every /joint_states stamp, Pinocchio's end-effector placement of those
+    joints, whatever order the bag names them in; the recorded /end_effector plays no part."""
+    import pinocchio as pin
+    robot = load_robot(ROBOT)
+    t = np.arange(0.0, 0.4, DT)
+    q = np.column_stack([0.5 + t, -1.0 - 0.5 * t, -1.0 + 0.2 * t])
+    order = [2, 0, 1]
+    with BagWriter(tmp_path / 'pid') as bag:
+        bag.joint_states('/joint_states', t, [JOINTS[i] for i in order], np.ascontiguousarray(q[:, order]))
+        bag.poses('/end_effector', t, np.zeros((t.size, 3)))
+    run = load_run(tmp_path / 'pid')
+    pose = plug_pose(run, robot)
+    assert np.array_equal(pose.stamp_ns, run.get('/joint_states').stamp_ns)
+    for k in range(t.size):
+        placement = robot.end_effector_placement(q[k])
+        assert np.allclose(pose.position[k], placement.translation, atol=1e-12)
+        quat = pin.Quaternion(placement.rotation)
+        expected = np.array([quat.x, quat.y, quat.z, quat.w])
+        assert min(np.abs(pose.orientation[k] - expected).max(),
+                   np.abs(pose.orientation[k] + expected).max()) < 1e-12
 
 
 def test_figures_and_cli(synthetic, tmp_path, capsys):
