@@ -64,6 +64,7 @@ class Probe:
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.domain = domain
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node('test_probe', context=self.context)
@@ -285,7 +286,7 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_pat
     probe.spin(0.3)
     assert all(code == 0.0 for _, code in probe.hardware_state())      # waiting: no command yet
     log = tmp_path / 'low_level_controller.log'
-    procs['low_level_controller'] = start('low_level_controller', 71, log=log)
+    procs['low_level_controller'] = start('low_level_controller', probe.domain, log=log)
     assert probe.spin(30.0, until=lambda: any(code == 1.0 for _, code in probe.hardware_state())), (
         log.read_text()[-3000:], probe.diagnostics.get('/hardware_node: loop'),
         probe.diagnostics.get('/low_level_controller: loop'))
