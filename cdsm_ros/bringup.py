@@ -1,19 +1,20 @@
 """Bring-up without ros2 launch: `cdsm run --law {theorem1,theorem2,pid,all} --out DIR`.
 
-Per law: starts the low level, high level, hardware, recorder and trajectory publisher as
-separate processes (``python -m cdsm_ros.<node>`` with this interpreter, each in its own
-session so a Ctrl-C reaches only the bring-up; ``--deployment composed``: the four nodes in
-one process), with config/nodes.yaml and a second parameter file of per-node overrides
-(scheduling, the law, the readiness gate).  The trajectory publisher sends the trajectory
-once every node and the recorder are up.  Experiment time is read from the trajectory's own
-start stamp (``joint_trajectory``, transient local), so it keeps counting if the trajectory
-publisher dies; the hardware's /diagnostics give the progress line.  After ``--duration``
-seconds it stops the processes in order -- recorder (the bag closes while the loop still
-runs), trajectory publisher, hardware, high level, low level -- each with SIGINT, then
-SIGTERM, then SIGKILL.  Every bag is then analysed with cdsm_core.io.analysis and each law-run
-judged (cdsm_core.io.analysis.run_problems, against the headless run of the same law): the
-exit code is non-zero, with one line per bad law-run, if any failed.  Logs:
-DIR/logs/<law>/<node>.log; what was seen: DIR/summary.json.
+Per law: starts the low level, high level, hardware, robot-state node, recorder and trajectory
+publisher as separate processes (``python -m cdsm_ros.<node>`` with this interpreter, each in
+its own session so a Ctrl-C reaches only the bring-up; ``--deployment composed``: the four
+nodes in one process, beside the recorder and the robot-state node), with config/nodes.yaml
+and a second parameter file of per-node overrides (scheduling, the law, the readiness gate).
+The trajectory publisher sends the trajectory once every node and the recorder are up.
+Experiment time is read from the trajectory's own start stamp (``joint_trajectory``,
+transient local), so it keeps counting if the trajectory publisher dies; the hardware's
+/diagnostics give the progress line.  After ``--duration`` seconds it stops the processes in
+order -- recorder (the bag closes while the loop still runs), robot-state node, trajectory
+publisher, hardware, high level, low level -- each with SIGINT, then SIGTERM, then SIGKILL.
+Every bag is then analysed with cdsm_core.io.analysis and each law-run judged
+(cdsm_core.io.analysis.run_problems, against the headless run of the same law): the exit code
+is non-zero, with one line per bad law-run, if any failed.  Logs: DIR/logs/<law>/<node>.log;
+what was seen: DIR/summary.json.
 """
 from __future__ import annotations
 
@@ -34,9 +35,17 @@ LAWS = ('theorem1', 'theorem2', 'pid')
 # Stop order (start order is the reverse): the recorder closes its bag while the loop still
 # runs (so the bag ends on a running graph, not on its orderly stop); then the hardware, so
 # its drives never see their controllers vanish (an orderly stop is not a watchdog trip);
-# then the controllers, which by then have nothing to do.
-ORDER = ('recorder', 'trajectory_publisher', 'hardware_node', 'high_level_controller',
+# then the controllers, which by then have nothing to do.  The robot-state node (end_effector,
+# robot_markers) is outside the cycle: it goes right after the recorder.
+ORDER = ('recorder', 'robot_state_node', 'trajectory_publisher', 'hardware_node', 'high_level_controller',
          'low_level_controller')
+# Always their own processes, in either deployment (the composed process holds the four others)
+SEPARATE = ('recorder', 'robot_state_node')
+# Dead after the start, these are noted and the run goes on: the high level holds the
+# trajectory; nothing in the cycle or the analysis reads the robot-state node's topics.
+OPTIONAL = {'trajectory_publisher': 'the run went on with the trajectory the high level holds',
+            'robot_state_node': 'the run went on without end_effector and robot_markers (the '
+                                'analysis computes the plug pose from joint_states)'}
 
 
 def stop_process(name: str, proc: subprocess.Popen, timeout: float = 5.0) -> int:
@@ -113,9 +122,9 @@ def exit_reason(code: int) -> str:
 # samples it only stores preempted it: measured stamp -> high level 1.06 -> 0.82 ms and
 # sample -> drive p50 2.35 -> 2.1 ms with the swap), then the low level; the recorder
 # gets a lower real-time priority (it must keep up, nothing waits for it); the trajectory
-# publisher is not in the cycle and stays on the normal scheduler.
+# publisher and the robot-state node are not in the cycle and stay on the normal scheduler.
 PRIORITIES = {'hardware_node': 80, 'low_level_controller': 70, 'high_level_controller': 75,
-              'recorder': 40, 'trajectory_publisher': 0}
+              'recorder': 40, 'trajectory_publisher': 0, 'robot_state_node': 0}
 CONTROL = ('hardware_node', 'low_level_controller', 'high_level_controller')
 
 
@@ -140,7 +149,8 @@ def overlay(law: str, args, path: Path) -> Path:
     recorded = REFERENCE_TOPICS if args.reference else REFERENCE_TOPICS + (
         '/motor_states', '/high_level_controller/state', '/low_level_controller/state')
     sections['trajectory_publisher'].update(
-        wait_for_nodes=['hardware_node', 'high_level_controller', 'low_level_controller', 'recorder'],
+        wait_for_nodes=['hardware_node', 'high_level_controller', 'low_level_controller', 'recorder',
+                        'robot_state_node'],
         min_subscribers=2, wait_for_recorded_topics=[t for t in recorded if t != '/diagnostics'])
     path.write_text(yaml.safe_dump({name: {'ros__parameters': v} for name, v in sections.items()}))
     return path
@@ -187,7 +197,7 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
     recorder = ['-p', f'output:={bag}']
     if args.reference:       # small: compressed, the analysed topics only
         recorder += ['-p', 'compress:=true', '-p', 'topics:=[' + ', '.join(REFERENCE_TOPICS) + ']']
-    processes = [n for n in reversed(ORDER) if args.deployment == 'processes' or n == 'recorder']
+    processes = [n for n in reversed(ORDER) if args.deployment == 'processes' or n in SEPARATE]
     if args.deployment == 'composed':
         processes.append('composed')
     procs: dict[str, subprocess.Popen] = {}
@@ -215,15 +225,14 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
                     continue
                 when = 'before the start' if t is None or t < 0 else f'at t = {t:.2f} s'
                 deaths[name] = f'{name} died {when} ({exit_reason(proc.returncode)}); log {logs / (name + ".log")}'
-                if name == 'trajectory_publisher' and monitor.start_ns is not None:
-                    result.notes.append(deaths[name] + '; the run went on with the trajectory the high '
-                                        'level holds')
+                if name in OPTIONAL and monitor.start_ns is not None:
+                    result.notes.append(f'{deaths[name]}; {OPTIONAL[name]}')
                 else:
                     result.problems.append(deaths[name])
                 print(f'[{law}] {deaths[name]}', flush=True)
                 if name in ('high_level_controller', 'low_level_controller') and monitor.start_ns is not None:
                     stop_at = min(stop_at or math.inf, time.monotonic() + args.grace)
-                elif name != 'trajectory_publisher' or monitor.start_ns is None:
+                elif name not in OPTIONAL or monitor.start_ns is None:
                     stop_at = time.monotonic()
             now = time.monotonic()
             if stop_at is not None and now >= stop_at:
@@ -245,7 +254,7 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
         hardware_status = monitor.hardware_message
         result.cpu = {name: cpu_seconds(proc.pid) for name, proc in procs.items() if proc.poll() is None}
         result.wall = time.monotonic() - started
-        for name in ('recorder', 'trajectory_publisher', 'composed') + ORDER[2:]:
+        for name in ORDER[:3] + ('composed',) + ORDER[3:]:
             if name in procs:
                 code = stop_process(name, procs[name])
                 if code not in (0, -signal.SIGINT) and name not in deaths:

@@ -1,10 +1,19 @@
-"""hardware_node: the simulated POWERLINK drives, encoders and load cells (cdsm_core.sim.plant.Plant).
+"""hardware_node: the drives, encoders and load cells behind one interface, with their safety.
+
+The drives are a backend (cdsm_core.runtime.hardware_interface.HardwareInterface) named by the
+``hardware_backend`` parameter, ``package.module:ClassName``; the default is the simulated
+POWERLINK drives, encoders and load cells (cdsm_core.sim.plant_backend.PlantBackend, the
+Plant of cdsm_core/sim/plant.py).  A real arm's driver is one such class and this parameter:
+the supervisor, the receipts, the counters and the topics stay.
 
 Every ``period`` (4 ms) on an absolute-deadline schedule (an rclpy timer skips ticks), from
-start, commanded or not, one tick: integrate the plant over the last period with the most
-recent motor command (zero-order hold, as the headless loop does), sample the sensors, and
-publish joint_states, motor_states, end_effector and, last, cable_tensions, all stamped with
-the tick's scheduled time.  A real robot's driver replaces this node and speaks the same topics.
+start, commanded or not, one tick: the supervisor decides from the latest sample what the
+drives do -- ``write`` the most recent motor command (running) or ``hold`` (waiting, safe,
+e-stop) -- then ``read`` gives the tick's sample (the plant backend integrates over the
+period: zero-order hold, as the headless loop does), and joint_states, motor_states and,
+last, cable_tensions go out, all stamped with the tick's scheduled time.  The robot-state
+node (cdsm_ros/robot_state_node.py) turns joint_states and cable_tensions into end_effector
+and robot_markers, for this node or any other driver.
 
 Safety (cdsm_ros.common.Supervisor): watchdog, torque and tension limits, ~/estop and ~/reset
 (std_srvs/Trigger).  ~/state carries the supervisor state and the command latency.  Every
@@ -22,30 +31,39 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-from visualization_msgs.msg import MarkerArray
 
 from cdsm_core.config import load_yaml
-from cdsm_core.sim.plant import Plant
-from cdsm_core.model.robot import robot_from_dict
 from cdsm_core.control.trajectory import load_path
+from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected, HardwareError,
+                                                  load_backend, motor_names)
 
 from . import common as c
-from .markers import MarkerBuilder
+
+DEFAULT_BACKEND = 'cdsm_core.sim.plant_backend:PlantBackend'
 
 
 class HardwareNode(Node):
     def __init__(self):
         super().__init__('hardware_node')
-        robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model')
-        plant_path = c.declare_config(self, 'plant_config', 'plant.yaml', 'Simulated plant (the truth)')
+        backend_name = c.declare(self, 'hardware_backend', DEFAULT_BACKEND,
+                                 'The drives: a class implementing cdsm_core.runtime.hardware_interface.'
+                                 'HardwareInterface, as package.module:ClassName (default: the '
+                                 'simulated plant)')
+        robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model: names, '
+                                      'drive constants and limits')
+        plant_path = c.declare_config(self, 'plant_config', 'plant.yaml', 'Simulated plant (the truth), '
+                                      'for the plant backend')
+        hardware_config = c.declare(self, 'hardware_config', '', "The backend's own settings (YAML "
+                                    "file; '' = none), handed to its configure()")
         experiment_path = c.declare_config(self, 'experiment_config', 'experiment.yaml',
                                            'Experiment: the initial pose q(0) = q_d(0) + initial_offset')
         self.period = c.declare(self, 'period', 0.004, 'Sample period [s] (the paper: 4 ms)', 0.0005, 0.1)
-        seed = c.declare(self, 'seed', -1, 'Sensor-noise seed; -1 takes plant.seed of plant_config', -1, 2**31 - 1)
+        seed = c.declare(self, 'seed', -1, 'Sensor-noise seed of the plant backend; -1 takes plant.seed '
+                         'of plant_config', -1, 2**31 - 1)
         timeout = c.declare(self, 'watchdog_timeout', 0.1, 'No fresh motor command for this long '
                             'after the first one -> safe state (quick stop and hold) [s]', 0.008, 10.0)
         torque_limit = c.declare(self, 'torque_limit', 0.0, 'Motor torque limit [N m]; 0 = the '
@@ -62,46 +80,43 @@ class HardwareNode(Node):
                           'one arrives, instead of applying it open-loop [s]', 0.004, 10.0)
         stale_damping = c.declare(self, 'stale_damping', 3.5e-4, 'Stale-command tension hold: damping '
                                   'of motor-speed changes [N m s/rad]', 0.0, 1.0)
-        marker_rate = c.declare(self, 'marker_rate', 10.0, 'robot_markers MarkerArray rate [Hz]; 0 = off',
-                                0.0, 50.0)
-        self.frame_id = c.declare(self, 'frame_id', 'base', 'Frame of end_effector and the markers')
         diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
+        where = f'{self.get_fully_qualified_name()}: parameter \'hardware_backend\''
+        try:
+            backend_class = load_backend(backend_name)
+        except BackendError as exc:
+            raise c.ParameterError(f'{where}: {exc}') from None
 
         robot_data = load_yaml(robot_path)
-        self.robot = robot_from_dict(robot_data, robot_path)     # nominal kinematics for the pose
+        self.robot = robot_from_dict(robot_data, robot_path)
         trajectory = load_path(experiment_path, self.robot)
-        plant_cfg = load_yaml(plant_path)
-        self.plant = Plant.from_config(robot_data, plant_cfg, seed=None if seed < 0 else seed)
         self.q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
-        # One throw-away step compiles (or loads) the plant's numba kernels now, not in the
-        # first 4 ms tick: after a fresh install that takes seconds.
-        self.plant.reset(self.q0)
-        self.plant.step(self.plant.holding_torque, 0.004)
-        self.plant.reset(self.q0)
-        meas = self.plant.measure()
         drive = self.robot.drive
+        torque_limits = drive.torque_limit if torque_limit == 0.0 else np.full(self.robot.m, torque_limit)
+        tension_limit = tension_limit or 1.25 * self.robot.cables.tension_max
+        self.backend_name = backend_name
+        self.backend = backend_class()
+        self.backend.configure(self.robot, self.period, {
+            'robot_config': robot_path, 'hardware_config': hardware_config, 'plant_config': plant_path,
+            'seed': None if seed < 0 else seed, 'torque_limit': torque_limits,
+            'tension_limit': tension_limit, 'hold_stiffness': stiffness, 'hold_damping': damping})
+        self.joints = list(self.robot.joint_names)
+        self.motors = list(motor_names(self.robot))
+        self.cables = list(self.robot.cable_names)
+        # the drives come up holding q(0) (the plant backend compiles its kernels here)
+        self.measurement = self.aligned(self.backend.activate(self.q0))
+        meas = self.measurement
         self.supervisor = c.Supervisor(
-            timeout, drive.torque_limit if torque_limit == 0.0 else np.full(self.robot.m, torque_limit),
-            tension_limit or 1.25 * self.robot.cables.tension_max, drive.lead, stiffness, damping,
-            meas.motor_position, self.plant.holding_torque / drive.lead, stale, stale_damping)
+            timeout, torque_limits, tension_limit, drive.lead, stiffness, damping,
+            meas.motor_position, meas.cable_tension, stale, stale_damping)
 
         qos = c.qos_profiles()
-        self.motors = [f'motor_{i + 1}' for i in range(self.robot.m)]
         n, m_ = self.robot.n, self.robot.m
         self.pubs = {name: c.FixedPublisher(self, JointState, name, names, lengths, qos['stream_pub'])
                      for name, names, lengths in (
-                         ('joint_states', self.robot.joint_names, (n, n, 0)),
+                         ('joint_states', self.joints, (n, n, 0)),
                          ('motor_states', self.motors, (m_, m_, m_)),
-                         ('cable_tensions', self.robot.cable_names, (0, 0, m_)))}
-        self.pose_msg = PoseStamped()
-        self.pose_msg.header.frame_id = self.frame_id
-        self.pose_pub = self.create_publisher(PoseStamped, 'end_effector', qos['stream_pub'])
-        self.markers = MarkerBuilder(self.robot, self.frame_id) if marker_rate > 0 else None
-        if self.markers is not None:     # compiles the cable-geometry path now, not in the loop
-            self.markers.build(0, meas.q, meas.tau0)
-        self.robot.end_effector_placement(meas.q)
-        self.marker_period_ns = int(1e9 / marker_rate) if marker_rate > 0 else 0
-        self.marker_pub = self.create_publisher(MarkerArray, 'robot_markers', 1)
+                         ('cable_tensions', self.cables, (0, 0, m_)))}
         self.state_pub = c.StatePublisher(self)
         self.guard = c.InputGuard('motor_command', self.get_logger())
         self.stats = c.LoopStats(self.period)
@@ -129,10 +144,15 @@ class HardwareNode(Node):
         self.receipt_names = [f'command_{i + 1}' for i in range(64)]
         self.events = c.EventLog(self.get_logger())
         self.last_state = (self.supervisor.state, self.supervisor.stale)
+        self.backend_errors = 0     # ticks without a sample: the backend's read failed
         self.parts = c.Sections()
         self.loop_parts = c.Sections()
-        self.get_logger().info(f'hardware ready: q(0) = {np.round(self.q0, 4).tolist()} rad, '
-                               f'{1 / self.period:.0f} Hz, watchdog {timeout * 1e3:.0f} ms')
+        self.get_logger().info(f'hardware ready ({backend_name}): q(0) = {np.round(self.q0, 4).tolist()} '
+                               f'rad, {1 / self.period:.0f} Hz, watchdog {timeout * 1e3:.0f} ms')
+
+    def aligned(self, measurement):
+        """A backend's sample with every vector in the robot config's name order."""
+        return measurement.aligned(self.joints, self.motors, self.cables)
 
     # ------------------------------------------------------------------ inputs
     def on_command(self, msg: JointState) -> None:
@@ -154,8 +174,8 @@ class HardwareNode(Node):
             self.receipts.append((self.latency, stamp))
 
     def on_estop(self, request, response):
-        m = self.plant.measure()
-        self.supervisor.trip(c.ESTOP, 'e-stop service', m.motor_position, m.tau0)
+        m = self.measurement
+        self.supervisor.trip(c.ESTOP, 'e-stop service', m.motor_position, m.cable_tension)
         response.success, response.message = True, 'e-stop: drives quick-stopped and holding'
         return response
 
@@ -171,36 +191,53 @@ class HardwareNode(Node):
         parts = self.parts
         parts.start()
         self.tick_ns = stamp
-        m = self.plant.measure()
-        tau = self.supervisor.torque(stamp, m.motor_position, m.motor_velocity, m.tau0)
+        sup = self.supervisor
+        m = self.measurement
+        tau = sup.torque(stamp, m.motor_position, m.motor_velocity, m.cable_tension)
         parts.mark('supervisor')
-        self.plant.step(tau, self.period)
-        m = self.plant.measure()
-        parts.mark('plant')
+        if sup.state == c.RUNNING:
+            try:
+                self.backend.write(tau)
+            except CommandRejected as exc:   # the supervisor's own output: a bug, never hidden
+                sup.trip(c.SAFE, f'drives refused the command: {exc}', m.motor_position, m.cable_tension)
+                self.backend.hold()
+        else:
+            self.backend.hold()
+        parts.mark('write')
+        try:
+            m = self.measurement = self.aligned(self.backend.read())
+        except (HardwareError, c.Rejected) as exc:   # a device fault, or a sample misnamed
+            # no sample this tick: the drives hold, the controllers see none (their own
+            # bounded ages act), and it is loud
+            self.backend_errors += 1
+            self.events('backend_error', f'hardware backend read failed at sample '
+                        f'{stamp * 1e-9:.3f}: {exc}', 'error')
+            sup.trip(c.SAFE, f'hardware backend: {exc}', m.motor_position, m.cable_tension)
+            self.backend.hold()
+            if (sup.state, sup.stale) != self.last_state:
+                self.state_changed(stamp)
+            return
+        parts.mark('read')
         self.sample_ns = stamp
         self.pending[stamp] = self.published
         self.published += 1
         if len(self.pending) > 64:
             del self.pending[next(iter(self.pending))]
-        for name, arrays in (('joint_states', (m.q, m.dq)),
-                             ('motor_states', (m.motor_position, m.motor_velocity, m.motor_effort)),
-                             ('cable_tensions', ((), (), m.tau0))):
-            if name == 'cable_tensions':       # last: the low level computes on it
-                self.publish_pose(stamp, m.q)
-                parts.mark('end_effector')
+        for name, arrays in (('joint_states', (m.joint_position, m.joint_velocity)),
+                             ('motor_states', (m.motor_position, m.motor_velocity, m.motor_torque)),
+                             ('cable_tensions', ((), (), m.cable_tension))):   # last: the low level computes on it
             self.pubs[name].publish(stamp, *arrays)
             parts.mark(name)
         self.publish_delay.append((self.clock.wall(time.monotonic_ns()) - stamp) * 1e-9)
         del self.publish_delay[:-2500]
         self.publish_receipts(stamp)
         parts.mark('receipts')
-        sup = self.supervisor
         self.state_pub.publish(stamp, {'state': c.STATE_CODES[sup.state], 'trips': sup.trips,
                                        'torque_clipped': sup.torque_clipped, 'samples': self.samples_since_commanded(),
                                        'commanded': self.commanded, 'in_time': self.in_time,
                                        'stale': int(sup.stale), 'stale_events': sup.stale_events,
                                        'command_latency': self.latency, 'tick_late': late_ns * 1e-9,
-                                       'applied_torque': tau})
+                                       'applied_torque': m.motor_torque})
         parts.mark('state')
         elapsed = parts.total()
         self.stats.compute(elapsed)
@@ -244,16 +281,13 @@ class HardwareNode(Node):
                                        f'after {sup.stale_ticks} held ticks in all')
         self.diag.publish()
 
-    def publish_pose(self, stamp: int, q) -> None:
-        c.fill_pose(self.pose_msg, stamp, self.robot.end_effector_placement(q))
-        self.pose_pub.publish(self.pose_msg)
-
     def diag_values(self):
         sup = self.supervisor
         values = {'state': sup.state, 'reason': sup.reason, 'trips': sup.trips,
                   'torque_clipped': sup.torque_clipped, 'samples': self.samples_since_commanded(),
                   'commanded': self.commanded, 'in_time': self.in_time,
                   'stale_events': sup.stale_events, 'stale_ticks': sup.stale_ticks,
+                  'backend': self.backend_name, 'backend_errors': self.backend_errors,
                   'note': 'latency_* = sample stamp -> motor_command received here'}
         if self.publish_delay:
             values['publish_delay_p99_ms'] = 1e3 * float(np.percentile(self.publish_delay, 99))
@@ -264,7 +298,6 @@ class HardwareNode(Node):
         clock = self.clock
         period_ns = int(self.period * 1e9)
         deadline = time.monotonic_ns()
-        next_marker = deadline
         while c.running():
             c.spin_until(executor, self, deadline)
             if not c.running():
@@ -278,16 +311,21 @@ class HardwareNode(Node):
             deadline += period_ns
             loop = self.loop_parts
             loop.start()
-            if self.markers is not None and now >= next_marker and deadline - time.monotonic_ns() > 1_000_000:
-                next_marker = now + self.marker_period_ns
-                m = self.plant.measure()
-                self.marker_pub.publish(self.markers.build(self.sample_ns, m.q, m.tau0))
-            loop.mark('markers')
             self.diag.maybe_publish()
             loop.mark('diagnostics')
             slow = loop.done(self.period)
             if slow:
                 self.events('slow_loop', f'between ticks: {slow}')
+
+    def destroy_node(self):
+        """Drives off before the node goes (the backend's deactivate), then the node."""
+        backend, self.backend = getattr(self, 'backend', None), None
+        if backend is not None:
+            try:
+                backend.deactivate()
+            except Exception as exc:     # noqa: BLE001 -- reported; the node still goes
+                self.get_logger().error(f'hardware backend deactivate failed: {exc!r}')
+        return super().destroy_node()
 
 
 def main(args=None) -> int:

@@ -1,4 +1,4 @@
-"""A picture of the robot for Foxglove or RViz: visualization_msgs/MarkerArray.
+"""A picture of the robot for Foxglove or RViz: visualization_msgs/MarkerArray (robot_state_node).
 
 Three markers in one array: the links (LINE_STRIP through the joint origins to the tool
 point), the joints (SPHERE_LIST), and every cable segment (LINE_LIST, one colour per

@@ -1,4 +1,4 @@
-# Parameters of the four cdsm_ros nodes, in the standard ROS 2 form:
+# Parameters of the five cdsm_ros nodes, in the standard ROS 2 form:
 #   <exe> --ros-args --params-file config/nodes.yaml
 # Every parameter is listed with its default.  Floats must be written with a decimal point
 # (ROS parameters are typed: `0.1`, not `1`), and out-of-range values are refused at start,
@@ -45,11 +45,14 @@ low_level_controller:
 
 hardware_node:
   ros__parameters:
-    robot_config: ''               # nominal model: kinematics of end_effector and the markers
-    plant_config: ''               # plant.yaml: the simulated truth, sensors, integration
+    hardware_backend: cdsm_core.sim.plant_backend:PlantBackend  # the drives (package.module:Class implementing
+                                   # cdsm_core.runtime.hardware_interface.HardwareInterface); default: the simulated plant
+    hardware_config: ''            # the backend's own settings file, handed to its configure ('' = none; the plant uses plant_config)
+    robot_config: ''               # nominal model: names, drive constants and limits
+    plant_config: ''               # plant.yaml: the simulated truth, sensors, integration (plant backend)
     experiment_config: ''          # q(0) = q_d(0) + initial_offset
     period: 0.004                  # sample period [s] (the paper's 4 ms)
-    seed: -1                       # sensor-noise seed; -1 = plant.seed of plant_config
+    seed: -1                       # sensor-noise seed of the plant backend; -1 = plant.seed of plant_config
     watchdog_timeout: 0.1          # [s], like fieldbus drives: a short VM stall must not trip it
     stale_timeout: 0.02            # [s] command older than this at a tick: tension hold until a fresh one
     stale_damping: 3.5e-4          # [N m s/rad] tension hold's damping of motor-speed changes: c = d/D^2 =
@@ -59,8 +62,16 @@ hardware_node:
     tension_limit: 0.0             # [N]; 0 = 1.25 x tension_bounds.max = 1000 N
     hold_stiffness: 0.05           # quick-stop hold: motor angle stiffness [N m/rad]
     hold_damping: 0.005            # quick-stop hold: motor damping [N m s/rad] (B dt / J_rotor = 1.2 < 2)
-    marker_rate: 10.0              # robot_markers [Hz]; 0 = off
-    frame_id: base
     diagnostics_period: 1.0
     realtime_priority: 0           # SCHED_FIFO priority, 0 = normal scheduler (cdsm run sets them)
+    cpu_affinity: ''               # e.g. '1'; '' = any CPU
+
+robot_state_node:
+  ros__parameters:
+    robot_config: ''               # nominal model: the kinematics of end_effector and the markers
+    frame_id: base                 # frame of end_effector and robot_markers
+    marker_rate: 10.0              # robot_markers [Hz]; 0 = off (~0.3 ms a build: 10 Hz < 0.5 % of a core)
+    period: 0.004                  # nominal joint_states period, for the statistics only [s]
+    diagnostics_period: 1.0
+    realtime_priority: 0           # not in the 4 ms cycle (nothing waits for its topics): the normal scheduler
     cpu_affinity: ''               # e.g. '1'; '' = any CPU

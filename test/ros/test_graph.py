@@ -1,10 +1,10 @@
 """The ROS graph with real processes (each its own ROS_DOMAIN_ID, localhost discovery).
 
-One graph (hardware, both controllers, trajectory publisher) is started for the module;
-the tests run in file order against it: a short run (every sample answered with its own
-stamp, no trip, health reported), a stall of the low level, the watchdog (the low level
-killed), then the e-stop and its reset.  A second, tiny graph (the hardware alone) takes
-bad motor commands.
+One graph (hardware, both controllers, trajectory publisher, robot-state node) is started for
+the module; the tests run in file order against it: a short run (every sample answered with
+its own stamp, no trip, health reported, end_effector from the robot-state node), a stall of
+the low level, the watchdog (the low level killed), then the e-stop and its reset.  A
+second, tiny graph (the hardware alone) takes bad motor commands.
 
 Function, not timing: coverage and trip times come from the hardware's own counters and
 reasons (hardware_node/state, /diagnostics), never from this test's probe, a
@@ -24,7 +24,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 PERIOD = 0.004
-NODES = ('hardware_node', 'low_level_controller', 'high_level_controller', 'trajectory_publisher')
+NODES = ('hardware_node', 'low_level_controller', 'high_level_controller', 'trajectory_publisher',
+         'robot_state_node')
 
 
 def ros_env(domain: int) -> dict:
@@ -59,6 +60,7 @@ class Probe:
     def __init__(self, domain: int):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseStamped
         from rclpy.experimental import EventsExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
@@ -76,7 +78,8 @@ class Probe:
                   ('motor_command', JointState), ('tension_setpoint', JointTrajectory),
                   ('joint_reference', JointTrajectory), ('hardware_node/state', JointState),
                   ('hardware_node/command_receipts', JointState),
-                  ('high_level_controller/state', JointState), ('low_level_controller/state', JointState)]
+                  ('high_level_controller/state', JointState), ('low_level_controller/state', JointState),
+                  ('end_effector', PoseStamped)]
         for topic, kind in topics:
             self.node.create_subscription(kind, topic, self._callback(topic), qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 50)
@@ -206,6 +209,31 @@ def test_full_graph_answers_every_sample_with_its_own_stamp(graph):
     assert probe.diagnostics['/high_level_controller: loop']['trajectory_publisher'] == 'present'
     for name, values in probe.diagnostics.items():     # every numba kernel compiled before the loop
         assert 'compiled_in_loop' not in values, (name, values['compiled_in_loop'])
+
+
+def test_end_effector_arrives_with_the_sample_stamp(graph):
+    """The robot-state node turns every joint_states sample into end_effector: stamped with
+    that sample's stamp and equal to the nominal kinematics of its joints (the pose the
+    hardware used to publish); the hardware itself no longer publishes it."""
+    from cdsm_core.model.robot import load_robot
+    probe, procs = graph
+    robot = load_robot(ROOT / 'config' / 'robot.yaml')
+    probe.rx.clear()
+    probe.spin(1.5)
+    joints = {s: np.array(m.position) for s, _, m in probe.rx['joint_states']}
+    poses = [(s, m) for s, _, m in probe.rx['end_effector']]
+    assert len(poses) > 50, 'no end_effector reached the probe'
+    matched = [(s, m) for s, m in poses if s in joints]
+    assert len(matched) >= 0.5 * len(poses), (len(matched), len(poses))   # the probe may drop some
+    assert all(m.header.frame_id == 'base' for _, m in poses)
+    grid = (np.array([s for s, _ in poses]) - next(iter(joints))) * 1e-9 / PERIOD   # on the hardware's ticks
+    assert np.allclose(grid, np.round(grid), atol=1e-3)
+    for stamp, msg in matched:
+        tip = robot.end_effector_placement(joints[stamp]).translation
+        assert (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z) == pytest.approx(
+            tuple(tip), abs=1e-12)
+    publishers = {info.node_name for info in probe.node.get_publishers_info_by_topic('/end_effector')}
+    assert publishers == {'robot_state_node'}, publishers
 
 
 def test_a_60_ms_stall_of_the_low_level_holds_the_drives_and_resumes(graph):

@@ -17,7 +17,8 @@ import pytest
 from importlib import metadata
 
 ROOT = Path(__file__).resolve().parents[2]
-EXECUTABLES = ('trajectory_publisher', 'high_level_controller', 'low_level_controller', 'hardware_node')
+EXECUTABLES = ('trajectory_publisher', 'high_level_controller', 'low_level_controller', 'hardware_node',
+               'robot_state_node')
 
 
 def installed_record():

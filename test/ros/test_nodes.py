@@ -10,7 +10,8 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
-NODES = ('trajectory_publisher', 'high_level_controller', 'low_level_controller', 'hardware_node')
+NODES = ('trajectory_publisher', 'high_level_controller', 'low_level_controller', 'hardware_node',
+         'robot_state_node')
 
 
 def run_node(name, params: dict, domain: int, timeout: float = 60.0):
@@ -40,6 +41,9 @@ def test_nodes_yaml_lists_every_node_in_the_standard_form():
     ('high_level_controller', 'law', 'theorem7', ['law', 'theorem1']),
     ('low_level_controller', 'controller_config', '/nonexistent.yaml', ['controller_config', 'no such file']),
     ('trajectory_publisher', 'start_delay', -1.0, ['start_delay', 'out of range']),
+    ('hardware_node', 'hardware_backend', 'no_such_package.driver:Driver', ['hardware_backend', 'does not import']),
+    ('hardware_node', 'hardware_backend', 'cdsm_core.sim.plant:Plant', ['hardware_backend', 'does not implement']),
+    ('robot_state_node', 'marker_rate', 100.0, ['marker_rate', 'out of range']),
 ])
 def test_malformed_parameter_file_fails_before_any_motion_naming_the_parameter(node, key, value, words, ros_domain):
     data = yaml.safe_load((ROOT / 'config' / 'nodes.yaml').read_text())
@@ -188,3 +192,43 @@ def test_middleware_environment_leaves_shared_memory_out_and_keeps_the_discovery
     # the user's own choice wins
     for name in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE', 'FASTDDS_BUILTIN_TRANSPORTS'):
         assert middleware_environment({name: 'x', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}) == {}
+
+
+def test_robot_state_node_matches_inputs_by_name_in_any_order():
+    """end_effector from a joint_states sample whose joints come in another order (matched by
+    name, stamped with the sample), the markers' tensions likewise; a sample naming an
+    unknown joint is rejected and counted, and publishes nothing."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+    from cdsm_core.model.robot import load_robot
+    from cdsm_ros.robot_state_node import RobotStateNode
+    robot = load_robot(ROOT / 'config' / 'robot.yaml')
+    rclpy.init(args=[])
+    node = RobotStateNode()
+    try:
+        sent = []
+        node.pose_pub.publish = lambda msg: sent.append((msg.header.stamp.sec, msg.header.stamp.nanosec,
+                                                         msg.pose.position.x, msg.pose.position.z))
+        q = np.array([0.4, -0.9, -0.7])
+        order = [2, 0, 1]
+        msg = JointState(name=[robot.joint_names[i] for i in order], position=q[order].tolist(),
+                         velocity=[0.0] * 3)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 1_797_000_000, 4_000_000
+        node.on_joints(msg)
+        tip = robot.end_effector_placement(q).translation
+        assert sent == [(1_797_000_000, 4_000_000, pytest.approx(tip[0], abs=1e-12),
+                         pytest.approx(tip[2], abs=1e-12))]
+        assert np.array_equal(node.q, q)
+        tension = np.arange(1.0, robot.m + 1)
+        cables = JointState(name=list(robot.cable_names)[::-1], effort=tension[::-1].tolist())
+        cables.header.stamp.sec = 1_797_000_000
+        cables.header.stamp.nanosec = 4_000_000
+        node.on_tensions(cables)
+        assert np.array_equal(node.tension, tension)
+        bad = JointState(name=['joint_1', 'joint_2', 'elbow'], position=[0.0] * 3)
+        bad.header.stamp.sec, bad.header.stamp.nanosec = 1_797_000_000, 8_000_000
+        node.on_joints(bad)
+        assert len(sent) == 1 and node.inputs['joint_states'].rejected == {'names': 1}
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()

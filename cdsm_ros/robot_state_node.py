@@ -1,0 +1,124 @@
+"""robot_state_node: end_effector and robot_markers from joint_states and cable_tensions.
+
+Any driver's samples become the robot's picture here, so a real arm's driver needs to
+publish only joint_states and cable_tensions: every ``joint_states`` sample gives one
+``end_effector`` (geometry_msgs/PoseStamped, the plug pose through the nominal kinematics,
+Robot.end_effector_placement) stamped with the sample's own stamp, published in the
+callback; ``robot_markers`` (visualization_msgs/MarkerArray, cdsm_ros/markers.py: links and
+cable segments coloured by tension) goes out at ``marker_rate`` from the newest joints and
+tensions.  Inputs are matched by joint / cable *name*, in any order (a message without names
+is taken in the robot config's order); a sample with a missing, unknown or repeated name,
+the wrong length, a non-finite value or a stamp that does not advance is rejected and
+counted in /diagnostics.
+
+Nothing in the 4 ms cycle reads these topics (the analysis computes the plug pose from
+joint_states itself, cdsm_core/io/analysis.py), so this node runs on the normal scheduler
+(the bring-up starts it so): a starved viewer cannot stall the control loop or spoil a
+metric.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
+
+from cdsm_core.model.robot import load_robot
+from cdsm_core.runtime.hardware_interface import name_order
+from cdsm_core.runtime.input_checks import Rejected, check_stamp, check_vector
+
+from . import common as c
+from .markers import MarkerBuilder
+
+
+def parse_named(ns: int, names, fields: dict, expected: list[str], key: str, last_ns: int | None) -> dict:
+    """A JointState's ``key`` field in the order of ``expected``, matched by name (empty names:
+    already in that order); stamp, names, length and finiteness checked (Rejected if not)."""
+    check_stamp(ns, last_ns)
+    values = check_vector(fields[key], len(expected), key)
+    if len(names):
+        if len(names) != len(values):
+            raise Rejected('length', f'{len(names)} names for {len(values)} {key} values')
+        order = name_order(names, expected, key)
+        if order is not None:
+            values = values[order]
+    return {'stamp': ns, key: values}
+
+
+class RobotStateNode(Node):
+    def __init__(self):
+        super().__init__('robot_state_node')
+        robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model: the '
+                                      'kinematics of end_effector and the markers')
+        self.frame_id = c.declare(self, 'frame_id', 'base', 'Frame of end_effector and the markers')
+        marker_rate = c.declare(self, 'marker_rate', 10.0, 'robot_markers MarkerArray rate [Hz]; 0 = off',
+                                0.0, 50.0)
+        period = c.declare(self, 'period', 0.004, 'Nominal joint_states period [s] (statistics only)',
+                           0.0005, 0.1)
+        diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
+        self.robot = load_robot(robot_path)
+        self.joints = list(self.robot.joint_names)
+        self.cables = list(self.robot.cable_names)
+        self.q = None               # newest joint positions, config order
+        self.q_ns = 0
+        self.tension = None         # newest cable tensions, config order
+        self.markers = MarkerBuilder(self.robot, self.frame_id) if marker_rate > 0 else None
+        zero = np.zeros(self.robot.n)
+        if self.markers is not None:   # compiles the cable-geometry path now, not in the loop
+            self.markers.build(0, zero, np.zeros(self.robot.m))
+        self.robot.end_effector_placement(zero)
+        self.marker_period_ns = int(1e9 / marker_rate) if marker_rate > 0 else 0
+
+        qos = c.qos_profiles()
+        self.pose_msg = PoseStamped()
+        self.pose_msg.header.frame_id = self.frame_id
+        self.pose_pub = self.create_publisher(PoseStamped, 'end_effector', qos['stream_pub'])
+        self.marker_pub = self.create_publisher(MarkerArray, 'robot_markers', 1)
+        self.inputs = {topic: c.InputGuard(topic, self.get_logger())
+                       for topic in ('joint_states', 'cable_tensions')}
+        self.stats = c.LoopStats(period)
+        self.diag = c.Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
+        self.create_subscription(JointState, 'joint_states', self.on_joints, qos['control_sub'])
+        self.create_subscription(JointState, 'cable_tensions', self.on_tensions, qos['control_sub'])
+        self.get_logger().info(f'robot state ready: end_effector per joint_states sample, markers '
+                               f'{marker_rate:g} Hz, frame {self.frame_id!r}')
+
+    def on_joints(self, msg: JointState) -> None:
+        stamp, names, fields = c.joint_state_fields(msg)
+        parsed = self.inputs['joint_states'](parse_named, stamp, names, fields, self.joints, 'position')
+        if parsed is None:
+            return
+        started = time.perf_counter()
+        self.stats.tick(time.monotonic_ns())
+        self.q, self.q_ns = parsed['position'], stamp
+        c.fill_pose(self.pose_msg, stamp, self.robot.end_effector_placement(self.q))
+        self.pose_pub.publish(self.pose_msg)
+        self.stats.compute(time.perf_counter() - started)
+
+    def on_tensions(self, msg: JointState) -> None:
+        stamp, names, fields = c.joint_state_fields(msg)
+        parsed = self.inputs['cable_tensions'](parse_named, stamp, names, fields, self.cables, 'effort')
+        if parsed is not None:
+            self.tension = parsed['effort']
+
+    def run(self, executor) -> None:
+        next_marker = time.monotonic_ns()
+        while c.running():
+            executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic_ns()
+            if (self.markers is not None and now >= next_marker and self.q is not None
+                    and self.tension is not None):
+                next_marker = now + self.marker_period_ns
+                self.marker_pub.publish(self.markers.build(self.q_ns, self.q, self.tension))
+            self.diag.maybe_publish()
+
+
+def main(args=None) -> int:
+    return c.run_node(RobotStateNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
