@@ -7,7 +7,8 @@ progress lines for the node PIDs and the experiment time, and signals a node mid
   holds the trajectory, so the run completes with no trip, and the loss is reported;
 * the high level, or the low level, killed: the hardware's watchdog trips, the bag is
   closed (recovered if need be) and analysed, and `cdsm run` exits non-zero naming the
-  watchdog and the dead node.
+  watchdog and the dead node;
+* the robot-state node killed: noted, the run completes, the plug-pose metrics are whole.
 
 Margins are for a loaded CI machine (the soak benchmark holds the strict figures)."""
 import json
@@ -118,3 +119,26 @@ def test_a_killed_controller_trips_the_watchdog_and_fails_the_run(bringup, node)
     assert metrics is not None and metrics['trip_time'] is not None, summary
     assert 2.0 <= metrics['trip_time'] <= 4.5
     assert 'watchdog' in metrics['trip_reason']
+
+
+def test_a_killed_robot_state_node_is_noted_and_spoils_no_metric(bringup):
+    """The robot-state node (end_effector, robot_markers) is outside the cycle: killed mid-run,
+    the run completes with no trip, the death is noted, and the plug-pose metrics still come
+    out (the analysis computes them from joint_states, not from end_effector)."""
+    run = bringup(duration=4.0)
+    run.wait_for_time(1.0)
+    run.signal('robot_state_node', signal.SIGKILL)
+    code, stdout, stderr, summary = run.finish()
+    assert code == 0, stdout + stderr
+    assert summary['completed'] and summary['problems'] == [], summary
+    assert any('robot_state_node died' in note and 'SIGKILL' in note for note in summary['notes'])
+    metrics = summary['metrics']
+    assert metrics['trip_time'] is None and metrics['commanded'] >= 0.97
+    assert metrics['ee_rms'] is not None and 0.0 < metrics['ee_rms'] < 0.05     # [m], over the whole run
+    # the bag's /end_effector stops where the node died; the metric's plug pose does not
+    from cdsm_core.io.analysis import load_run, path_error
+    from cdsm_core.model.robot import load_robot
+    recorded = load_run(run.out / 'theorem1')
+    poses = recorded.get('/end_effector')
+    assert poses is None or poses.stamp.max() - recorded.t0 < 2.5
+    assert path_error(recorded, load_robot(ROOT / 'config' / 'robot.yaml'))['t'].max() > 3.9
