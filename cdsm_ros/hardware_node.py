@@ -28,6 +28,7 @@ measured from these, where the system feels them, not at a probe.
 """
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -81,6 +82,9 @@ class HardwareNode(Node):
         stale_damping = c.declare(self, 'stale_damping', 3.5e-4, 'Stale-command tension hold: damping '
                                   'of motor-speed changes [N m s/rad]', 0.0, 1.0)
         diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
+        if hardware_config and not os.path.isfile(hardware_config):
+            raise c.ParameterError(f'{self.get_fully_qualified_name()}: parameter \'hardware_config\': '
+                                   f'no such file {hardware_config}')
         where = f'{self.get_fully_qualified_name()}: parameter \'hardware_backend\''
         try:
             backend_class = load_backend(backend_name)
@@ -106,6 +110,8 @@ class HardwareNode(Node):
         # the drives come up holding q(0) (the plant backend compiles its kernels here)
         self.measurement = self.aligned(self.backend.activate(self.q0))
         meas = self.measurement
+        # the supervisor decides when the drives hold; the backend's hold() does the holding (the
+        # hold torque the supervisor computes then only counts in torque_clipped)
         self.supervisor = c.Supervisor(
             timeout, torque_limits, tension_limit, drive.lead, stiffness, damping,
             meas.motor_position, meas.cable_tension, stale, stale_damping)

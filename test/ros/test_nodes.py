@@ -43,6 +43,7 @@ def test_nodes_yaml_lists_every_node_in_the_standard_form():
     ('trajectory_publisher', 'start_delay', -1.0, ['start_delay', 'out of range']),
     ('hardware_node', 'hardware_backend', 'no_such_package.driver:Driver', ['hardware_backend', 'does not import']),
     ('hardware_node', 'hardware_backend', 'cdsm_core.sim.plant:Plant', ['hardware_backend', 'does not implement']),
+    ('hardware_node', 'hardware_config', '/nonexistent.yaml', ['hardware_config', 'no such file']),
     ('robot_state_node', 'marker_rate', 100.0, ['marker_rate', 'out of range']),
 ])
 def test_malformed_parameter_file_fails_before_any_motion_naming_the_parameter(node, key, value, words, ros_domain):
