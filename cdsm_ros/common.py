@@ -24,7 +24,7 @@ from cdsm_core.runtime.drive_supervisor import ESTOP, RUNNING, SAFE, STATE_CODES
 from cdsm_core.runtime.input_checks import (InputGuard, Rejected, joint_state_fields,  # noqa: F401
                                     parse_joint_state, parse_trajectory_point, stamp_ns)
 from cdsm_core.runtime.loop_stats import LoopStats, numba_kernels  # noqa: F401
-from cdsm_core.runtime.named_values import flatten_state  # one flattening for bags and nodes
+from cdsm_core.runtime.named_values import flatten_state, state_values  # one flattening for bags and nodes
 from cdsm_core.runtime.held_trajectory import HeldTrajectory, parse_trajectory  # noqa: F401
 from cdsm_core.runtime.sample_pairing import SamplePairer  # noqa: F401
 
@@ -316,7 +316,7 @@ class StatePublisher:
 
     def publish(self, ns: int, state: dict) -> None:
         from cdsm_core.io.bag import JOINT_STATE, cdr_serializer
-        values = np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in state.values()])
+        values = state_values(state)
         layout = (tuple(state), values.size)
         if layout != self._layout:
             names, _ = flatten_state(state)

@@ -37,16 +37,47 @@ def check_stamp(ns: int, last_ns: int | None) -> int:
 
 
 def check_vector(values, length: int, name: str, optional: bool = False) -> np.ndarray | None:
-    """``values`` as a float array of exactly ``length`` finite entries (or empty if optional)."""
-    if optional and len(values) == 0:
+    """``values`` as a new float array of exactly ``length`` finite entries (None if ``optional``
+    and empty), or :class:`Rejected` whose message starts with ``name:``.
+
+    The one vector check of cdsm: message fields in the nodes and the controllers' inputs
+    (cdsm_core/control/interface.py) alike."""
+    try:
+        count = len(values)
+    except TypeError:
+        raise Rejected('type', f'{name}: not a vector: {values!r}') from None
+    if optional and count == 0:
         return None
-    if len(values) != length:
-        raise Rejected('length', f'{name} has {len(values)} entries, expected {length}')
-    array = np.array(values, dtype=float)
-    if not np.all(np.isfinite(array)):
+    try:
+        array = np.array(values, dtype=float)
+    except OverflowError:
+        raise Rejected('nonfinite', f'{name}: an entry overflows a float: {values!r}') from None
+    except (TypeError, ValueError):
+        raise Rejected('type', f'{name}: not a numeric vector: {values!r}') from None
+    if array.shape != (length,):
+        what = f'{array.size} entries' if array.ndim == 1 else f'shape {array.shape}'
+        raise Rejected('length', f'{name}: {what}, expected {length}')
+    # Fast path (this runs on every input of every cycle): a finite sum means finite
+    # entries; only a non-finite sum (NaN, inf, or an overflow) needs the element check.
+    if not math.isfinite(sum(array.tolist())) and not np.isfinite(array).all():
         bad = int(np.flatnonzero(~np.isfinite(array))[0])
-        raise Rejected('nonfinite', f'{name}[{bad}] is {array[bad]}')
+        raise Rejected('nonfinite', f'{name}: entry [{bad}] is {array[bad]}')
     return array
+
+
+def check_scalar(value, name: str, nonnegative: bool = False) -> float:
+    """``value`` as a finite float (>= 0 if ``nonnegative``), or :class:`Rejected` starting ``name:``."""
+    try:
+        number = float(value)
+    except OverflowError:
+        raise Rejected('nonfinite', f'{name}: overflows a float: {value!r}') from None
+    except (TypeError, ValueError):
+        raise Rejected('type', f'{name}: not a number: {value!r}') from None
+    if not math.isfinite(number):
+        raise Rejected('nonfinite', f'{name}: must be finite, got {number}')
+    if nonnegative and number < 0.0:
+        raise Rejected('range', f'{name}: must be >= 0, got {number}')
+    return number
 
 
 def check_names(names, expected: list[str], what: str) -> None:
