@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from cdsm_core import generated_robot, load_robot
-from cdsm_core.control.high_level import load_gains, make_high_level
-from cdsm_core.control.low_level import TensionController
+from cdsm_core.control import registry
+from cdsm_core.control.interface import CableSample, JointReference, JointSample, TensionSetpoint
 from cdsm_core.control.trajectory import load_path
 
 CONFIG = 'config/controllers.yaml'
@@ -43,14 +43,15 @@ def median_us(fn, repeat: int, warmup: int = 50) -> float:
 
 def high_level_case(law: str, robot, gains: dict, states):
     """A callable running one update per call, cycling through precomputed (q, dq, q_d, dq_d, ddq_d)."""
-    ctrl = make_high_level(law, robot, gains)
-    ctrl.reset(0.0, states[0][0], states[0][1])
+    ctrl = registry.make(law, robot, None, registry.HIGH, section=gains)
+    ctrl.reset(0.0, JointSample(states[0][0], states[0][1]))
     counter = [0]
+    inputs = [(JointSample(q, dq), JointReference(q_d, dq_d, ddq_d)) for q, dq, q_d, dq_d, ddq_d in states]
 
     def call():
         k = counter[0] % len(states)
         counter[0] += 1
-        ctrl.update(k * 0.004, 0.004, *states[k])
+        ctrl.update(k * 0.004, 0.004, *inputs[k])
     return call
 
 
@@ -89,11 +90,11 @@ def core_cases(repeat: int):
     robot = load_robot('config/robot.yaml')
     states = prototype_states(robot)
     cases = []
-    for law in ('theorem1', 'theorem2', 'pid'):
+    for law in registry.names(registry.HIGH):
         cases.append((f'high level {law} update (n=3, m=6)',
-                      high_level_case(law, robot, load_gains(CONFIG, law), states)))
+                      high_level_case(law, robot, registry.load_section(CONFIG, law), states)))
 
-    ctrl = make_high_level('theorem1', robot, load_gains(CONFIG, 'theorem1'))
+    ctrl = registry.make('theorem1', robot, CONFIG)
     problems = []
     for q, dq, q_d, dq_d, ddq_d in states:
         problems.append((robot.structure_matrix(q), robot.inverse_dynamics(q_d, dq_d, ddq_d)))
@@ -114,16 +115,17 @@ def core_cases(repeat: int):
     cases.append(('  for reference: structure_matrix J(q)', lambda: robot.structure_matrix(next_q())))
     cases.append(('  for reference: regressor Phi', lambda: robot.regressor(*(next_q(),) * 4)))
 
-    low = TensionController.from_config(robot, load_gains(CONFIG, 'low_level'))
+    low = registry.make('theorem3', robot, CONFIG, registry.LOW)
     rng = np.random.default_rng(2)
     tau0 = 100.0 + rng.normal(size=robot.m)
-    low.reset(0.0, tau0, np.zeros(robot.m))
-    tau0_d = np.full(robot.m, 101.0)
     zeros = np.zeros(robot.m)
+    low.reset(0.0, CableSample(tau0, zeros))
+    measured = CableSample(tau0, zeros, zeros)
+    setpoint = TensionSetpoint(np.full(robot.m, 101.0), zeros)
     cases.append(('low level update (m=6)',
-                  lambda: low.update(0.0, 0.004, tau0, tau0_d, zeros, zeros, zeros)))
+                  lambda: low.update(0.0, 0.004, measured, setpoint)))
 
-    base = scalar_theorem1_gains(load_gains(CONFIG, 'theorem1'))
+    base = scalar_theorem1_gains(registry.load_section(CONFIG, 'theorem1'))
     for n in (3, 6, 12, 24):
         generated = generated_robot(n)
         cases.append((f'high level theorem1 cycle, generated n={n} (m={2 * n})',

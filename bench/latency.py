@@ -30,6 +30,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+from cdsm_core.control import registry  # noqa: E402
+
 PERIOD = 0.004
 
 
@@ -93,7 +95,7 @@ def fmt_ms(x: float) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--law', default='theorem1', choices=('theorem1', 'theorem2', 'pid'))
+    parser.add_argument('--law', default='theorem1', choices=registry.names(registry.HIGH))
     parser.add_argument('--duration', type=float, default=10.0)
     parser.add_argument('--realtime', action=argparse.BooleanOptionalAction, default=True)
     parser.add_argument('--control-cpus', default=None)

@@ -38,8 +38,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 from bench.latency import period_stats, sleep_loop  # noqa: E402
+from cdsm_core.control import registry  # noqa: E402
 
-LAWS = ('theorem1', 'theorem2', 'pid')
+LAWS = registry.names(registry.HIGH, comparison_only=True)   # what `cdsm run --law all` runs
 
 
 def busy_loops(count: int) -> list[subprocess.Popen]:

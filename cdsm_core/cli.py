@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from cdsm_core.config import ConfigError
+from cdsm_core.control import registry
 
 
 def config_dir() -> Path:
@@ -68,7 +69,9 @@ def main(argv=None) -> int:
     report.add_argument('--robot', default=str(configs / 'robot.yaml'))
     report.add_argument('--experiment', default=str(configs / 'experiment.yaml'))
     sim = sub.add_parser('sim', help='run the experiment headless, one bag per law')
-    sim.add_argument('--law', default='all', choices=['theorem1', 'theorem2', 'pid', 'all'])
+    sim.add_argument('--law', default='all', choices=registry.names(registry.HIGH) + ('all',),
+                     help="high-level law (all: the paper's comparison, "
+                     f"{', '.join(registry.names(registry.HIGH, comparison_only=True))})")
     sim.add_argument('--out', default='runs/sim')
     sim.add_argument('--robot', default=str(configs / 'robot.yaml'))
     sim.add_argument('--experiment', default=str(configs / 'experiment.yaml'))

@@ -1,4 +1,4 @@
-"""Bring-up without ros2 launch: `cdsm run --law {theorem1,theorem2,pid,all} --out DIR`.
+"""Bring-up without ros2 launch: `cdsm run --law {a high-level law of cdsm_core/control/registry.py,all} --out DIR`.
 
 Per law: starts the low level, high level, hardware, recorder and trajectory publisher as
 separate processes (``python -m cdsm_ros.<node>`` with this interpreter, each in its own
@@ -28,9 +28,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cdsm_core.control import registry
+
 from . import common as c
 
-LAWS = ('theorem1', 'theorem2', 'pid')
+LAWS = registry.names(registry.HIGH)                                    # what --law takes
+COMPARISON = registry.names(registry.HIGH, comparison_only=True)         # what --law all runs
 # Stop order (start order is the reverse): the recorder closes its bag while the loop still
 # runs (so the bag ends on a running graph, not on its orderly stop); then the hardware, so
 # its drives never see their controllers vanish (an orderly stop is not a watchdog trip);
@@ -279,7 +282,8 @@ def headless_rms(laws, duration: float) -> dict[str, float]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog='cdsm run', description=__doc__.split('\n')[0])
-    parser.add_argument('--law', choices=LAWS + ('all',), default='all')
+    parser.add_argument('--law', choices=LAWS + ('all',), default='all',
+                        help=f"high-level law (all: the paper's comparison, {', '.join(COMPARISON)})")
     parser.add_argument('--out', default='bags', help='bags go to OUT/<law>/ (default: bags)')
     parser.add_argument('--duration', type=float, default=None,
                         help='experiment time to run [s] (default: the whole trajectory)')
@@ -323,7 +327,7 @@ def main(argv=None) -> int:
     monitor = Monitor()
     results: list[LawRun] = []
     try:
-        for law in (LAWS if args.law == 'all' else (args.law,)):
+        for law in (COMPARISON if args.law == 'all' else (args.law,)):
             results.append(run_law(law, Path(args.out) / law, args, monitor))
             if 'interrupted' in results[-1].problems:
                 break

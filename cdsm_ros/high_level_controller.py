@@ -1,4 +1,4 @@
-"""high_level_controller: Theorem 1 | Theorem 2 | PID (cdsm_core.control.high_level) + tension distribution (17).
+"""high_level_controller: a high-level law of cdsm_core/control/registry.py (parameter ``law``) + tension distribution (17).
 
 It holds the trajectory (``joint_trajectory``, sent whole ahead of time; cdsm_core.runtime.held_trajectory)
 and, on every joint_states sample (stamp s), samples it at s itself, runs ``update`` and
@@ -13,7 +13,8 @@ velocity and acceleration.  No input is needed from a non-real-time process duri
 run: if the trajectory publisher dies, its loss is logged and reported on /diagnostics
 and the run goes on.  If joint_states stop, nothing is computed and the hardware's
 watchdog acts.  After a gap in the samples the law sees dt = the gap (the laws clamp it;
-cdsm_core.control.high_level).
+cdsm_core.control.high_level).  The law runs through the controller interface of
+cdsm_core/control/interface.py; ~/state is its typed state() plus this node's entries.
 """
 from __future__ import annotations
 
@@ -25,7 +26,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from cdsm_core.control.high_level import LAWS, load_gains, make_high_level
+from cdsm_core.control import registry
+from cdsm_core.control.interface import JointReference, JointSample
 from cdsm_core.model.robot import load_robot
 
 from . import common as c
@@ -34,7 +36,8 @@ from . import common as c
 class HighLevelController(Node):
     def __init__(self):
         super().__init__('high_level_controller')
-        self.law = c.declare(self, 'law', 'theorem1', 'High-level law', choices=LAWS)
+        self.law = c.declare(self, 'law', registry.DEFAULTS[registry.HIGH], 'High-level law',
+                             choices=registry.names(registry.HIGH))
         robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model')
         gains_path = c.declare_config(self, 'controller_config', 'controllers.yaml', 'Controller gains')
         period = c.declare(self, 'period', 0.004, 'Nominal sample period [s] (statistics only; '
@@ -47,11 +50,11 @@ class HighLevelController(Node):
         self.deferred = None
         diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
         self.robot = load_robot(robot_path)
-        self.ctrl = make_high_level(self.law, self.robot, load_gains(gains_path, self.law), gains_path)
+        self.ctrl = registry.make(self.law, self.robot, gains_path, registry.HIGH)
         self.joints = list(self.robot.joint_names)
         zero = np.zeros(self.robot.n)     # warm-up: compile the numba/QP paths before the start
-        self.ctrl.reset(0.0, zero, zero)
-        self.ctrl.update(0.0, period, zero, zero, zero, zero, zero)
+        self.ctrl.reset(0.0, JointSample(zero, zero))
+        self.ctrl.update(0.0, period, JointSample(zero, zero), JointReference(zero, zero, zero))
         self.robot.end_effector_placement(zero)
         self.trajectory = c.HeldTrajectory()
         self.last_ns = None          # stamp of the last computed sample
@@ -107,13 +110,14 @@ class HighLevelController(Node):
             return
         phase, t, q_d, dq_d, ddq_d = reference
         self.stats.tick(time.monotonic_ns())
+        sample = JointSample(s['position'], s['velocity'])
         if self.last_ns is None:
-            self.ctrl.reset(t, s['position'], s['velocity'])
+            self.ctrl.reset(t, sample)
             dt = self.stats.nominal
         else:
             dt = (stamp - self.last_ns) * 1e-9
         try:
-            out = self.ctrl.update(t, dt, s['position'], s['velocity'], q_d, dq_d, ddq_d)
+            out = self.ctrl.update(t, dt, sample, JointReference(q_d, dq_d, ddq_d))
         except ValueError as exc:          # a bad input the message checks did not catch
             self.controller_guard.reject(c.Rejected('controller', str(exc)))
             return
@@ -122,21 +126,20 @@ class HighLevelController(Node):
         compute = time.perf_counter() - started
         self.stats.compute(compute)
         # the rest is for observers: done once the cascade has had its turn (see run)
-        self.deferred = (time.monotonic_ns() + self.defer_ns, stamp, out, t, phase, q_d, dq_d, ddq_d,
-                         (arrived - stamp) * 1e-9, compute)
+        self.deferred = (time.monotonic_ns() + self.defer_ns, stamp, out, self.ctrl.state(), t, phase,
+                         q_d, dq_d, ddq_d, (arrived - stamp) * 1e-9, compute)
 
     def publish_observers(self) -> None:
         """~/state, joint_reference and end_effector_reference of the last computed sample."""
-        _, stamp, out, t, phase, q_d, dq_d, ddq_d, input_latency, compute = self.deferred
+        _, stamp, out, state, t, phase, q_d, dq_d, ddq_d, input_latency, compute = self.deferred
         self.deferred = None
         if int(out.status) != 0:
             self.infeasible += 1
             self.events('infeasible', f'tension distribution infeasible at t = {t:.3f} s '
                         f'(status {int(out.status)}): tensions clipped to the bounds')
         # the stage's share of the cycle: sample stamp -> this callback, and its own work
-        self.state_pub.publish(stamp, {**out.state, 'status': int(out.status), 'experiment_time': t,
-                                       'phase': phase, 'input_latency': input_latency,
-                                       'compute_time': compute})
+        self.state_pub.publish(stamp, {**state.as_dict(), 'experiment_time': t, 'phase': phase,
+                                       'input_latency': input_latency, 'compute_time': compute})
         self.ref_pub.publish(stamp, q_d, dq_d, ddq_d)
         c.fill_pose(self.pose, stamp, self.robot.end_effector_placement(q_d))
         self.pose_pub.publish(self.pose)

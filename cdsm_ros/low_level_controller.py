@@ -1,4 +1,5 @@
-"""low_level_controller: Theorem 3 (cdsm_core.control.low_level.TensionController) on every hardware sample.
+"""low_level_controller: a low-level law of cdsm_core/control/registry.py (parameter ``law``;
+Theorem 3, cdsm_core.control.low_level.TensionController) on every hardware sample.
 
 A sample is cable_tensions (stamp s; the hardware publishes it last in its tick) with the
 newest joint_states and motor_states (for the cable rate J^T q' and the motor velocity of
@@ -23,8 +24,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from cdsm_core.control.high_level import load_gains
-from cdsm_core.control.low_level import TensionController
+from cdsm_core.control import registry
+from cdsm_core.control.interface import CableSample, TensionSetpoint
 from cdsm_core.model.robot import load_robot
 
 from . import common as c
@@ -33,23 +34,25 @@ from . import common as c
 class LowLevelController(Node):
     def __init__(self):
         super().__init__('low_level_controller')
+        self.law = c.declare(self, 'law', registry.DEFAULTS[registry.LOW], 'Low-level law',
+                             choices=registry.names(registry.LOW))
         robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model')
         gains_path = c.declare_config(self, 'controller_config', 'controllers.yaml',
-                                      'Controller gains (section low_level)')
+                                      "Controller gains (the law's section, cdsm_core/control/registry.py)")
         period = c.declare(self, 'period', 0.004, 'Nominal sample period [s] (statistics only)', 0.0005, 0.1)
         wait = c.declare(self, 'setpoint_wait', 0.002, 'How long a sample waits for the set-point '
                          'carrying its stamp before the newest one is used [s]', 0.0, 0.1)
         diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
         self.robot = load_robot(robot_path)
-        self.ctrl = TensionController.from_config(self.robot, load_gains(gains_path, 'low_level'), gains_path)
+        self.ctrl = registry.make(self.law, self.robot, gains_path, registry.LOW)
         max_age = c.declare(self, 'setpoint_max_age', 0.05, 'A set-point older than this (relative '
                             'to the sample) is not extrapolated: no command, the watchdog acts [s]',
                             0.0, 1.0)
         self.pairer = c.SamplePairer(wait, max_age)
         m, zero = self.robot.m, np.zeros(self.robot.n)   # warm-up: compile the numba paths now
-        self.ctrl.reset(0.0, np.full(m, 100.0), np.zeros(m))
-        self.ctrl.update(0.0, period, np.full(m, 100.0), np.full(m, 100.0), np.zeros(m), np.zeros(m),
-                         self.robot.cable_rate(zero, zero))
+        self.ctrl.reset(0.0, CableSample(np.full(m, 100.0), np.zeros(m)))
+        self.ctrl.update(0.0, period, CableSample(np.full(m, 100.0), np.zeros(m), self.robot.cable_rate(zero, zero)),
+                         TensionSetpoint(np.full(m, 100.0), np.zeros(m)))
         self.latest = {'joint_states': None, 'motor_states': None}
         self.last_ns = None
         self.first_ns = None
@@ -130,12 +133,13 @@ class LowLevelController(Node):
         t = (stamp - self.first_ns) * 1e-9
         self.stats.tick(arrival)
         try:
-            if self.last_ns is None:
-                self.ctrl.reset(t, tau0, motors['velocity'])
-            dt = self.stats.nominal if self.last_ns is None else (stamp - self.last_ns) * 1e-9
             rate = self.robot.cable_rate(joints['position'], joints['velocity'])
-            tau_m = self.ctrl.update(t, dt, tau0, setpoint['positions'], setpoint['velocities'],
-                                     motors['velocity'], rate)
+            measured = CableSample(tau0, motors['velocity'], rate)
+            if self.last_ns is None:
+                self.ctrl.reset(t, measured)
+            dt = self.stats.nominal if self.last_ns is None else (stamp - self.last_ns) * 1e-9
+            tau_m = self.ctrl.update(t, dt, measured,
+                                     TensionSetpoint(setpoint['positions'], setpoint['velocities'])).tau_m
         except ValueError as exc:
             self.inputs['controller'].reject(c.Rejected('controller', str(exc)))
             return
@@ -145,7 +149,7 @@ class LowLevelController(Node):
         self.stats.compute(compute)
         # the stage's share of the cycle: sample stamp -> computing it (the later of the
         # sample's and its set-point's arrival), and its own work
-        self.state_pub.publish(stamp, {**self.ctrl.state, 'setpoint_matched': float(matched),
+        self.state_pub.publish(stamp, {**self.ctrl.state().as_dict(), 'setpoint_matched': float(matched),
                                        'input_latency': (self.computing_ns - stamp) * 1e-9,
                                        'compute_time': compute})
 

@@ -12,11 +12,14 @@ Symbols follow the paper: q~ = q_d - q (paper's sign), (16)
     dq_r = dq_d + Lambda q~,  ddq_r = ddq_d + Lambda dq~,  sigma_q = dq~ + Lambda q~ = dq_r - dq,
 and (15)  mu = Phi(q, dq, dq_r, ddq_r) pi_hat + K_D sigma_q + omega.
 
-Life cycle (ros2_controllers style): build with :func:`make_high_level` (or a class's
-``from_config``), ``reset(t0, q, dq)``, then ``update(t, dt, q, dq, q_d, dq_d, ddq_d)``
-once per sample.  ``dt`` is the *measured* time since the previous sample (the ROS
+Life cycle: the controller interface of cdsm_core/control/interface.py -- build with
+cdsm_core.control.registry.make (or a class's ``from_config``), ``reset(t0, JointSample)``,
+then ``update(t, dt, JointSample, JointReference) -> HighLevelOutput`` once per sample and
+``state()`` for ~/state.  ``dt`` is the *measured* time since the previous sample (the ROS
 graph has jitter and the VM stalls); every integral (adaptation, PID integrator) uses
-it, capped at ``max_dt`` (default 8 ms, two samples).
+it, capped at ``max_dt`` (default 8 ms, two samples).  A new high-level law subclasses
+:class:`HighLevelController` (``_parse_gains``, ``_reset_law``, ``_joint_torque`` and its
+``State``) and gets one line in the registry.
 
 Across a gap (a controller stall: samples skipped while the drives hold, then one update
 with dt = the whole gap), stage by stage:
@@ -31,50 +34,23 @@ with dt = the whole gap), stage by stage:
   by the clamped dt, which would overstate it), and its first-order filter is discretised
   exactly over the true dt (alpha = 1 - exp(-dt/T)): a gap much longer than T
   = ``rate_filter_time_constant`` (10 ms) leaves ~no memory of the pre-gap rate;
-* ``state['dt']`` reports the true dt and ``state['dt_clamped']`` flags a clamped update.
+* ``state().dt`` reports the true dt and ``state().dt_clamped`` flags a clamped update.
 
 Adaptation is integrated with the current sample's rate (pi_hat_k = pi_hat_{k-1} +
 dt_k * pi_hat'(sigma_k, Phi_k)) before mu is formed, so mu uses the newest estimate.
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from cdsm_core.config import ConfigError, Fields, load_yaml
+from cdsm_core.config import Fields
+from cdsm_core.control.interface import HIGH, Controller, HighLevelOutput, JointReference, JointSample
 from cdsm_core.control.tension_distribution import SetpointRate, TensionDistribution, TensionStatus, _reject_unknown
-
-LAWS = ('theorem1', 'theorem2', 'pid')
-
-
-# ---------------------------------------------------------------------- input checks
-def check_vector(name: str, value, length: int) -> np.ndarray:
-    """A finite float vector of the given length, or ValueError naming the input."""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name}: not a numeric vector: {value!r}') from None
-    if array.shape != (length,):
-        raise ValueError(f'{name}: expected shape ({length},), got {array.shape}')
-    # Fast path (this runs on every input of every cycle): a finite sum means finite
-    # entries; only a non-finite sum (NaN, inf, or an overflow) needs the element check.
-    if not math.isfinite(sum(array.tolist())) and not np.isfinite(array).all():
-        raise ValueError(f'{name}: contains non-finite values: {array}')
-    return array
-
-
-def check_scalar(name: str, value, nonnegative: bool = False) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name}: not a number: {value!r}') from None
-    if not math.isfinite(number):
-        raise ValueError(f'{name}: must be finite, got {number}')
-    if nonnegative and number < 0.0:
-        raise ValueError(f'{name}: must be >= 0, got {number}')
-    return number
+from cdsm_core.runtime.input_checks import check_scalar, check_vector
+from cdsm_core.runtime.named_values import NamedValues
 
 
 # ---------------------------------------------------------------------- projection
@@ -119,23 +95,50 @@ def parameter_box(pi_nominal: np.ndarray, relative_width: float, absolute_width:
     return pi_nominal - half, pi_nominal + half
 
 
-# ---------------------------------------------------------------------- output
-@dataclass
-class HighLevelOutput:
-    mu: np.ndarray                  # (n,) joint torque command of (15) [N m]
-    tau0_d: np.ndarray              # (m,) tension set-point from (17) [N]
-    dtau0_d: np.ndarray             # (m,) its rate [N/s]
-    status: TensionStatus           # OK | INFEASIBLE | SOLVER_ERROR (never hidden)
-    state: dict = field(default_factory=dict)   # named internals for ~/state
+# ---------------------------------------------------------------------- state
+@dataclass(slots=True)
+class HighLevelState(NamedValues):
+    """What every high-level law reports on ~/state after an update."""
+    q_tilde: np.ndarray             # (n,) q~ = q_d - q (16) [rad]
+    sigma_q: np.ndarray             # (n,) sigma_q = dq~ + Lambda q~ (16); PID / PD: dq~ [rad/s]
+    mu: np.ndarray                  # (n,) joint torque command [N m]
+    status: int                     # TensionStatus of the distribution (17)
+    residual: float                 # ||J tau0_d - mu|| of the distribution [N m]
+    dt: float                       # the measured dt of this update [s]
+    dt_clamped: float               # 1.0 if dt > max_dt (integrals took max_dt)
+
+
+@dataclass(slots=True)
+class SlotineLiState(HighLevelState):
+    omega: np.ndarray               # (n,) robust term, (52) or (20) [N m]
+    pi_hat: np.ndarray              # (r,) parameter estimate, (19) or (21)
+
+
+@dataclass(slots=True)
+class Theorem1State(SlotineLiState):
+    rho: float                      # the bound of (52) [N m]
+
+
+@dataclass(slots=True)
+class Theorem2State(SlotineLiState):
+    zeta_hat: float                 # adaptive bound of (22) [N m]
+
+
+@dataclass(slots=True)
+class PIDState(HighLevelState):
+    integral_term: np.ndarray       # (n,) K_I int q~ dt [N m]
 
 
 # ---------------------------------------------------------------------- base class
-class HighLevelController:
+class HighLevelController(Controller):
     """Common life cycle: input checks, errors (16), tension distribution (17), set-point rate.
 
-    Subclasses implement :meth:`_joint_torque` (returns mu and the law's state entries)."""
+    Subclasses implement :meth:`_joint_torque` (returns mu and the law's state entries,
+    the fields of its ``State`` beyond :class:`HighLevelState`'s mu, status, residual, dt,
+    dt_clamped)."""
 
-    law = ''
+    level = HIGH
+    State: ClassVar[type] = HighLevelState
     _GAIN_KEYS: set[str] = set()
     _COMMON_KEYS = {'paper', 'tension_distribution', 'max_dt'}
 
@@ -148,12 +151,14 @@ class HighLevelController:
         self.rate = SetpointRate(self.m, rate_time_constant)
         self.max_dt = float(max_dt)
         self.t = None
-        self.state: dict = {}
+        self._state: HighLevelState | None = None
 
     # ---------------------------------------------------------------- construction
     @classmethod
-    def from_config(cls, robot, gains: dict, path=None, prefix: str | None = None):
-        fields = Fields(gains, path, prefix or cls.law)
+    def from_config(cls, robot, section: dict, path=None, prefix: str = ''):
+        """Build from the law's section of controllers.yaml; ``prefix`` (the section's name)
+        starts the field names in ConfigError."""
+        fields = Fields(section, path, prefix)
         _reject_unknown(fields, cls._COMMON_KEYS | cls._GAIN_KEYS)
         td_fields = fields.section('tension_distribution', {})
         tension = TensionDistribution.from_config(robot, td_fields.data, path, td_fields.prefix)
@@ -171,45 +176,47 @@ class HighLevelController:
         raise NotImplementedError
 
     # ---------------------------------------------------------------- life cycle
-    def reset(self, t0: float, q, dq) -> None:
+    def reset(self, t0: float, sample: JointSample) -> None:
         """Start a run: estimates to their initial values, integrators and set-point rate to zero."""
-        self.t = check_scalar('t0', t0)
-        check_vector('q', q, self.n)
-        check_vector('dq', dq, self.n)
+        self.t = check_scalar(t0, 't0')
+        check_vector(sample.q, self.n, 'q')
+        check_vector(sample.dq, self.n, 'dq')
         self.rate.reset()
         self._reset_law()
-        self.state = {}
+        self._state = None
 
     def _reset_law(self) -> None:
         raise NotImplementedError
 
-    def update(self, t: float, dt: float, q, dq, q_d, dq_d, ddq_d) -> HighLevelOutput:
+    def update(self, t: float, dt: float, sample: JointSample, reference: JointReference) -> HighLevelOutput:
         """One control cycle.  dt: measured time since the previous sample [s]."""
         if self.t is None:
             raise RuntimeError(f'{type(self).__name__}.update called before reset')
-        t = check_scalar('t', t)
-        dt = check_scalar('dt', dt, nonnegative=True)
-        q = check_vector('q', q, self.n)
-        dq = check_vector('dq', dq, self.n)
-        q_d = check_vector('q_d', q_d, self.n)
-        dq_d = check_vector('dq_d', dq_d, self.n)
-        ddq_d = check_vector('ddq_d', ddq_d, self.n)
+        t = check_scalar(t, 't')
+        dt = check_scalar(dt, 'dt', nonnegative=True)
+        n = self.n
+        q = check_vector(sample.q, n, 'q')
+        dq = check_vector(sample.dq, n, 'dq')
+        q_d = check_vector(reference.q_d, n, 'q_d')
+        dq_d = check_vector(reference.dq_d, n, 'dq_d')
+        ddq_d = check_vector(reference.ddq_d, n, 'ddq_d')
         dt_int = min(dt, self.max_dt)
         self.t = t
 
-        mu, state = self._joint_torque(dt_int, q, dq, q_d, dq_d, ddq_d)
+        mu, law_state = self._joint_torque(dt_int, q, dq, q_d, dq_d, ddq_d)
         J = self.robot.structure_matrix(q, self.capstan_mu)
         result = self.tension.solve(J, mu)
         dtau0_d = self.rate.update(result.tau0, dt)
         self._after_distribution(result.status)
 
-        state['mu'] = mu
-        state['status'] = int(result.status)
-        state['residual'] = result.residual
-        state['dt'] = dt
-        state['dt_clamped'] = float(dt > self.max_dt)
-        self.state = state
-        return HighLevelOutput(mu, result.tau0, dtau0_d, result.status, state)
+        self._state = self.State(**law_state, mu=mu, status=int(result.status), residual=result.residual,
+                                 dt=dt, dt_clamped=float(dt > self.max_dt))
+        return HighLevelOutput(mu, result.tau0, dtau0_d, result.status)
+
+    def state(self) -> HighLevelState:
+        if self._state is None:
+            raise RuntimeError(f'{type(self).__name__}.state: no update since reset')
+        return self._state
 
     def _joint_torque(self, dt, q, dq, q_d, dq_d, ddq_d):
         raise NotImplementedError
@@ -275,7 +282,7 @@ class Theorem1Controller(_SlotineLiController):
     parameters) keeps the proof's V' <= 0 whenever the true pi lies inside the box
     (see SmoothBoxProjection) and stops drift along the 3 unidentifiable directions."""
 
-    law = 'theorem1'
+    State = Theorem1State
     _GAIN_KEYS = _SlotineLiController._GAIN_KEYS | {'rho', 'epsilon1'}
 
     def __init__(self, robot, tension, *, rho, epsilon1, **kwargs):
@@ -320,7 +327,7 @@ class Theorem2Controller(_SlotineLiController):
     bound matters in practice: inside ||sigma_q|| << epsilon2/zeta_hat, (20) is a
     linear gain zeta_hat^2/epsilon2, and zeta_max caps it at what the loop supports."""
 
-    law = 'theorem2'
+    State = Theorem2State
     _GAIN_KEYS = _SlotineLiController._GAIN_KEYS | {'beta0', 'beta', 'lambda', 'epsilon2',
                                                     'zeta_hat0', 'zeta_min', 'zeta_max',
                                                     'zeta_layer'}
@@ -418,7 +425,7 @@ class PIDController(HighLevelController):
     cables could not deliver more torque anyway.  Gains per joint, all configurable,
     so the gain search can be documented in config."""
 
-    law = 'pid'
+    State = PIDState
     _GAIN_KEYS = {'K_P', 'K_I', 'K_D', 'integral_limit', 'mu_limit'}
 
     def __init__(self, robot, tension, *, K_P, K_I, K_D, integral_limit, mu_limit=None, **common):
@@ -466,34 +473,3 @@ class PIDController(HighLevelController):
 
     def _after_distribution(self, status: TensionStatus) -> None:
         self._saturated = self._saturated or status != TensionStatus.OK
-
-
-# ---------------------------------------------------------------------- factory and config
-_CLASSES = {'theorem1': Theorem1Controller, 'theorem2': Theorem2Controller, 'pid': PIDController}
-
-
-def make_high_level(law: str, robot, gains: dict, path=None) -> HighLevelController:
-    """Build the high-level controller ``law`` ('theorem1' | 'theorem2' | 'pid') from its gains.
-
-    ``gains`` is the law's section of config/controllers.yaml (see :func:`load_gains`);
-    a ``paper:`` sub-mapping (the published values, for reference) is ignored."""
-    if law not in _CLASSES:
-        raise ValueError(f'unknown high-level law {law!r}; expected one of {", ".join(LAWS)}')
-    return _CLASSES[law].from_config(robot, gains, path)
-
-
-def load_gains(path, law: str) -> dict:
-    """The ``law`` section of a controllers.yaml (``theorem1``, ``theorem2``, ``pid``, ``low_level``).
-
-    The file's top-level ``tension_distribution`` is merged under each high-level law
-    unless the law has its own."""
-    data = load_yaml(path)
-    if law not in data:
-        raise ConfigError(law, 'missing required section', path)
-    section = data[law]
-    if not isinstance(section, dict):
-        raise ConfigError(law, 'must be a mapping', path)
-    section = dict(section)
-    if law in LAWS and 'tension_distribution' in data and 'tension_distribution' not in section:
-        section['tension_distribution'] = data['tension_distribution']
-    return section

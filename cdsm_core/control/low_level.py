@@ -58,15 +58,34 @@ from __future__ import annotations
 
 import numpy as np
 
+from dataclasses import dataclass
+
 from cdsm_core.config import Fields
-from cdsm_core.control.high_level import check_scalar, check_vector
+from cdsm_core.control.interface import LOW, CableSample, Controller, LowLevelOutput, TensionSetpoint
 from cdsm_core.control.tension_distribution import _reject_unknown
+from cdsm_core.runtime.input_checks import check_scalar, check_vector
+from cdsm_core.runtime.named_values import NamedValues
 
 FORMS = ('scaled', 'printed')
 
 
-class TensionController:
-    """Theorem 3 for m cables; see the module docstring for the ``scaled`` / ``printed`` forms."""
+@dataclass(slots=True)
+class TensionState(NamedValues):
+    """What Theorem 3 reports on ~/state after an update."""
+    tau0_tilde: np.ndarray          # (m,) tension error tau0_d - tau0 (53) [N]
+    sigma_tau0: np.ndarray          # (m,) (dtau0_d - dtau0) + Lambda1 tau0~ (54) [N/s]
+    zeta: np.ndarray                # (m,) zeta of (59) [N]
+    tau_m: np.ndarray               # (m,) motor torques sent [N m]
+    saturated: np.ndarray           # (m,) 1.0 where clipped at the torque limit
+
+
+class TensionController(Controller):
+    """Theorem 3 for m cables; see the module docstring for the ``scaled`` / ``printed`` forms.
+
+    The controller interface of cdsm_core/control/interface.py: ``reset(t0, CableSample)``,
+    ``update(t, dt, CableSample, TensionSetpoint) -> LowLevelOutput``, ``state()``."""
+
+    level = LOW
 
     def __init__(self, robot, *, Lambda1, K_s, K_r, form: str = 'scaled', active_damping=0.0,
                  damping_stiffness: float | None = None, friction_feedforward: bool = False,
@@ -88,11 +107,13 @@ class TensionController:
                              else _broadcast(torque_limit, self.m))
         self.max_dt = float(max_dt)
         self.t = None
-        self.state: dict = {}
+        self._state: TensionState | None = None
 
     @classmethod
-    def from_config(cls, robot, gains: dict, path=None, prefix: str = 'low_level') -> 'TensionController':
-        fields = Fields(gains, path, prefix)
+    def from_config(cls, robot, section: dict, path=None, prefix: str = '') -> 'TensionController':
+        """Build from the law's section of controllers.yaml; ``prefix`` (the section's name)
+        starts the field names in ConfigError."""
+        fields = Fields(section, path, prefix)
         _reject_unknown(fields, {'paper', 'Lambda1', 'K_s', 'K_r', 'form', 'active_damping',
                                  'damping_stiffness', 'friction_feedforward', 'torque_limit',
                                  'max_dt'})
@@ -116,11 +137,11 @@ class TensionController:
         return cls(robot, **kwargs)
 
     # ---------------------------------------------------------------- life cycle
-    def reset(self, t0: float, tau0_measured, motor_velocity) -> None:
+    def reset(self, t0: float, sample: CableSample) -> None:
         """Start holding the measured tension: tau_m(0) = D tau0(0) (+ viscous drive friction)."""
-        self.t = check_scalar('t0', t0)
-        tau0 = check_vector('tau0_measured', tau0_measured, self.m)
-        dtheta = check_vector('motor_velocity', motor_velocity, self.m)
+        self.t = check_scalar(t0, 't0')
+        tau0 = check_vector(sample.tau0, self.m, 'tau0')
+        dtheta = check_vector(sample.motor_velocity, self.m, 'motor_velocity')
         self._tau0_start = tau0.copy()
         self._first = True
         self._tau0_d_start = None
@@ -129,24 +150,25 @@ class TensionController:
         self._I = np.zeros(self.m)          # the integral inside (59)
         self._tau0_previous = tau0.copy()
         self.tau_m = self.D * tau0 + self._friction(dtheta)
-        self.state = {}
+        self._state = None
 
-    def update(self, t: float, dt: float, tau0_measured, tau0_d, dtau0_d, motor_velocity,
-               cable_rate=None) -> np.ndarray:
+    def update(self, t: float, dt: float, sample: CableSample, setpoint: TensionSetpoint) -> LowLevelOutput:
         """One cycle: motor torques tau_m [N m] so that tau0 follows tau0_d.
 
-        tau0_measured, tau0_d [N]; dtau0_d [N/s]; motor_velocity theta_m' [rad/s];
-        cable_rate J(q)^T q' [m/s] (None: taken as 0, i.e. damping against the slider's
-        absolute velocity).  dt: measured time since the previous update [s]."""
+        sample: tau0 [N], motor_velocity theta_m' [rad/s], cable_rate J(q)^T q' [m/s]
+        (None: taken as 0, i.e. damping against the slider's absolute velocity);
+        setpoint: tau0_d [N], dtau0_d [N/s].  dt: measured time since the previous update [s]."""
         if self.t is None:
             raise RuntimeError('TensionController.update called before reset')
-        t = check_scalar('t', t)
-        dt = check_scalar('dt', dt, nonnegative=True)
-        tau0 = check_vector('tau0_measured', tau0_measured, self.m)
-        tau0_d = check_vector('tau0_d', tau0_d, self.m)
-        dtau0_d = check_vector('dtau0_d', dtau0_d, self.m)
-        dtheta = check_vector('motor_velocity', motor_velocity, self.m)
-        rate = np.zeros(self.m) if cable_rate is None else check_vector('cable_rate', cable_rate, self.m)
+        t = check_scalar(t, 't')
+        dt = check_scalar(dt, 'dt', nonnegative=True)
+        m = self.m
+        tau0 = check_vector(sample.tau0, m, 'tau0')
+        tau0_d = check_vector(setpoint.tau0_d, m, 'tau0_d')
+        dtau0_d = check_vector(setpoint.dtau0_d, m, 'dtau0_d')
+        dtheta = check_vector(sample.motor_velocity, m, 'motor_velocity')
+        cable_rate = sample.cable_rate
+        rate = np.zeros(m) if cable_rate is None else check_vector(cable_rate, m, 'cable_rate')
         h = min(dt, self.max_dt)
         self.t = t
 
@@ -179,10 +201,14 @@ class TensionController:
 
         dtau0 = (tau0 - self._tau0_previous) / dt if dt > 0.0 else np.zeros(self.m)
         self._tau0_previous = tau0.copy()
-        self.state = {'tau0_tilde': error,
-                      'sigma_tau0': (dtau0_d - dtau0) + self.Lambda1 * error,   # (54)
-                      'zeta': zeta, 'tau_m': tau_m.copy(), 'saturated': saturated.astype(float)}
-        return tau_m.copy()
+        self._state = TensionState(error, (dtau0_d - dtau0) + self.Lambda1 * error,   # (54)
+                                   zeta, tau_m.copy(), saturated.astype(float))
+        return LowLevelOutput(tau_m.copy(), saturated)
+
+    def state(self) -> TensionState:
+        if self._state is None:
+            raise RuntimeError('TensionController.state: no update since reset')
+        return self._state
 
     def _friction(self, dtheta: np.ndarray) -> np.ndarray:
         """Viscous part of tau_f (9): D^2 C_T theta_m' (x_T = -D theta_m)."""

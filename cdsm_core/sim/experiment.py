@@ -20,12 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from cdsm_core.config import load_yaml
+from cdsm_core.control import registry
 from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
-from cdsm_core.runtime.named_values import flatten_state
+from cdsm_core.runtime.named_values import flatten_state, state_values
 from cdsm_core.model.robot import load_robot, robot_from_dict
 from cdsm_core.control.trajectory import load_path
 
-LAWS = ('theorem1', 'theorem2', 'pid')
+LAWS = registry.names(registry.HIGH, comparison_only=True)   # what `cdsm sim --law all` runs
 SAMPLE_TIME = 0.004  # the paper's 4 ms control cycle (section 6.1)
 FRAME = 'base'  # frame of the end-effector poses, as the hardware node publishes them (frame_id)
 
@@ -96,18 +97,17 @@ def reference_table(files: ExperimentFiles) -> dict:
 def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
             duration: float | None = None, reference: dict | None = None,
             loop: LoopModel | None = None) -> Recording:
-    """Run one law through the whole experiment and return its recording.
+    """Run one high-level law (any in cdsm_core/control/registry.py) through the whole
+    experiment with Theorem 3 below it, and return its recording.
 
     ``reference`` is the planned trajectory from :func:`reference_table` (computed here
     when not given); the loop itself does no inverse kinematics.  ``loop`` overrides the
     plant config's ``plant.loop`` (delay, jitter, loss, stalls; LoopModel() is the ideal
     loop: each command acts from its own sample on)."""
-    from cdsm_core.control.high_level import load_gains, make_high_level
-    from cdsm_core.control.low_level import TensionController
+    from cdsm_core.control.interface import CableSample, JointReference, JointSample, TensionSetpoint
     from cdsm_core.sim.plant import Plant
 
-    if law not in LAWS:
-        raise ValueError(f'law must be one of {", ".join(LAWS)}, got {law!r}')
+    registry.get(law, registry.HIGH)                        # an unknown law fails before any work
     robot_data = load_yaml(files.robot)
     robot = robot_from_dict(robot_data, files.robot)       # the controllers' (nominal) model
     trajectory = load_path(files.experiment, robot)
@@ -117,9 +117,8 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
     if loop is None:
         loop = LoopModel.from_config(plant_cfg, files.plant)
     plant = Plant.from_config(robot_data, plant_cfg, seed=plant_cfg.get('plant', {}).get('seed'))
-    high = make_high_level(law, robot, load_gains(files.controllers, law), path=files.controllers)
-    low = TensionController.from_config(robot, load_gains(files.controllers, 'low_level'),
-                                        path=files.controllers)
+    high = registry.make(law, robot, files.controllers, registry.HIGH)
+    low = registry.make(registry.DEFAULTS[registry.LOW], robot, files.controllers, registry.LOW)
 
     dt = SAMPLE_TIME
     period_ns = int(round(dt * 1e9))
@@ -131,12 +130,12 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
     plant.reset(q0)
     drives = ModelledDrives(plant, make_supervisor(robot, plant), loop, dt, run_seed=plant.seed)
     measurement = drives.measurement
-    high.reset(0.0, measurement.q, measurement.dq)
-    low.reset(0.0, measurement.tau0, measurement.motor_velocity)
+    high.reset(0.0, JointSample(measurement.q, measurement.dq))
+    low.reset(0.0, CableSample(measurement.tau0, measurement.motor_velocity))
 
     rec = Recording(law, list(robot.joint_names), list(robot.cable_names))
     rec.drive_state_names = flatten_state(drives.status.values())[0]
-    out = tau_m = None
+    out = tau_m = high_state = low_state = None
     last_ns = -period_ns        # as if the sample before the first one had been controlled
     start = time.perf_counter()
     # No cyclic garbage is made in the loop; the collector would only pause it (as the
@@ -158,11 +157,14 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
                 dt_k = (stamp_ns - last_ns) / 1e9
                 last_ns = stamp_ns
                 tic = time.perf_counter()
-                out = high.update(t, dt_k, measurement.q, measurement.dq, q_d, dq_d, ddq_d)
+                out = high.update(t, dt_k, JointSample(measurement.q, measurement.dq),
+                                  JointReference(q_d, dq_d, ddq_d))
                 cable_rate = robot.cable_rate(measurement.q, measurement.dq)   # J(q; 0)^T q' = -l'
-                tau_m = low.update(t, dt_k, measurement.tau0, out.tau0_d, out.dtau0_d,
-                                   measurement.motor_velocity, cable_rate)
+                tau_m = low.update(t, dt_k, CableSample(measurement.tau0, measurement.motor_velocity,
+                                                        cable_rate),
+                                   TensionSetpoint(out.tau0_d, out.dtau0_d)).tau_m
                 rec.compute_time.append(time.perf_counter() - tic)
+                high_state, low_state = high.state(), low.state()
                 drives.send(tau_m, stamp_ns)
             else:
                 rec.compute_time.append(0.0)
@@ -182,14 +184,13 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
             rec.tau0_d.append(out.tau0_d)
             rec.dtau0_d.append(out.dtau0_d)
             rec.tau_m.append(np.asarray(tau_m, float).copy())
-            high_state = {**out.state, 'status': int(out.status)}
             if k == 0:
                 rec.high_state_names = flatten_state(high_state)[0]
-                rec.low_state_names = flatten_state(low.state)[0]
-            rec.high_state.append(_flat_values(high_state))
-            rec.low_state.append(_flat_values(low.state))
+                rec.low_state_names = flatten_state(low_state)[0]
+            rec.high_state.append(state_values(high_state))
+            rec.low_state.append(state_values(low_state))
             status = drives.status
-            rec.drive_state.append(_flat_values(status.values()))
+            rec.drive_state.append(state_values(status.values()))
             for receipt in status.receipts:
                 rec.receipt_row.append(k)
                 rec.receipt_latency.append((receipt.arrival_ns - receipt.stamp_ns) / 1e9)
@@ -205,11 +206,6 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
     rec.ee_reference = list(robot.end_effector_poses(np.array(rec.q_d)))
     rec.wall_time = time.perf_counter() - start
     return rec
-
-
-def _flat_values(state: dict) -> np.ndarray:
-    """The values of flatten_state, in its order, without building the names."""
-    return np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in state.values()])
 
 
 def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:

@@ -7,8 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cdsm_core import ConfigError, load_robot
-from cdsm_core.control.high_level import (HighLevelOutput, SmoothBoxProjection, Theorem1Controller,
-                                  load_gains, make_high_level)
+from cdsm_core.control import registry
+from cdsm_core.control.high_level import SmoothBoxProjection, Theorem1Controller
+from cdsm_core.control.interface import HighLevelOutput, JointReference, JointSample
 from cdsm_core.control.tension_distribution import TensionStatus
 from cdsm_core.control.trajectory import load_path
 
@@ -26,10 +27,27 @@ def traj(robot):
     return load_path('config/experiment.yaml', robot)
 
 
+def load_gains(path, law):
+    return registry.load_section(path, law)
+
+
+def make_high_level(law, robot, gains):
+    return registry.make(law, robot, CONFIG, registry.HIGH, section=gains)
+
+
 def build(law, robot, **overrides):
     gains = copy.deepcopy(load_gains(CONFIG, law))
     gains.update(overrides)
     return make_high_level(law, robot, gains)
+
+
+def step(ctrl, t, dt, q, dq, q_d, dq_d, ddq_d):
+    """One update through the interface's typed inputs."""
+    return ctrl.update(t, dt, JointSample(q, dq), JointReference(q_d, dq_d, ddq_d))
+
+
+def begin(ctrl, t0, q, dq):
+    ctrl.reset(t0, JointSample(q, dq))
 
 
 # ---------------------------------------------------------------------- Lyapunov (27)
@@ -66,11 +84,11 @@ def test_theorem1_lyapunov_function_does_not_increase(robot, traj):
     h = 2.5e-4
     q = traj.sample(0.0)[0] + 0.15          # q(0) = q_d(0) + 0.15 rad (section 6.2.2)
     dq = np.zeros(robot.n)
-    ctrl.reset(0.0, q, dq)
+    begin(ctrl, 0.0, q, dq)
     values = []
     for k in range(int(1.5 / h)):
         t = k * h
-        out = ctrl.update(t, h, q, dq, *traj.sample(t))
+        out = step(ctrl, t, h, q, dq, *traj.sample(t))
         values.append(V(t, q, dq, ctrl.pi_hat))   # the estimate this cycle's mu used
         q, dq = _rk4(robot, q, dq, out.mu, h)
     values = np.array(values)
@@ -127,13 +145,13 @@ def test_projection_is_identity_inside_and_continuous():
 
 def test_theorem2_estimates_stay_in_bounds_under_adversarial_input(robot):
     ctrl = build('theorem2', robot)
-    ctrl.reset(0.0, np.zeros(3), np.zeros(3))
+    begin(ctrl, 0.0, np.zeros(3), np.zeros(3))
     rng = np.random.default_rng(3)
     lower, upper = ctrl.projection.lower, ctrl.projection.upper
     for _ in range(300):
         q = rng.uniform(-3, 3, 3)
         dq = rng.normal(scale=50.0, size=3)
-        ctrl.update(0.0, rng.choice([0.004, 0.05, 1.0]), q, dq, rng.uniform(-3, 3, 3),
+        step(ctrl, 0.0, rng.choice([0.004, 0.05, 1.0]), q, dq, rng.uniform(-3, 3, 3),
                     rng.normal(scale=50.0, size=3), rng.normal(scale=500.0, size=3))
         assert np.all(ctrl.pi_hat >= lower) and np.all(ctrl.pi_hat <= upper)
         assert ctrl.zeta_projection.lower[0] <= ctrl.zeta_hat <= ctrl.zeta_projection.upper[0]
@@ -143,10 +161,10 @@ def test_theorem2_leakage_has_the_sign_the_proof_needs(robot, traj):
     """sigma_q = 0: (21) reduces to pi_hat' = -beta0 K_pi^-1 pi_hat (sigma-modification)."""
     ctrl = build('theorem2', robot, projection={'enabled': False})
     q_d, dq_d, ddq_d = traj.sample(1.0)
-    ctrl.reset(0.0, q_d, dq_d)
+    begin(ctrl, 0.0, q_d, dq_d)
     before = ctrl.pi_hat.copy()
     dt = 0.004
-    ctrl.update(1.0, dt, q_d, dq_d, q_d, dq_d, ddq_d)
+    step(ctrl, 1.0, dt, q_d, dq_d, q_d, dq_d, ddq_d)
     expected = before - dt * ctrl.beta0 / ctrl.K_pi * before
     np.testing.assert_allclose(ctrl.pi_hat, expected, rtol=1e-12)
     assert np.all(np.abs(ctrl.pi_hat) <= np.abs(before))
@@ -167,28 +185,28 @@ def test_pid_integral_is_clamped_and_frozen_when_infeasible(robot, traj):
     # fast windup and limits well inside the cables' torque headroom, for a short test
     ctrl = build('pid', robot, K_I=[1000.0, 1000.0, 1000.0], integral_limit=[5.0, 3.0, 2.0])
     q_d, dq_d, ddq_d = traj.sample(0.0)
-    ctrl.reset(0.0, q_d, dq_d)
+    begin(ctrl, 0.0, q_d, dq_d)
     q = q_d - 0.02                                      # persistent error
     for k in range(1000):
-        ctrl.update(k * 0.004, 0.004, q, dq_d, q_d, dq_d, ddq_d)
-    assert np.all(np.abs(ctrl.state['integral_term']) <= ctrl.integral_limit + 1e-12)
-    assert np.allclose(np.abs(ctrl.state['integral_term']), ctrl.integral_limit)
+        step(ctrl, k * 0.004, 0.004, q, dq_d, q_d, dq_d, ddq_d)
+    assert np.all(np.abs(ctrl.state().integral_term) <= ctrl.integral_limit + 1e-12)
+    assert np.allclose(np.abs(ctrl.state().integral_term), ctrl.integral_limit)
     # an infeasible demand: huge error -> the integrator must not move on the next cycle
-    ctrl.reset(0.0, q_d, dq_d)
+    begin(ctrl, 0.0, q_d, dq_d)
     far = q_d + np.array([0.0, 0.0, 50.0])
-    ctrl.update(0.0, 0.004, far, dq_d, q_d, dq_d, ddq_d)
-    assert ctrl.state['status'] == TensionStatus.INFEASIBLE
+    step(ctrl, 0.0, 0.004, far, dq_d, q_d, dq_d, ddq_d)
+    assert ctrl.state().status == TensionStatus.INFEASIBLE
     frozen = ctrl.integral.copy()
-    ctrl.update(0.004, 0.004, far, dq_d, q_d, dq_d, ddq_d)
+    step(ctrl, 0.004, 0.004, far, dq_d, q_d, dq_d, ddq_d)
     np.testing.assert_array_equal(ctrl.integral, frozen)
 
 
 def test_pid_is_plain_pid(robot):
     ctrl = build('pid', robot, K_I=[0.0, 0.0, 0.0])
-    ctrl.reset(0.0, np.zeros(3), np.zeros(3))
+    begin(ctrl, 0.0, np.zeros(3), np.zeros(3))
     q = np.array([0.1, -0.2, 0.3])
     dq = np.array([0.5, 0.0, -0.5])
-    out = ctrl.update(0.0, 0.004, q, dq, np.zeros(3), np.zeros(3), np.ones(3))   # ddq_d unused
+    out = step(ctrl, 0.0, 0.004, q, dq, np.zeros(3), np.zeros(3), np.ones(3))   # ddq_d unused
     np.testing.assert_allclose(out.mu, ctrl.K_P * (-q) + ctrl.K_D * (-dq))
 
 
@@ -197,18 +215,21 @@ def test_pid_is_plain_pid(robot):
 def test_output_is_distributed_and_complete(robot, traj, law):
     ctrl = build(law, robot)
     q_d, dq_d, ddq_d = traj.sample(0.0)
-    ctrl.reset(0.0, q_d, dq_d)
-    out = ctrl.update(0.0, 0.004, q_d, dq_d, q_d, dq_d, ddq_d)
+    begin(ctrl, 0.0, q_d, dq_d)
+    out = step(ctrl, 0.0, 0.004, q_d, dq_d, q_d, dq_d, ddq_d)
     assert isinstance(out, HighLevelOutput) and out.status == TensionStatus.OK
     np.testing.assert_allclose(robot.structure_matrix(q_d) @ out.tau0_d, out.mu, atol=1e-8)
     assert out.dtau0_d.shape == (robot.m,) and np.all(out.dtau0_d == 0.0)   # first sample
     q2, dq2, ddq2 = traj.sample(0.004)
-    out2 = ctrl.update(0.004, 0.004, q2, dq2, q2, dq2, ddq2)
+    out2 = step(ctrl, 0.004, 0.004, q2, dq2, q2, dq2, ddq2)
     assert np.any(out2.dtau0_d != 0.0)
+    state = ctrl.state()
+    np.testing.assert_array_equal(state.mu, out2.mu)
+    assert state.status == int(out2.status)
     for key in ('mu', 'status', 'sigma_q', 'q_tilde'):
-        assert key in out2.state
+        assert key in state.keys()
     if law != 'pid':
-        assert 'pi_hat' in out2.state and 'omega' in out2.state
+        assert 'pi_hat' in state.keys() and 'omega' in state.keys()
 
 
 BAD_VALUES = {'wrong length': lambda n: np.zeros(n + 1), 'NaN': lambda n: np.full(n, np.nan),
@@ -220,29 +241,30 @@ BAD_VALUES = {'wrong length': lambda n: np.zeros(n + 1), 'NaN': lambda n: np.ful
 @pytest.mark.parametrize('kind', list(BAD_VALUES))
 def test_bad_input_names_the_input(robot, law, name, kind):
     ctrl = build(law, robot)
-    ctrl.reset(0.0, np.zeros(3), np.zeros(3))
+    begin(ctrl, 0.0, np.zeros(3), np.zeros(3))
     args = {key: np.zeros(3) for key in ('q', 'dq', 'q_d', 'dq_d', 'ddq_d')}
     args[name] = BAD_VALUES[kind](3)
     with pytest.raises(ValueError, match=f'^{name}:'):
-        ctrl.update(0.0, 0.004, **args)
+        ctrl.update(0.0, 0.004, JointSample(args['q'], args['dq']),
+                    JointReference(args['q_d'], args['dq_d'], args['ddq_d']))
 
 
 @pytest.mark.parametrize('law', LAWS)
 @pytest.mark.parametrize('name,value', [('t', np.nan), ('dt', np.inf), ('dt', -0.004)])
 def test_bad_time_names_the_input(robot, law, name, value):
     ctrl = build(law, robot)
-    ctrl.reset(0.0, np.zeros(3), np.zeros(3))
+    begin(ctrl, 0.0, np.zeros(3), np.zeros(3))
     times = {'t': 0.0, 'dt': 0.004, name: value}
     with pytest.raises(ValueError, match=f'^{name}:'):
-        ctrl.update(times['t'], times['dt'], *[np.zeros(3)] * 5)
+        step(ctrl, times['t'], times['dt'], *[np.zeros(3)] * 5)
 
 
 def test_reset_checks_inputs(robot):
     ctrl = build('theorem1', robot)
     with pytest.raises(ValueError, match='^q:'):
-        ctrl.reset(0.0, np.zeros(2), np.zeros(3))
+        begin(ctrl, 0.0, np.zeros(2), np.zeros(3))
     with pytest.raises(RuntimeError):
-        build('theorem2', robot).update(0.0, 0.004, *[np.zeros(3)] * 5)
+        step(build('theorem2', robot), 0.0, 0.004, *[np.zeros(3)] * 5)
 
 
 @pytest.mark.parametrize('law,key,value,field', [
@@ -266,7 +288,9 @@ def test_missing_gain_and_unknown_law(robot):
     del gains['epsilon1']
     with pytest.raises(ConfigError, match=r'theorem1\.epsilon1'):
         make_high_level('theorem1', robot, gains)
-    with pytest.raises(ValueError, match='theorem3'):
+    with pytest.raises(ValueError, match='theorem7'):
+        make_high_level('theorem7', robot, {})
+    with pytest.raises(ValueError, match='high-level law .theorem3'):    # a low-level law
         make_high_level('theorem3', robot, {})
     assert isinstance(build('theorem1', robot), Theorem1Controller)
 
@@ -276,12 +300,12 @@ def test_printed_leakage_sign_diverges_and_ours_stays_bounded(robot, traj):
     whenever sigma_q ~ 0 (nothing in the proof bounds it); the -beta0 of the proof decays."""
     ctrl = build('theorem2', robot, projection={'enabled': False})
     q_d, dq_d, ddq_d = traj.sample(1.0)
-    ctrl.reset(0.0, q_d, dq_d)
+    begin(ctrl, 0.0, q_d, dq_d)
     start = ctrl.pi_hat.copy()
     printed = start.copy()
     dt = 0.004
     for k in range(2500):                               # 10 s on the reference: sigma_q = 0
-        ctrl.update(1.0 + k * dt, dt, q_d, dq_d, q_d, dq_d, ddq_d)
+        step(ctrl, 1.0 + k * dt, dt, q_d, dq_d, q_d, dq_d, ddq_d)
         printed = printed + dt * ctrl.beta0 / ctrl.K_pi * printed
     assert np.all(np.abs(ctrl.pi_hat) <= np.abs(start))
     growth = np.abs(printed) / np.maximum(np.abs(start), 1e-12)
@@ -297,9 +321,9 @@ def test_a_gap_integrates_at_most_two_samples(robot, traj, law):
     outputs = {}
     for dt in (0.006, 0.008, 0.048):
         high = make_high_level(law, robot, gains)                # the code's default clamp
-        high.reset(0.0, q, dq)
-        high.update(0.0, 0.004, q, dq, q_d, dq_d, ddq_d)
-        outputs[dt] = high.update(dt, dt, q, dq, q_d, dq_d, ddq_d)
+        begin(high, 0.0, q, dq)
+        step(high, 0.0, 0.004, q, dq, q_d, dq_d, ddq_d)
+        outputs[dt] = step(high, dt, dt, q, dq, q_d, dq_d, ddq_d)
     np.testing.assert_array_equal(outputs[0.048].mu, outputs[0.008].mu)
     assert not np.array_equal(outputs[0.006].mu, outputs[0.008].mu)
-    assert outputs[0.048].state['dt'] == 0.048 and outputs[0.048].state['dt_clamped'] == 1.0
+    assert high.state().dt == 0.048 and high.state().dt_clamped == 1.0

@@ -13,13 +13,26 @@ import numpy as np
 import pytest
 
 from cdsm_core import ConfigError, load_robot
-from cdsm_core.control.high_level import load_gains
+from cdsm_core.control import registry
+from cdsm_core.control.interface import CableSample, LowLevelOutput, TensionSetpoint
 from cdsm_core.control.low_level import TensionController
 
 CONFIG = 'config/controllers.yaml'
 K_CABLE = 5.0e4
 DT = 0.004
 SUBSTEPS = 40
+
+
+def load_gains(path, law):
+    assert law == 'low_level'
+    return registry.load_section(path, 'theorem3')
+
+
+def update(low, t, dt, tau0, tau0_d, dtau0_d, motor_velocity, cable_rate):
+    """One update through the interface's typed inputs; the motor torques."""
+    out = low.update(t, dt, CableSample(tau0, motor_velocity, cable_rate), TensionSetpoint(tau0_d, dtau0_d))
+    assert isinstance(out, LowLevelOutput)
+    return out.tau_m
 
 
 @pytest.fixture(scope='module')
@@ -76,13 +89,13 @@ def setpoint(t, m):
 def run(robot, gains, duration=5.0):
     low = TensionController.from_config(robot, gains)
     plant = CablePlant(robot.drive, robot.m)
-    low.reset(0.0, plant.tension(0.0), plant.dtheta)
+    low.reset(0.0, CableSample(plant.tension(0.0), plant.dtheta))
     times, errors = [], []
     for k in range(int(duration / DT)):
         t = k * DT
         tau0 = plant.tension(t)
         tau0_d, dtau0_d = setpoint(t, robot.m)
-        tau_m = low.update(t, DT, tau0, tau0_d, dtau0_d, plant.dtheta, plant.anchor_rate(t))
+        tau_m = update(low, t, DT, tau0, tau0_d, dtau0_d, plant.dtheta, plant.anchor_rate(t))
         plant.step(t, tau_m, DT)
         times.append(t + DT)
         errors.append(setpoint(t + DT, robot.m)[0] - plant.tension(t + DT))
@@ -98,7 +111,7 @@ def test_scaled_form_drives_tension_error_to_zero(robot):
     final = np.abs(errors[times > 4.0])
     assert final.max() < 0.5, final.max()                     # N, with the anchor still moving
     assert np.abs(errors[times > 2.0]).max() < np.abs(errors).max()
-    assert not np.any(low.state['saturated'])
+    assert not np.any(low.state().saturated)
 
 
 def test_printed_form_fails_at_4ms(robot):
@@ -122,38 +135,37 @@ def test_scaled_form_without_active_damping_rings(robot):
 def test_reset_holds_measured_tension_and_torque_is_clipped(robot):
     low = TensionController.from_config(robot, load_gains(CONFIG, 'low_level'))
     tau0 = np.full(robot.m, 150.0)
-    low.reset(0.0, tau0, np.zeros(robot.m))
-    tau_m = low.update(0.0, DT, tau0, tau0, np.zeros(robot.m), np.zeros(robot.m), np.zeros(robot.m))
+    low.reset(0.0, CableSample(tau0, np.zeros(robot.m)))
+    tau_m = update(low, 0.0, DT, tau0, tau0, np.zeros(robot.m), np.zeros(robot.m), np.zeros(robot.m))
     np.testing.assert_allclose(tau_m, robot.drive.lead * tau0)          # (8) at rest
     huge = np.full(robot.m, 1.0e6)
     for k in range(5):
-        tau_m = low.update(k * DT, DT, tau0, huge, np.zeros(robot.m), np.zeros(robot.m), None)
+        tau_m = update(low, k * DT, DT, tau0, huge, np.zeros(robot.m), np.zeros(robot.m), None)
     assert np.all(np.abs(tau_m) <= robot.drive.torque_limit + 1e-12)
-    assert np.all(low.state['saturated'] == 1.0)
+    assert np.all(low.state().saturated == 1.0)
 
 
-@pytest.mark.parametrize('name', ['tau0_measured', 'tau0_d', 'dtau0_d', 'motor_velocity', 'cable_rate'])
+@pytest.mark.parametrize('name', ['tau0', 'tau0_d', 'dtau0_d', 'motor_velocity', 'cable_rate'])
 @pytest.mark.parametrize('bad', [np.zeros(5), np.full(6, np.nan), np.full(6, np.inf)],
                          ids=['wrong length', 'NaN', 'inf'])
 def test_bad_input_names_the_input(robot, name, bad):
     low = TensionController.from_config(robot, load_gains(CONFIG, 'low_level'))
-    low.reset(0.0, np.full(6, 100.0), np.zeros(6))
-    args = {key: np.zeros(6) for key in ('tau0_measured', 'tau0_d', 'dtau0_d', 'motor_velocity',
-                                         'cable_rate')}
+    low.reset(0.0, CableSample(np.full(6, 100.0), np.zeros(6)))
+    args = {key: np.zeros(6) for key in ('tau0', 'tau0_d', 'dtau0_d', 'motor_velocity', 'cable_rate')}
     args[name] = bad
     with pytest.raises(ValueError, match=f'^{name}:'):
-        low.update(0.0, DT, **args)
+        update(low, 0.0, DT, **args)
 
 
 @pytest.mark.parametrize('name,value', [('t', np.nan), ('dt', np.inf), ('dt', -1.0)])
 def test_bad_time_names_the_input(robot, name, value):
     low = TensionController.from_config(robot, load_gains(CONFIG, 'low_level'))
-    low.reset(0.0, np.full(6, 100.0), np.zeros(6))
+    low.reset(0.0, CableSample(np.full(6, 100.0), np.zeros(6)))
     times = {'t': 0.0, 'dt': DT, name: value}
     with pytest.raises(ValueError, match=f'^{name}:'):
-        low.update(times['t'], times['dt'], *[np.zeros(6)] * 5)
-    with pytest.raises(ValueError, match='^tau0_measured:'):
-        low.reset(0.0, np.zeros(3), np.zeros(6))
+        update(low, times['t'], times['dt'], *[np.zeros(6)] * 5)
+    with pytest.raises(ValueError, match='^tau0:'):
+        low.reset(0.0, CableSample(np.zeros(3), np.zeros(6)))
 
 
 @pytest.mark.parametrize('key,value,field', [
@@ -166,7 +178,7 @@ def test_config_errors_name_the_field(robot, key, value, field):
     gains = copy.deepcopy(load_gains(CONFIG, 'low_level'))
     gains[key] = value
     with pytest.raises(ConfigError, match=field.replace('.', r'\.')):
-        TensionController.from_config(robot, gains)
+        registry.make('theorem3', robot, CONFIG, registry.LOW, section=gains)
 
 
 def test_a_gap_integrates_at_most_two_samples(robot):
@@ -176,8 +188,8 @@ def test_a_gap_integrates_at_most_two_samples(robot):
     outputs = {}
     for dt in (0.006, 0.008, 0.048):
         low = TensionController.from_config(robot, gains)        # the code's default clamp
-        low.reset(0.0, tau0, np.zeros(robot.m))
-        low.update(0.0, DT, tau0, tau0, np.zeros(robot.m), np.zeros(robot.m), None)
-        outputs[dt] = low.update(dt, dt, tau0, tau0 + 30.0, np.zeros(robot.m), np.zeros(robot.m), None)
+        low.reset(0.0, CableSample(tau0, np.zeros(robot.m)))
+        update(low, 0.0, DT, tau0, tau0, np.zeros(robot.m), np.zeros(robot.m), None)
+        outputs[dt] = update(low, dt, dt, tau0, tau0 + 30.0, np.zeros(robot.m), np.zeros(robot.m), None)
     np.testing.assert_array_equal(outputs[0.048], outputs[0.008])
     assert np.all(outputs[0.006] < outputs[0.008])                # below the clamp dt counts

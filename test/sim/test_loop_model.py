@@ -10,9 +10,9 @@ import yaml
 from cdsm_core.sim import experiment
 from cdsm_core.config import ConfigError, load_yaml
 from cdsm_core.runtime.drive_supervisor import STATE_CODES, Supervisor
-from cdsm_core.control.high_level import load_gains, make_high_level
+from cdsm_core.control import registry
+from cdsm_core.control.interface import CableSample, JointReference, JointSample, TensionSetpoint
 from cdsm_core.sim.loop_model import LoopModel, Stall
-from cdsm_core.control.low_level import TensionController
 from cdsm_core.sim.plant import Plant
 from cdsm_core.model.robot import robot_from_dict
 from cdsm_core.control.trajectory import load_path
@@ -48,8 +48,8 @@ def explicit_loop(law, reference, steps, shift):
     robot = robot_from_dict(robot_data, FILES.robot)
     trajectory = load_path(FILES.experiment, robot)
     plant = Plant.from_config(robot_data, load_yaml(FILES.plant))
-    high = make_high_level(law, robot, load_gains(FILES.controllers, law))
-    low = TensionController.from_config(robot, load_gains(FILES.controllers, 'low_level'))
+    high = registry.make(law, robot, FILES.controllers, registry.HIGH)
+    low = registry.make('theorem3', robot, FILES.controllers, registry.LOW)
     plant.reset(trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float))
     m = plant.measure()
     hw = hardware_parameters()
@@ -57,16 +57,16 @@ def explicit_loop(law, reference, steps, shift):
                      1.25 * robot.cables.tension_max, robot.drive.lead, hw['hold_stiffness'],
                      hw['hold_damping'], m.motor_position, plant.holding_torque / robot.drive.lead,
                      hw['stale_timeout'])
-    high.reset(0.0, m.q, m.dq)
-    low.reset(0.0, m.tau0, m.motor_velocity)
+    high.reset(0.0, JointSample(m.q, m.dq))
+    low.reset(0.0, CableSample(m.tau0, m.motor_velocity))
     sent = []
     out = {'q': [], 'tau0': [], 'tau_m': [], 'motor_effort': []}
     for k in range(steps):
         m = plant.measure()
-        o = high.update(k * 0.004, 0.004, m.q, m.dq, reference['q'][k], reference['dq'][k],
-                        reference['ddq'][k])
-        tau = low.update(k * 0.004, 0.004, m.tau0, o.tau0_d, o.dtau0_d, m.motor_velocity,
-                         robot.cable_rate(m.q, m.dq))
+        o = high.update(k * 0.004, 0.004, JointSample(m.q, m.dq),
+                        JointReference(reference['q'][k], reference['dq'][k], reference['ddq'][k]))
+        tau = low.update(k * 0.004, 0.004, CableSample(m.tau0, m.motor_velocity, robot.cable_rate(m.q, m.dq)),
+                         TensionSetpoint(o.tau0_d, o.dtau0_d)).tau_m
         sent.append(tau)
         if k >= shift:
             sup.command_received(sent[k - shift], k * PERIOD_NS, (k - shift) * PERIOD_NS)

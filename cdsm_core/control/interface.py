@@ -1,0 +1,112 @@
+"""One controller interface for both levels of the cascade (Lou et al. 2021, section 4).
+
+Every law, high level (section 4.1: joint torque mu (15), then the tension distribution
+(17)) or low level (section 4.2: motor torques from the tension error (53)-(59)), has the
+same life cycle (ros2_controllers style):
+
+    ctrl = registry.make(law, robot, controllers_yaml)     # cdsm_core/control/registry.py
+    ctrl.reset(t0, sample)                                 # start from a measured sample
+    out = ctrl.update(t, dt, sample, reference)            # once per sample
+    ctrl.state()                                           # typed internals for ~/state
+
+* ``sample`` is what was measured at time t: :class:`JointSample` for the high level,
+  :class:`CableSample` for the low level;
+* ``reference`` is what is asked of it: :class:`JointReference` (the trajectory at t) or
+  :class:`TensionSetpoint` (the high level's output);
+* ``out`` is :class:`HighLevelOutput` (mu, tau0_d, its rate and the tension status) or
+  :class:`LowLevelOutput` (motor torques tau_m);
+* ``dt`` is the *measured* time since the previous update [s] (each law clamps what it
+  integrates, ``max_dt``); ``t`` the experiment time [s].
+* ``state()`` is a :class:`~cdsm_core.runtime.named_values.NamedValues` dataclass of the
+  last update (flattened to the ~/state topics by cdsm_core.runtime.named_values).
+
+Inputs are checked on every update (cdsm_core.runtime.input_checks: a wrong length or a
+non-finite entry raises Rejected, a ValueError whose message starts with the input's name).
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from cdsm_core.control.registry import HIGH, LOW  # noqa: F401 -- the levels, defined with the laws
+from cdsm_core.control.tension_distribution import TensionStatus
+from cdsm_core.runtime.named_values import NamedValues
+
+
+# ---------------------------------------------------------------------- high level
+@dataclass(slots=True)
+class JointSample:
+    """The measured arm at one sample (joint_states)."""
+    q: np.ndarray                   # (n,) joint angles [rad]
+    dq: np.ndarray                  # (n,) joint velocities [rad/s]
+
+
+@dataclass(slots=True)
+class JointReference:
+    """The planned trajectory at the sample's time (joint_reference)."""
+    q_d: np.ndarray                 # (n,) [rad]
+    dq_d: np.ndarray                # (n,) [rad/s]
+    ddq_d: np.ndarray               # (n,) [rad/s^2]
+
+
+@dataclass(slots=True)
+class HighLevelOutput:
+    """What the high level sends the low level (tension_setpoint), and the mu behind it."""
+    mu: np.ndarray                  # (n,) joint torque command [N m]
+    tau0_d: np.ndarray              # (m,) tension set-point from (17) [N]
+    dtau0_d: np.ndarray             # (m,) its rate [N/s]
+    status: TensionStatus           # OK | INFEASIBLE | SOLVER_ERROR (never hidden)
+
+
+# ---------------------------------------------------------------------- low level
+@dataclass(slots=True)
+class CableSample:
+    """What the low level measures at one sample: cable_tensions, motor_states and, for
+    the cable rate J(q)^T q', joint_states."""
+    tau0: np.ndarray                        # (m,) measured input tensions [N]
+    motor_velocity: np.ndarray              # (m,) theta_m' [rad/s]
+    cable_rate: np.ndarray | None = None    # (m,) J(q; 0)^T q' = -l' [m/s]; None: taken as 0
+
+
+@dataclass(slots=True)
+class TensionSetpoint:
+    """The high level's set-point for the sample (tension_setpoint)."""
+    tau0_d: np.ndarray              # (m,) [N]
+    dtau0_d: np.ndarray             # (m,) [N/s]
+
+
+@dataclass(slots=True)
+class LowLevelOutput:
+    """What the low level sends the drives (motor_command)."""
+    tau_m: np.ndarray               # (m,) motor torques [N m], within the drives' limits
+    saturated: np.ndarray           # (m,) bool: clipped at the torque limit this cycle
+
+
+# ---------------------------------------------------------------------- the interface
+class Controller(ABC):
+    """A control law of either level.  Subclasses set ``level`` and implement the four methods.
+
+    ``from_config(robot, section, path)`` builds one from its section of
+    config/controllers.yaml (cdsm_core/control/registry.py says which section)."""
+
+    level: ClassVar[str] = ''
+
+    @classmethod
+    @abstractmethod
+    def from_config(cls, robot, section: dict, path=None) -> 'Controller':
+        """Build from the law's config section; ConfigError names the file and field."""
+
+    @abstractmethod
+    def reset(self, t0: float, sample) -> None:
+        """Start a run from a measured sample: estimates and integrators to their initial values."""
+
+    @abstractmethod
+    def update(self, t: float, dt: float, sample, reference):
+        """One control cycle; ``dt``: measured time since the previous update [s]."""
+
+    @abstractmethod
+    def state(self) -> NamedValues:
+        """The internals of the last update (RuntimeError before the first update after reset)."""

@@ -1,0 +1,88 @@
+"""The registry (cdsm_core/control/registry.py) is the one list of laws.
+
+The CLI, the bring-up and both controller nodes take their law choices from the registry;
+no other module lists laws."""
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cdsm_core.config import ConfigError, load_yaml
+from cdsm_core.control import registry
+from cdsm_core.control.interface import Controller
+
+ROOT = Path(__file__).resolve().parents[2]
+SCANNED = ('cdsm_core', 'cdsm_ros', 'config')
+TEXT = {'.py', '.yaml', '.yml', '.xml', '.md', '.txt', '.cfg', '.toml', '.json'}
+
+
+def text_files():
+    for folder in SCANNED:
+        for path in sorted((ROOT / folder).rglob('*')):
+            if path.is_file() and path.suffix in TEXT and '__pycache__' not in path.parts:
+                yield path
+
+
+def test_no_other_module_lists_the_laws():
+    """Two registered law names in one string-literal list or tuple, outside the registry."""
+    quoted = '|'.join(re.escape(name) for name in registry.LAWS)
+    listing = re.compile(rf"""['"]({quoted})['"]\s*,\s*['"]({quoted})['"]""")
+    offenders = [path.relative_to(ROOT).as_posix() for path in text_files()
+                 if path.suffix == '.py' and path.name != 'registry.py' and listing.search(path.read_text())]
+    assert offenders == []
+
+
+def test_every_registered_law_builds_from_its_section():
+    from cdsm_core import load_robot
+    robot = load_robot(ROOT / 'config/robot.yaml')
+    config = ROOT / 'config/controllers.yaml'
+    for law in registry.LAWS.values():
+        cls = law.controller_class()
+        assert issubclass(cls, Controller) and cls.level == law.level, law
+        assert isinstance(registry.make(law.name, robot, config), cls)
+    assert registry.names(registry.HIGH, comparison_only=True) == ('theorem1', 'theorem2', 'pid')
+    assert set(registry.DEFAULTS.values()) <= set(registry.LAWS)
+
+
+def test_unknown_law_wrong_level_and_missing_section_are_named(tmp_path):
+    from cdsm_core import load_robot
+    robot = load_robot(ROOT / 'config/robot.yaml')
+    config = ROOT / 'config/controllers.yaml'
+    with pytest.raises(ValueError, match="unknown law 'theorem7'.*theorem1"):
+        registry.get('theorem7')
+    with pytest.raises(ValueError, match="unknown low-level law 'pid'; expected one of theorem3"):
+        registry.make('pid', robot, config, registry.LOW)
+    partial = tmp_path / 'controllers.yaml'
+    partial.write_text('pid: {K_P: 1.0}\n')
+    with pytest.raises(ConfigError, match=r'controllers\.yaml: theorem1: missing required section'):
+        registry.make('theorem1', robot, partial)
+    with pytest.raises(ConfigError, match=r'controllers\.yaml: pid\.K_I: missing required field'):
+        registry.make('pid', robot, partial)
+
+
+def help_text(*command):
+    result = subprocess.run([sys.executable, *command, '--help'], cwd=ROOT, capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    return result.stdout
+
+
+def test_cli_and_bringup_take_their_choices_from_the_registry():
+    choices = '{' + ','.join(registry.names(registry.HIGH) + ('all',)) + '}'
+    assert choices in help_text('-m', 'cdsm_core.cli', 'sim')
+    assert choices in help_text('-m', 'cdsm_ros.bringup')
+
+
+def test_nodes_declare_the_registered_laws():
+    """The nodes' `law` parameter: choices and default from the registry (read from the source:
+    the nodes need a ROS graph to start)."""
+    for node, level in (('high_level_controller', registry.HIGH), ('low_level_controller', registry.LOW)):
+        source = (ROOT / 'cdsm_ros' / f'{node}.py').read_text()
+        declared = re.search(r"c\.declare\(self, 'law', (.+?)\)\n", source, re.S)
+        assert declared, node
+        text = declared.group(1)
+        assert f'registry.DEFAULTS[registry.{level.upper()}]' in text and \
+            f'choices=registry.names(registry.{level.upper()})' in text, text
+        assert f'registry.make(self.law, self.robot, gains_path, registry.{level.upper()})' in source
