@@ -116,6 +116,16 @@ pid:
   max_dt: 0.008                # as theorem1: at most 2 samples integrated per update
   # mu_limit: [143.0, 28.0, 17.0]   # optional clip of mu (N m); integration freezes while clipped
 
+pd_gravity:
+  # PD plus gravity compensation from the nominal model (cdsm_core/control/pd_gravity.py), the
+  # baseline of the next study; not in the paper, so no `paper:` values.  Principle: PID's K_P
+  # and K_D unchanged (the same joint bandwidth, sqrt(K_P,i / M_ii) ~ [7.0, 6.5, 8.5] rad/s
+  # with diag M ~ [3.1, 0.72, 0.041] kg m^2, and the same damping), so the two baselines differ
+  # only in what holds gravity: the nominal g_hat(q) here, the integrator there.  Not tuned
+  # on any run.
+  K_P: [150.0, 30.0, 3.0]      # = pid.K_P
+  K_D: [80.0, 16.0, 1.2]       # = pid.K_D
+
 low_level:
   paper:                       # Table 3 (Table 4: "identical")
     Lambda1: [1, 1, 1, 1, 1, 1]

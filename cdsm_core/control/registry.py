@@ -38,6 +38,7 @@ LAWS: dict[str, Law] = {law.name: law for law in (
     Law('theorem1', HIGH, 'cdsm_core.control.high_level:Theorem1Controller', 'theorem1', True),
     Law('theorem2', HIGH, 'cdsm_core.control.high_level:Theorem2Controller', 'theorem2', True),
     Law('pid', HIGH, 'cdsm_core.control.high_level:PIDController', 'pid', True),
+    Law('pd_gravity', HIGH, 'cdsm_core.control.pd_gravity:PDGravityController', 'pd_gravity', False),
     Law('theorem3', LOW, 'cdsm_core.control.low_level:TensionController', 'low_level', True),
 )}
 

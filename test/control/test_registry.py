@@ -1,7 +1,8 @@
 """The registry (cdsm_core/control/registry.py) is the one list of laws.
 
-The CLI, the bring-up and both controller nodes take their law choices from the registry;
-no other module lists laws."""
+A law is one file + one registry line + its config section: the PD + gravity law's name
+appears nowhere else in cdsm_core/, cdsm_ros/ or config/; the CLI, the bring-up and both
+controller nodes take their law choices from the registry; no other module lists laws."""
 import re
 import subprocess
 import sys
@@ -23,6 +24,20 @@ def text_files():
         for path in sorted((ROOT / folder).rglob('*')):
             if path.is_file() and path.suffix in TEXT and '__pycache__' not in path.parts:
                 yield path
+
+
+def test_pd_gravity_is_one_file_one_registry_line_and_its_config_section():
+    name = 'pd_gravity'
+    found = {path.relative_to(ROOT).as_posix() for path in text_files() if name in path.read_text()}
+    allowed = {'cdsm_core/control/pd_gravity.py', 'cdsm_core/control/registry.py', 'config/controllers.yaml'}
+    assert {'cdsm_core/control/registry.py', 'config/controllers.yaml'} <= found <= allowed, found
+    assert (ROOT / 'cdsm_core/control/pd_gravity.py').is_file()
+    lines = [line for line in (ROOT / 'cdsm_core/control/registry.py').read_text().splitlines() if name in line]
+    assert len(lines) == 1 and lines[0].strip().startswith('Law('), lines
+    yaml_lines = [line for line in (ROOT / 'config/controllers.yaml').read_text().splitlines()
+                  if name in line and not line.lstrip().startswith('#')]
+    assert yaml_lines == [f'{name}:'], yaml_lines               # the section's key, nothing else
+    assert name in load_yaml(ROOT / 'config/controllers.yaml')
 
 
 def test_no_other_module_lists_the_laws():
