@@ -51,7 +51,7 @@ def test_mu_is_the_potential_gradient_plus_pd(robot):
     ctrl = build(robot)
     rng = np.random.default_rng(4)
     for _ in range(5):
-        q = robot.random_configuration(rng)
+        q = rng.uniform(-np.pi, np.pi, robot.n)
         dq = rng.normal(size=robot.n)
         ctrl.reset(0.0, JointSample(q, dq))
         out = ctrl.update(0.0, 0.004, JointSample(q, dq), JointReference(q, dq, rng.normal(size=robot.n)))
