@@ -12,6 +12,7 @@ from cdsm_core.control.high_level import SmoothBoxProjection, Theorem1Controller
 from cdsm_core.control.interface import HighLevelOutput, JointReference, JointSample
 from cdsm_core.control.tension_distribution import TensionStatus
 from cdsm_core.control.trajectory import load_path
+from rigid_model import rk4_step
 
 CONFIG = 'config/controllers.yaml'
 LAWS = ('theorem1', 'theorem2', 'pid')
@@ -51,17 +52,6 @@ def begin(ctrl, t0, q, dq):
 
 
 # ---------------------------------------------------------------------- Lyapunov (27)
-def _rk4(robot, q, dq, mu, h):
-    def f(q_, dq_):
-        return dq_, robot.forward_dynamics(q_, dq_, mu)
-    k1 = f(q, dq)
-    k2 = f(q + 0.5 * h * k1[0], dq + 0.5 * h * k1[1])
-    k3 = f(q + 0.5 * h * k2[0], dq + 0.5 * h * k2[1])
-    k4 = f(q + h * k3[0], dq + h * k3[1])
-    return (q + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
-            dq + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
-
-
 def test_theorem1_lyapunov_function_does_not_increase(robot, traj):
     """pi_hat(0) = pi, mu applied straight to the rigid model (eta = 0): V of (27) is non-increasing.
 
@@ -90,7 +80,7 @@ def test_theorem1_lyapunov_function_does_not_increase(robot, traj):
         t = k * h
         out = step(ctrl, t, h, q, dq, *traj.sample(t))
         values.append(V(t, q, dq, ctrl.pi_hat))   # the estimate this cycle's mu used
-        q, dq = _rk4(robot, q, dq, out.mu, h)
+        q, dq = rk4_step(robot, q, dq, out.mu, h)
     values = np.array(values)
     increases = np.diff(values)
     assert values[0] > 0.05

@@ -16,6 +16,7 @@ from cdsm_core.control.interface import JointReference, JointSample
 from cdsm_core.control.tension_distribution import TensionStatus
 from cdsm_core.control.trajectory import load_path
 from cdsm_core.io.bag import read_bag
+from rigid_model import rk4_step
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config' / 'controllers.yaml'
@@ -64,17 +65,6 @@ def test_mu_is_the_potential_gradient_plus_pd(robot):
         np.testing.assert_allclose(out.mu - gravity, ctrl.K_P * e + ctrl.K_D * de, atol=1e-5)
 
 
-def _rk4(robot, q, dq, mu, h):
-    def f(q_, dq_):
-        return dq_, robot.forward_dynamics(q_, dq_, mu)
-    k1 = f(q, dq)
-    k2 = f(q + 0.5 * h * k1[0], dq + 0.5 * h * k1[1])
-    k3 = f(q + 0.5 * h * k2[0], dq + 0.5 * h * k2[1])
-    k4 = f(q + h * k3[0], dq + h * k3[1])
-    return (q + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
-            dq + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
-
-
 def test_regulation_on_the_nominal_model_follows_the_lyapunov_function(robot):
     """Constant q_d, mu applied to the rigid nominal model: V = 1/2 q'^T M q' + 1/2 q~^T K_P q~
     never increases (V' = -q'^T (K_D + F) q') and q~ -> 0."""
@@ -94,7 +84,7 @@ def test_regulation_on_the_nominal_model_follows_the_lyapunov_function(robot):
         out = ctrl.update(k * h, h, JointSample(q, dq), JointReference(q_d, zero, zero))
         assert out.status == TensionStatus.OK
         values.append(V(q, dq))
-        q, dq = _rk4(robot, q, dq, out.mu, h)
+        q, dq = rk4_step(robot, q, dq, out.mu, h)
     values = np.array(values)
     assert np.diff(values).max() <= 1e-6 * values[0]
     assert np.linalg.norm(q_d - q) < 0.01 * np.linalg.norm(np.full(robot.n, 0.15))
