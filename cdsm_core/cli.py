@@ -39,7 +39,8 @@ def _sim(args) -> int:
 
 
 def _recover(args) -> int:
-    from cdsm_core.io.bag import BagError, recover_bag
+    from cdsm_core.io.bag_format import BagError
+    from cdsm_core.io.bag_recovery import recover_bag
     try:
         count = recover_bag(args.bag)
     except BagError as exc:

@@ -28,6 +28,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cdsm_core.io import topics as T
+
 from . import common as c
 
 LAWS = ('theorem1', 'theorem2', 'pid')
@@ -67,12 +69,12 @@ class Monitor:
         self.start_ns = None
         self.hardware = {}
         self.hardware_message = ''
-        self.node.create_subscription(JointTrajectory, 'joint_trajectory', self.on_trajectory,
+        self.node.create_subscription(JointTrajectory, T.relative(T.JOINT_TRAJECTORY_TOPIC), self.on_trajectory,
                                       c.qos_profiles()['trajectory'])
         # best effort: this process runs on the normal scheduler, and a reliable reader that
         # is starved would make the nodes' diagnostics writers wait for its acknowledgement
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diag,
+        self.node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self.on_diag,
                                       QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.executor = EventsExecutor()
         self.executor.add_node(self.node)
@@ -122,9 +124,9 @@ CONTROL = ('hardware_node', 'low_level_controller', 'high_level_controller')
 # A reference bag (--reference): the topics of the comparison metrics, zstd-compressed --
 # ~1.3 MB per 10 s law (3.9 MB for the three).  Left out: motor_states and the controllers' ~/state (so the
 # reference table has no final ||pi~|| / zeta_hat), diagnostics, markers.
-REFERENCE_TOPICS = ('/joint_states', '/cable_tensions', '/joint_reference', '/tension_setpoint', '/diagnostics',
-                    '/hardware_node/state', '/hardware_node/command_receipts',
-                    '/motor_command', '/end_effector', '/end_effector_reference')
+REFERENCE_TOPICS = (T.JOINT_STATES, T.CABLE_TENSIONS, T.JOINT_REFERENCE, T.TENSION_SETPOINT, T.DIAGNOSTICS,
+                    T.HARDWARE_STATE, T.COMMAND_RECEIPTS,
+                    T.MOTOR_COMMAND, T.END_EFFECTOR, T.END_EFFECTOR_REFERENCE)
 
 
 def overlay(law: str, args, path: Path) -> Path:
@@ -138,10 +140,10 @@ def overlay(law: str, args, path: Path) -> Path:
         sections[name] = {'realtime_priority': priority if args.realtime else 0, 'cpu_affinity': str(cpus)}
     sections['high_level_controller']['law'] = law
     recorded = REFERENCE_TOPICS if args.reference else REFERENCE_TOPICS + (
-        '/motor_states', '/high_level_controller/state', '/low_level_controller/state')
+        T.MOTOR_STATES, T.HIGH_STATE, T.LOW_STATE)
     sections['trajectory_publisher'].update(
         wait_for_nodes=['hardware_node', 'high_level_controller', 'low_level_controller', 'recorder'],
-        min_subscribers=2, wait_for_recorded_topics=[t for t in recorded if t != '/diagnostics'])
+        min_subscribers=2, wait_for_recorded_topics=[t for t in recorded if t != T.DIAGNOSTICS])
     path.write_text(yaml.safe_dump({name: {'ros__parameters': v} for name, v in sections.items()}))
     return path
 
@@ -252,7 +254,8 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
                     print(f'  {name} exited with {code}', flush=True)
         if bag.is_dir() and not (bag / 'metadata.yaml').exists():
             # The recorder did not close its bag (killed): rebuild it from its flushed chunks.
-            from cdsm_core.io.bag import BagError, recover_bag
+            from cdsm_core.io.bag_format import BagError
+            from cdsm_core.io.bag_recovery import recover_bag
             try:
                 print(f'  {bag}: recorder did not close the bag; recovered '
                       f'{recover_bag(bag)} messages', flush=True)

@@ -27,6 +27,7 @@ from cdsm_core.runtime.loop_stats import LoopStats, numba_kernels  # noqa: F401
 from cdsm_core.runtime.named_values import flatten_state  # one flattening for bags and nodes
 from cdsm_core.runtime.held_trajectory import HeldTrajectory, parse_trajectory  # noqa: F401
 from cdsm_core.runtime.sample_pairing import SamplePairer  # noqa: F401
+from cdsm_core.io import topics
 
 PACKAGE = 'cdsm_ros'
 SOURCE_ROOT = Path(__file__).resolve().parent.parent
@@ -159,7 +160,7 @@ class Diagnostics:
         self.guards = guards
         self.period_ns = int(period * 1e9)
         self.next_ns = time.monotonic_ns() + self.period_ns
-        self.pub = node.create_publisher(DiagnosticArray, '/diagnostics', qos_profiles()['status'])
+        self.pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos_profiles()['status'])
         self.extra = lambda: ({}, 0, '')  # () -> (values, level, message) from the node
         self.parts = Sections()
 
@@ -281,11 +282,12 @@ class FixedPublisher:
     trajectory_msgs/JointTrajectory (joint names; positions, velocities, accelerations,
     effort lengths; time_from_start 0).  Filling an rclpy message validates every array
     element in Python and converts the message again in C; the template
-    (cdsm_core.io.bag.cdr_serializer) writes the stamp and the floats into fixed bytes instead:
+    (cdsm_core.io.cdr.cdr_serializer) writes the stamp and the floats into fixed bytes instead:
     a few microseconds on the control path.  Subscribers see an ordinary message."""
 
     def __init__(self, node, msg_class, topic: str, names, lengths, qos):
-        from cdsm_core.io.bag import JOINT_STATE, JOINT_TRAJECTORY, cdr_serializer
+        from cdsm_core.io.cdr import cdr_serializer
+        from cdsm_core.io.topics import JOINT_STATE, JOINT_TRAJECTORY
         kind = JOINT_STATE if msg_class.__name__ == 'JointState' else JOINT_TRAJECTORY
         self.lengths = tuple(lengths) + (0,) * (4 - len(lengths))
         self.template = cdr_serializer(kind, list(names), self.lengths[:3 if kind == JOINT_STATE else 4])
@@ -310,12 +312,13 @@ class StatePublisher:
 
     def __init__(self, node):
         from sensor_msgs.msg import JointState
-        self.pub = node.create_publisher(JointState, '~/state', qos_profiles()['stream_pub'])
+        self.pub = node.create_publisher(JointState, topics.STATE, qos_profiles()['stream_pub'])
         self.template = None
         self._layout = None
 
     def publish(self, ns: int, state: dict) -> None:
-        from cdsm_core.io.bag import JOINT_STATE, cdr_serializer
+        from cdsm_core.io.cdr import cdr_serializer
+        from cdsm_core.io.topics import JOINT_STATE
         values = np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in state.values()])
         layout = (tuple(state), values.size)
         if layout != self._layout:

@@ -19,7 +19,8 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-from cdsm_core.io.bag import BagError, open_reader
+from cdsm_core.io.bag_format import BagError
+from cdsm_core.io.bag_reader import open_reader
 from cdsm_ros.common import ParameterError, close_node, declare, init_with_stop_flag
 from cdsm_ros.recorder import message_class
 

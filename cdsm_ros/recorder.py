@@ -13,8 +13,9 @@ time of a message is this node's clock at reception.
 
 Shutdown: SIGINT or SIGTERM closes the bag cleanly (MCAP summary + metadata.yaml).  Against
 SIGKILL or a crash the pending chunk is written and flushed every ``flush_period`` seconds;
-``cdsm_core.io.bag.recover_bag(path)`` rebuilds a complete bag from the chunks on disk, so at
-most ``flush_period`` of the run is lost.
+``cdsm recover PATH`` (cdsm_core.io.bag_recovery.recover_bag) rebuilds a complete bag from the
+chunks on disk, so at most ``flush_period`` of the run is lost.  A topic of the run's contract
+(cdsm_core/io/topics.py) advertised with another type is recorded with a warning.
 """
 from __future__ import annotations
 
@@ -30,7 +31,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
-from cdsm_core.io.bag import flush_writer, typestore
+from cdsm_core.io import topics as T
+from cdsm_core.io.bag_format import typestore
+from cdsm_core.io.bag_writer import flush_writer
 from cdsm_ros.common import ParameterError, close_node, declare, init_with_stop_flag, prepare_loop
 
 DEFAULT_EXCLUDE = ['/rosout', '/parameter_events']
@@ -80,7 +83,7 @@ class Recorder(Node):
         period = declare(self, 'discovery_period', 0.5, 'seconds between looks at the graph for new topics',
                          0.05, 60.0)
         flush = declare(self, 'flush_period', 1.0, 'seconds between chunk flushes: the most a SIGKILL can '
-                        'lose (recover with cdsm_core.io.bag.recover_bag)', 0.05, 600.0)
+                        'lose (recover with cdsm recover)', 0.05, 600.0)
         self.depth = declare(self, 'queue_depth', 1000, 'keep-last depth of each subscription '
                              '(rides out machine stalls)', 1, 100000)
         compress = declare(self, 'compress', False, 'zstd-compress the MCAP chunks (~3x smaller; '
@@ -97,6 +100,7 @@ class Recorder(Node):
         self.counts: dict[str, int] = {}
         self._subs: dict[str, object] = {}
         self._skipped: set[str] = set()
+        self._warned: set[str] = set()      # contract topics of another type (warned once)
         self.discover()
         self.create_timer(period, self.discover)
         self.create_timer(flush, self.flush)
@@ -121,6 +125,11 @@ class Recorder(Node):
                 self._skip(topic, f'several types {types}')
                 continue
             msgtype = types[0]
+            contract = T.TOPICS.get(topic)
+            if contract is not None and contract.msgtype != msgtype and topic not in self._warned:
+                self._warned.add(topic)
+                self.get_logger().warning(f'{topic} is {msgtype}, the topic contract (cdsm_core/io/topics.py) '
+                                          f'says {contract.msgtype}: recorded, but not analysed as such')
             offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
             if not offers:
                 continue                      # only subscribers so far: wait for a publisher

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdsm_core.io.bag import read_bag
+from cdsm_core.io.bag_reader import read_bag
 
 ROOT = Path(__file__).resolve().parents[1]
 

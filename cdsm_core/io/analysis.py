@@ -1,7 +1,7 @@
 """Metrics, comparison table and the paper's figures (7-18) from run bags.
 
 One analyzer for the headless simulation and the ROS graph: both write the same topics
-(README, "Topics") into rosbag2/MCAP bags, read here with :func:`cdsm_core.io.bag.read_bag`.
+(README, "Topics") into rosbag2/MCAP bags, read here with :func:`cdsm_core.io.bag_reader.read_bag`.
 
 Definitions (all over the run window: from the first to the last ``/joint_reference``
 stamp; ``t`` is measured from the first reference stamp, the trajectory's t = 0):
@@ -52,7 +52,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cdsm_core.io.bag import BagError, TopicData, bag_info, read_bag
+from cdsm_core.io.bag_format import BagError
+from cdsm_core.io.bag_reader import TopicData, bag_info, read_bag
+from cdsm_core.io.topics import (CABLE_TENSIONS, COMMAND_RECEIPTS, DIAGNOSTICS, END_EFFECTOR, END_EFFECTOR_REFERENCE,
+                                 HARDWARE_STATE, HIGH_STATE, JOINT_REFERENCE, JOINT_STATES, LOW_STATE,
+                                 MOTOR_COMMAND, TENSION_SETPOINT)
 from cdsm_core.runtime.drive_supervisor import ESTOP, RUNNING, SAFE, STATE_CODES
 
 __all__ = ['RunMetrics', 'Run', 'load_run', 'compute_metrics', 'analyze_bag', 'format_table',
@@ -60,19 +64,6 @@ __all__ = ['RunMetrics', 'Run', 'load_run', 'compute_metrics', 'analyze_bag', 'f
            'tension_error', 'latency', 'recorder_latency', 'command_receipts', 'hardware_health',
            'health_spans', 'health_events', 'run_problems', 'topic_rates', 'planar_pose',
            'HOLD_TOLERANCE', 'MIN_COMMANDED']
-
-JOINT_STATES = '/joint_states'
-JOINT_REFERENCE = '/joint_reference'
-CABLE_TENSIONS = '/cable_tensions'
-TENSION_SETPOINT = '/tension_setpoint'
-MOTOR_COMMAND = '/motor_command'
-END_EFFECTOR = '/end_effector'
-END_EFFECTOR_REFERENCE = '/end_effector_reference'
-HIGH_STATE = '/high_level_controller/state'
-LOW_STATE = '/low_level_controller/state'
-HARDWARE_STATE = '/hardware_node/state'
-COMMAND_RECEIPTS = '/hardware_node/command_receipts'
-DIAGNOSTICS = '/diagnostics'
 
 #: reference positions within this distance [m] of the final one count as the final hold
 HOLD_TOLERANCE = 1e-6

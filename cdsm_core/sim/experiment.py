@@ -213,7 +213,7 @@ def _flat_values(state: dict) -> np.ndarray:
 
 
 def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
-    """Write a recording as a rosbag2 (MCAP) bag with the graph's topics (README, "Topics").
+    """Write a recording as a rosbag2 (MCAP) bag with the graph's topics (cdsm_core/io/topics.py).
 
     Header stamps and receive times are the simulated sample times; a command carries
     the stamp of the sample it was computed from, as in the ROS graph.  The per-cycle
@@ -224,7 +224,8 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
     /hardware_node/command_receipts: per sample, one entry ``command_<i>`` per command
     that reached the drives since the previous sample, position = its latency (arrival
     - its sample's stamp) [s], velocity = this sample's stamp - its sample's stamp [s]."""
-    from cdsm_core.io.bag import BagWriter
+    from cdsm_core.io import topics as T
+    from cdsm_core.io.bag_writer import BagWriter
 
     a = rec.arrays()
     joints, cables = rec.joint_names, rec.cable_names
@@ -235,27 +236,27 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
     path = Path(path)
     with BagWriter(path, custom_data={'cdsm.law': rec.law, 'cdsm.source': 'headless'},
                    compress=compress) as bag:
-        bag.joint_states('/joint_states', t, joints, a['q'], a['dq'])
-        bag.joint_states('/cable_tensions', t, cables, effort=a['tau0'])
-        bag.joint_states('/motor_states', t, motors, a['motor_position'], a['motor_velocity'],
+        bag.joint_states(T.JOINT_STATES, t, joints, a['q'], a['dq'])
+        bag.joint_states(T.CABLE_TENSIONS, t, cables, effort=a['tau0'])
+        bag.joint_states(T.MOTOR_STATES, t, motors, a['motor_position'], a['motor_velocity'],
                          a['motor_effort'])
-        bag.joint_trajectories('/joint_reference', t, joints, a['q_d'], a['dq_d'], a['ddq_d'],
+        bag.joint_trajectories(T.JOINT_REFERENCE, t, joints, a['q_d'], a['dq_d'], a['ddq_d'],
                                time_from_start=0.0)
-        bag.joint_trajectories('/tension_setpoint', tc, cables, a['tau0_d'][ran], a['dtau0_d'][ran],
+        bag.joint_trajectories(T.TENSION_SETPOINT, tc, cables, a['tau0_d'][ran], a['dtau0_d'][ran],
                                time_from_start=0.0)
-        bag.joint_states('/motor_command', tc, motors, effort=a['tau_m'][ran])
-        bag.poses('/end_effector', t, a['ee_pose'][:, :3], a['ee_pose'][:, 3:], frame_id=FRAME)
-        bag.poses('/end_effector_reference', t, a['ee_reference'][:, :3], a['ee_reference'][:, 3:],
+        bag.joint_states(T.MOTOR_COMMAND, tc, motors, effort=a['tau_m'][ran])
+        bag.poses(T.END_EFFECTOR, t, a['ee_pose'][:, :3], a['ee_pose'][:, 3:], frame_id=FRAME)
+        bag.poses(T.END_EFFECTOR_REFERENCE, t, a['ee_reference'][:, :3], a['ee_reference'][:, 3:],
                   frame_id=FRAME)
-        bag.joint_states('/high_level_controller/state', tc, rec.high_state_names, a['high_state'][ran])
-        bag.joint_states('/low_level_controller/state', tc, rec.low_state_names, a['low_state'][ran])
-        bag.joint_states('/hardware_node/state', t, rec.drive_state_names, a['drive_state'])
+        bag.joint_states(T.HIGH_STATE, tc, rec.high_state_names, a['high_state'][ran])
+        bag.joint_states(T.LOW_STATE, tc, rec.low_state_names, a['low_state'][ran])
+        bag.joint_states(T.HARDWARE_STATE, t, rec.drive_state_names, a['drive_state'])
         # variable length per message: one by one
         rows = a['receipt_row'].astype(int)
         first = np.searchsorted(rows, np.arange(t.size + 1))
         for k, stamp in enumerate(t.tolist()):
             lo, hi = first[k], first[k + 1]
-            bag.joint_state('/hardware_node/command_receipts', stamp,
+            bag.joint_state(T.COMMAND_RECEIPTS, stamp,
                             [f'command_{i + 1}' for i in range(hi - lo)],
                             a['receipt_latency'][lo:hi], a['receipt_age'][lo:hi])
         # /diagnostics at 1 Hz, as the nodes publish it: the controllers' compute time.

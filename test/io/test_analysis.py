@@ -10,7 +10,8 @@ import pytest
 from cdsm_core import load_robot
 from cdsm_core.io.analysis import (COMMAND_RECEIPTS, HARDWARE_STATE, analyze_bag, analyze_main, command_receipts,
                                 compute_metrics, format_table, health_spans, load_run, plot_runs, run_problems)
-from cdsm_core.io.bag import BagWriter, qos_profile
+from cdsm_core.io.bag_format import qos_profile
+from cdsm_core.io.bag_writer import BagWriter
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOT = ROOT / 'config' / 'robot.yaml'

@@ -1,4 +1,5 @@
-"""cdsm_core.io.bag: round trips, byte-exact CDR templates, recovery after a kill, speed, clear errors."""
+"""cdsm_core.io bags (bag_writer, bag_reader, cdr, bag_recovery): round trips, byte-exact CDR templates,
+recovery after a kill or a cut anywhere in a chunk, speed, clear errors."""
 import os
 import signal
 import subprocess
@@ -13,10 +14,13 @@ from hypothesis import strategies as st
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosReliability
 
-from cdsm_core.io.bag import (DIAGNOSTIC_ARRAY, JOINT_STATE, POSE_STAMPED, BagError, BagWriter, bag_info,
-                           flatten_named_values, qos_profile, read_bag, recover_bag, typestore,
-                           unflatten_named_values)
-from cdsm_core.io.bag import _joint_state_template, _trajectory_template  # noqa: PLC2701 (template internals)
+from cdsm_core.io.bag_format import BagError, qos_profile, typestore
+from cdsm_core.io.bag_reader import bag_info, read_bag, unflatten_named_values
+from cdsm_core.io.bag_recovery import recover_bag
+from cdsm_core.io.bag_writer import BagWriter
+from cdsm_core.io.cdr import joint_state_template, trajectory_template
+from cdsm_core.io.topics import DIAGNOSTIC_ARRAY, JOINT_STATE, POSE_STAMPED
+from cdsm_core.runtime.named_values import flatten_state
 
 ROOT = Path(__file__).resolve().parents[2]
 JOINTS = ['joint_1', 'joint_2', 'joint_3']
@@ -134,7 +138,7 @@ floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
 def test_template_matches_rosbags_serializer(names, data, ns, frame):
     k = len(names)
     arrays = [np.array(data.draw(st.lists(floats, min_size=k, max_size=k) | st.just([]))) for _ in range(3)]
-    tpl = _joint_state_template(tuple(names), tuple(a.size for a in arrays), frame)
+    tpl = joint_state_template(tuple(names), tuple(a.size for a in arrays), frame)
     assert tpl.one(ns, [a.astype('<f8') for a in arrays]) == _reference_serialize_joint_state(ns, names, *arrays,
                                                                                               frame_id=frame)
     # and the vectorized decoder inverts it
@@ -155,7 +159,7 @@ def test_trajectory_template_matches_rosbags_serializer():
         points=[T['trajectory_msgs/msg/JointTrajectoryPoint'](
             positions=p, velocities=v, accelerations=a, effort=np.zeros(0),
             time_from_start=T['builtin_interfaces/msg/Duration'](sec=0, nanosec=0))])
-    tpl = _trajectory_template(('a', 'bb'), (2, 2, 2, 0), '', 0)
+    tpl = trajectory_template(('a', 'bb'), (2, 2, 2, 0), '', 0)
     assert tpl.one(7_000_000_009, [p, v, a, np.zeros(0)]) == bytes(ts.serialize_cdr(msg, msg.__msgtype__))
 
 
@@ -199,15 +203,19 @@ def test_receipts_with_varying_lengths_and_empty_messages(tmp_path, first):
     assert len(empty) == 3 and empty.names == [] and empty.position is None and empty.velocity is None
 
 
-def test_named_values_round_trip_and_agree_with_the_nodes_convention():
+def test_named_values_round_trip_and_agree_with_the_nodes_convention(tmp_path):
+    """The writer names a state as the nodes do (flatten_state) and the reader groups it back."""
     state = {'sigma_q': np.array([1.0, 2.0, 3.0]), 'zeta_hat': 4.5, 'status': 1, 'pi_hat': np.arange(13.0)}
-    names, values = flatten_named_values(state)
+    names, values = flatten_state(state)
     assert names[:5] == ['sigma_q.1', 'sigma_q.2', 'sigma_q.3', 'zeta_hat', 'status']
     back = unflatten_named_values(names, values)
     assert np.array_equal(back['pi_hat'], np.arange(13.0)) and back['zeta_hat'] == 4.5
-    from cdsm_core.runtime.named_values import flatten_state   # the helper the nodes and the headless sim use
-    other_names, other_values = flatten_state(state)
-    assert other_names == names and np.array_equal(other_values, values)
+    with BagWriter(tmp_path / 'b') as bag:
+        bag.named_values('/s', 0.0, state)
+    data = read_bag(tmp_path / 'b')['/s']
+    assert data.names == names
+    named = data.named()
+    assert np.array_equal(named['sigma_q'], [[1.0, 2.0, 3.0]]) and np.array_equal(named['status'], [1.0])
 
 
 def test_clear_errors(tmp_path):
@@ -283,9 +291,66 @@ def test_recover_after_kill_keeps_every_complete_chunk(tmp_path, compress):
             recover_bag(bag)
 
 
+def _top_level_chunks(data: bytes) -> list[tuple[int, int]]:
+    """(start, end) byte offsets of every top-level chunk record, found by walking the MCAP
+    framing as the specification defines it (magic, then records: opcode u8, length u64 LE,
+    body), independently of the mcap package the recovery reads with."""
+    pos, chunks = 8, []
+    while pos + 9 <= len(data):
+        opcode, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], 'little')
+        if opcode == 0x06:
+            chunks.append((pos, pos + 9 + length))
+        pos += 9 + length
+    return chunks
+
+
+@pytest.mark.parametrize('compress', [False, True])
+def test_recover_a_file_cut_anywhere_in_a_chunk_loses_only_that_chunk(tmp_path, compress):
+    """Cut inside chunk k -- in its opcode/length, right after them, in its fixed fields, in its
+    compression string's length, in its data, one byte short -- and exactly chunks 0..k-1
+    come back; cut after its record or inside its message index and chunk k comes back too."""
+    per_chunk = 100
+    src = tmp_path / 'src'
+    _write_flushed(src, chunks=4, per_chunk=per_chunk, compress=compress)
+    full = (src / 'src.mcap').read_bytes()
+    chunks = _top_level_chunks(full)
+    assert len(chunks) == 4
+    cases = []
+    for k, (start, end) in enumerate(chunks):
+        size = end - start
+        for offset in (1, 9, 9 + 20, 9 + 30, 9 + size // 2, size - 1):
+            cases.append((start + offset, k))
+        cases += [(end, k + 1), (end + 5, k + 1)]     # the chunk whole, its message index not (or cut)
+    for i, (cut, whole) in enumerate(cases):
+        bag = tmp_path / f'cut{i}'
+        bag.mkdir()
+        (bag / f'cut{i}.mcap').write_bytes(full[:cut])
+        count = recover_bag(bag)
+        assert count == 2 * per_chunk * whole, (cut, whole)
+        data = read_bag(bag)
+        if whole:
+            assert np.array_equal(data['/joint_states'].position[:, 0], np.arange(per_chunk * whole))
+            assert np.array_equal(data['/end_effector'].position[:, 0], np.arange(per_chunk * whole))
+        else:
+            assert data == {}
+        with AnyReader([bag]) as reader:              # a complete bag for an independent reader
+            assert reader.message_count == count
+
+
+def test_recover_a_bag_closed_but_for_its_metadata(tmp_path):
+    """A complete MCAP file (summary and footer written) without metadata.yaml: every message
+    comes back once, though the summary repeats the schemas and channels."""
+    src = tmp_path / 'src'
+    with BagWriter(src) as bag:
+        bag.joint_states('/joint_states', np.arange(50) * 0.004, JOINTS, np.arange(150.0).reshape(50, 3))
+    (src / 'metadata.yaml').unlink()
+    assert recover_bag(src) == 50
+    assert np.array_equal(read_bag(src)['/joint_states'].position, np.arange(150.0).reshape(50, 3))
+
+
 WRITER_SCRIPT = r'''
 import sys, time
-from cdsm_core.io.bag import BagWriter
+from cdsm_core.io.bag_writer import BagWriter
 bag = BagWriter(sys.argv[1]).open()
 k = 0
 while True:
@@ -318,7 +383,8 @@ def test_sigkill_of_a_writing_process_leaves_a_recoverable_bag(tmp_path):
 
 
 def test_import_loads_no_ros_module():
-    code = ('import sys, cdsm_core, cdsm_core.io.bag, cdsm_core.io.analysis\n'
+    code = ('import sys, cdsm_core, cdsm_core.io.topics, cdsm_core.io.bag_format, cdsm_core.io.cdr, '
+            'cdsm_core.io.bag_writer, cdsm_core.io.bag_reader, cdsm_core.io.bag_recovery, cdsm_core.io.analysis\n'
             'bad = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "rpyutils", "rosidl_runtime_py") '
             'or m.split(".")[0].endswith("_msgs") or m.startswith("rosidl")]\n'
             'print(bad); sys.exit(1 if bad else 0)')

@@ -13,7 +13,10 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability, QosReliability
 
-from cdsm_core.io.bag import BagError, BagWriter, read_bag, recover_bag, qos_profile
+from cdsm_core.io.bag_format import BagError, qos_profile
+from cdsm_core.io.bag_reader import read_bag
+from cdsm_core.io.bag_recovery import recover_bag
+from cdsm_core.io.bag_writer import BagWriter
 
 ROOT = Path(__file__).resolve().parents[2]
 PY = sys.executable
