@@ -29,6 +29,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from cdsm_core.config import load_yaml
+from cdsm_core.io import topics as T
 from cdsm_core.sim.plant import Plant
 from cdsm_core.model.robot import robot_from_dict
 from cdsm_core.control.trajectory import load_path
@@ -90,24 +91,24 @@ class HardwareNode(Node):
         n, m_ = self.robot.n, self.robot.m
         self.pubs = {name: c.FixedPublisher(self, JointState, name, names, lengths, qos['stream_pub'])
                      for name, names, lengths in (
-                         ('joint_states', self.robot.joint_names, (n, n, 0)),
-                         ('motor_states', self.motors, (m_, m_, m_)),
-                         ('cable_tensions', self.robot.cable_names, (0, 0, m_)))}
+                         (T.relative(T.JOINT_STATES), self.robot.joint_names, (n, n, 0)),
+                         (T.relative(T.MOTOR_STATES), self.motors, (m_, m_, m_)),
+                         (T.relative(T.CABLE_TENSIONS), self.robot.cable_names, (0, 0, m_)))}
         self.pose_msg = PoseStamped()
         self.pose_msg.header.frame_id = self.frame_id
-        self.pose_pub = self.create_publisher(PoseStamped, 'end_effector', qos['stream_pub'])
+        self.pose_pub = self.create_publisher(PoseStamped, T.relative(T.END_EFFECTOR), qos['stream_pub'])
         self.markers = MarkerBuilder(self.robot, self.frame_id) if marker_rate > 0 else None
         if self.markers is not None:     # compiles the cable-geometry path now, not in the loop
             self.markers.build(0, meas.q, meas.tau0)
         self.robot.end_effector_placement(meas.q)
         self.marker_period_ns = int(1e9 / marker_rate) if marker_rate > 0 else 0
-        self.marker_pub = self.create_publisher(MarkerArray, 'robot_markers', 1)
+        self.marker_pub = self.create_publisher(MarkerArray, T.relative(T.ROBOT_MARKERS), 1)
         self.state_pub = c.StatePublisher(self)
         self.guard = c.InputGuard('motor_command', self.get_logger())
         self.stats = c.LoopStats(self.period)
         self.diag = c.Diagnostics(self, self.stats, [self.guard], diag_period)
         self.diag.extra = self.diag_values
-        self.create_subscription(JointState, 'motor_command', self.on_command, qos['control_sub'])
+        self.create_subscription(JointState, T.relative(T.MOTOR_COMMAND), self.on_command, qos['control_sub'])
         self.create_service(Trigger, '~/estop', self.on_estop)
         self.create_service(Trigger, '~/reset', self.on_reset)
         self.tick_ns = 0            # stamp of the current tick (wall ns)
@@ -125,7 +126,7 @@ class HardwareNode(Node):
         self.latency = 0.0          # of the newest command: its arrival here - its sample's stamp
         self.receipts: list[tuple[float, int]] = []    # (latency s, sample stamp) since the last tick
         self.receipt_msg = JointState()
-        self.receipt_pub = self.create_publisher(JointState, '~/command_receipts', qos['stream_pub'])
+        self.receipt_pub = self.create_publisher(JointState, T.private(T.COMMAND_RECEIPTS), qos['stream_pub'])
         self.receipt_names = [f'command_{i + 1}' for i in range(64)]
         self.events = c.EventLog(self.get_logger())
         self.last_state = (self.supervisor.state, self.supervisor.stale)

@@ -26,6 +26,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from cdsm_core.control.high_level import LAWS, load_gains, make_high_level
+from cdsm_core.io import topics as T
 from cdsm_core.model.robot import load_robot
 
 from . import common as c
@@ -62,13 +63,13 @@ class HighLevelController(Node):
 
         qos = c.qos_profiles()
         n, m = self.robot.n, self.robot.m
-        self.pub = c.FixedPublisher(self, JointTrajectory, 'tension_setpoint', self.robot.cable_names,
+        self.pub = c.FixedPublisher(self, JointTrajectory, T.relative(T.TENSION_SETPOINT), self.robot.cable_names,
                                     (m, m, 0, 0), qos['stream_pub'])
-        self.ref_pub = c.FixedPublisher(self, JointTrajectory, 'joint_reference', self.joints,
+        self.ref_pub = c.FixedPublisher(self, JointTrajectory, T.relative(T.JOINT_REFERENCE), self.joints,
                                         (n, n, n, 0), qos['stream_pub'])
         self.pose = PoseStamped()
         self.pose.header.frame_id = frame_id
-        self.pose_pub = self.create_publisher(PoseStamped, 'end_effector_reference', qos['stream_pub'])
+        self.pose_pub = self.create_publisher(PoseStamped, T.relative(T.END_EFFECTOR_REFERENCE), qos['stream_pub'])
         self.state_pub = c.StatePublisher(self)
         self.events = c.EventLog(self.get_logger())
         self.sample_guard = c.InputGuard('joint_states', self.get_logger())
@@ -78,8 +79,9 @@ class HighLevelController(Node):
         self.diag = c.Diagnostics(self, self.stats, [self.sample_guard, self.trajectory_guard,
                                                      self.controller_guard], diag_period)
         self.diag.extra = self.diag_values
-        self.create_subscription(JointTrajectory, 'joint_trajectory', self.on_trajectory, qos['trajectory'])
-        self.create_subscription(JointState, 'joint_states', self.on_sample, qos['control_sub'])
+        self.create_subscription(JointTrajectory, T.relative(T.JOINT_TRAJECTORY_TOPIC), self.on_trajectory,
+                                 qos['trajectory'])
+        self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.on_sample, qos['control_sub'])
         self.get_logger().info(f'high level ready: law {self.law}')
 
     def on_trajectory(self, msg: JointTrajectory) -> None:

@@ -25,6 +25,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from cdsm_core.control.high_level import load_gains
 from cdsm_core.control.low_level import TensionController
+from cdsm_core.io import topics as T
 from cdsm_core.model.robot import load_robot
 
 from . import common as c
@@ -61,7 +62,7 @@ class LowLevelController(Node):
         self.cables = list(self.robot.cable_names)
 
         qos = c.qos_profiles()
-        self.pub = c.FixedPublisher(self, JointState, 'motor_command', self.motors, (0, 0, m),
+        self.pub = c.FixedPublisher(self, JointState, T.relative(T.MOTOR_COMMAND), self.motors, (0, 0, m),
                                     qos['stream_pub'])
         self.state_pub = c.StatePublisher(self)
         self.inputs = {name: c.InputGuard(name, self.get_logger()) for name in
@@ -74,13 +75,13 @@ class LowLevelController(Node):
                                    1 if self.pairer.stale or self.aux_dropped else 0,
                                    'samples left without a command (stale inputs)'
                                    if self.pairer.stale or self.aux_dropped else '')
-        spec = {'joint_states': (self.robot.joint_names, ('position', 'velocity')),
-                'motor_states': (self.motors, ('position', 'velocity'))}
+        spec = {T.relative(T.JOINT_STATES): (self.robot.joint_names, ('position', 'velocity')),
+                T.relative(T.MOTOR_STATES): (self.motors, ('position', 'velocity'))}
         for topic, (names, fields) in spec.items():
             self.create_subscription(JointState, topic, self._aux_callback(topic, list(names), fields),
                                      qos['control_sub'])
-        self.create_subscription(JointTrajectory, 'tension_setpoint', self.on_setpoint, qos['control_sub'])
-        self.create_subscription(JointState, 'cable_tensions', self.on_tensions, qos['control_sub'])
+        self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.on_setpoint, qos['control_sub'])
+        self.create_subscription(JointState, T.relative(T.CABLE_TENSIONS), self.on_tensions, qos['control_sub'])
         self.get_logger().info('low level ready')
 
     def _aux_callback(self, topic, names, fields):

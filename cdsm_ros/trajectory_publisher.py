@@ -28,6 +28,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from cdsm_core.model.robot import load_robot
 from cdsm_core.control.trajectory import load_path
+from cdsm_core.io import topics as T
 
 from . import common as c
 
@@ -72,10 +73,11 @@ class TrajectoryPublisher(Node):
         self.joint_names = list(robot.joint_names)
         self.table = trajectory.table(self.period)
 
-        self.pub = self.create_publisher(JointTrajectory, 'joint_trajectory', c.qos_profiles()['trajectory'])
+        self.pub = self.create_publisher(JointTrajectory, T.relative(T.JOINT_TRAJECTORY_TOPIC),
+                                         c.qos_profiles()['trajectory'])
         self.state_pub = c.StatePublisher(self)
         self.samples = 0
-        self.sample_sub = self.create_subscription(JointState, 'joint_states', self.on_sample,
+        self.sample_sub = self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.on_sample,
                                                    c.qos_profiles()['control_sub'])
         self.stats = c.LoopStats(0.1)
         self.diag = c.Diagnostics(self, self.stats, [], diag_period)
@@ -101,9 +103,9 @@ class TrajectoryPublisher(Node):
         missing = [name for name in self.wait_for if name not in names]
         if self.samples == 0:
             missing.append('joint_states samples')
-        if self.count_subscribers('joint_trajectory') < self.min_subscribers:
+        if self.count_subscribers(T.relative(T.JOINT_TRAJECTORY_TOPIC)) < self.min_subscribers:
             missing.append(f'{self.min_subscribers} joint_trajectory subscribers')
-        for topic in ('tension_setpoint', 'motor_command'):
+        for topic in (T.relative(T.TENSION_SETPOINT), T.relative(T.MOTOR_COMMAND)):
             if self.count_publishers(topic) == 0:
                 missing.append(f'a {topic} publisher')
         unrecorded = [topic for topic in self.recorded if not any(
