@@ -75,41 +75,57 @@ def recover_bag(path: str | Path) -> int:
         shutil.rmtree(tmp_root)
     tmp_root.mkdir()
     target = tmp_root / path.name
-    ts = typestore()
     writer = Writer(target, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
-    schemas: dict[int, Schema] = {}
-    conns: dict[int, object] = {}
-    count = 0
     try:
-        with source.open('rb') as f:
-            for record in _complete_records(f):
-                if isinstance(record, Schema):
-                    schemas.setdefault(record.id, record)
-                elif isinstance(record, Channel) and record.id not in conns:
-                    schema = schemas.get(record.schema_id)
-                    if schema is None:
-                        continue             # a channel without its schema cannot be typed
-                    meta = record.metadata.get('offered_qos_profiles')
-                    qos = parse_qos(meta) if meta else []
-                    if schema.name in ts.fielddefs:
-                        conn = writer.add_connection(record.topic, schema.name, typestore=ts,
-                                                     serialization_format=record.message_encoding,
-                                                     offered_qos_profiles=qos)
-                    else:                    # a type defined only in the bag: its own definition
-                        conn = writer.add_connection(record.topic, schema.name, msgdef=schema.data.decode(),
-                                                     rihs01='RIHS01_' + '0' * 64,
-                                                     serialization_format=record.message_encoding,
-                                                     offered_qos_profiles=qos)
-                    conns[record.id] = conn
-                elif isinstance(record, Message) and record.channel_id in conns:
-                    writer.write(conns[record.channel_id], record.log_time, record.data)
-                    count += 1
-        writer.set_custom_data('cdsm.recovered_from', source.name)
-    finally:
-        writer.close()
+        try:
+            with source.open('rb') as f:
+                count = _copy(f, writer)
+            writer.set_custom_data('cdsm.recovered_from', source.name)
+        finally:
+            writer.close()
+    except Exception as err:     # a record read whole but unusable: name the file, leave it as it was
+        shutil.rmtree(tmp_root, ignore_errors=True)
+        raise BagError(f'{source}: cannot recover ({type(err).__name__}: {err})') from err
     source.rename(source.with_name(source.name + '.partial'))
     for item in target.iterdir():
         item.rename(path / item.name)
     shutil.rmtree(tmp_root)
     return count
+
+
+def _copy(stream, writer: Writer) -> int:
+    """Write every message of ``stream``'s complete records into ``writer`` with its channel's
+    topic, type and offered QoS; returns the number of messages."""
+    ts = typestore()
+    schemas: dict[int, Schema] = {}
+    conns: dict[int, object] = {}
+    count = 0
+    for record in _complete_records(stream):
+        if isinstance(record, Schema):
+            schemas.setdefault(record.id, record)
+        elif isinstance(record, Channel) and record.id not in conns:
+            schema = schemas.get(record.schema_id)
+            if schema is None:
+                continue             # a channel without its schema cannot be typed
+            meta = record.metadata.get('offered_qos_profiles')
+            qos = parse_qos(meta) if meta else []
+            store = ts if schema.name in ts.fielddefs else _store_with(schema)
+            conns[record.id] = writer.add_connection(
+                record.topic, schema.name, typestore=store, serialization_format=record.message_encoding,
+                offered_qos_profiles=qos)
+        elif isinstance(record, Message) and record.channel_id in conns:
+            writer.write(conns[record.channel_id], record.log_time, record.data)
+            count += 1
+    return count
+
+
+def _store_with(schema: Schema):
+    """A Jazzy typestore that also knows a type only the bag defines (its schema, .msg or .idl
+    text), so the rebuilt connection carries that definition and its true RIHS01 hash (a
+    reader checks the two against each other)."""
+    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+    parse = get_types_from_idl if schema.encoding == 'ros2idl' else get_types_from_msg
+    store = get_typestore(Stores.ROS2_JAZZY)     # a fresh store: the shared one stays plain Jazzy
+    store.register(parse(schema.data.decode(), schema.name))
+    return store

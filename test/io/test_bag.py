@@ -348,6 +348,33 @@ def test_recover_a_bag_closed_but_for_its_metadata(tmp_path):
     assert np.array_equal(read_bag(src)['/joint_states'].position, np.arange(150.0).reshape(50, 3))
 
 
+def _unfinished_mcap(path: Path, msgdef: bytes, payloads: list[bytes]) -> None:
+    """An MCAP file written by the mcap package (unchunked), never finished: a type that only
+    the file defines (cdsm_test/msg/Pair), as another writer would leave it."""
+    from mcap.writer import Writer as McapWriter
+    path.mkdir()
+    with open(path / f'{path.name}.mcap', 'wb') as f:
+        writer = McapWriter(f, use_chunking=False)
+        writer.start(profile='ros2', library='test')
+        schema = writer.register_schema('cdsm_test/msg/Pair', 'ros2msg', msgdef)
+        channel = writer.register_channel('/pair', 'cdr', schema, {'offered_qos_profiles': ''})
+        for i, data in enumerate(payloads):
+            writer.add_message(channel, log_time=i * 1000, data=data, publish_time=i * 1000)
+
+
+def test_recover_a_type_only_the_bag_defines_and_name_the_file_when_it_cannot(tmp_path):
+    # CDR of float64 a, float64 b: encapsulation header (little endian), then the two doubles
+    payloads = [b'\x00\x01\x00\x00' + np.array([i, -i], '<f8').tobytes() for i in range(5)]
+    _unfinished_mcap(tmp_path / 'own', b'float64 a\nfloat64 b\n', payloads)
+    assert recover_bag(tmp_path / 'own') == 5
+    pair = read_bag(tmp_path / 'own')['/pair']
+    assert [(m.a, m.b) for m in pair.messages] == [(float(i), float(-i)) for i in range(5)]
+    _unfinished_mcap(tmp_path / 'bad', b'not a message definition ]]\n', payloads)
+    with pytest.raises(BagError, match=r'bad\.mcap: cannot recover'):
+        recover_bag(tmp_path / 'bad')
+    assert (tmp_path / 'bad' / 'bad.mcap').exists() and not (tmp_path / 'bad' / 'metadata.yaml').exists()
+
+
 WRITER_SCRIPT = r'''
 import sys, time
 from cdsm_core.io.bag_writer import BagWriter
