@@ -15,7 +15,7 @@ from cdsm_core.control import registry
 from cdsm_core.control.interface import JointReference, JointSample
 from cdsm_core.control.tension_distribution import TensionStatus
 from cdsm_core.control.trajectory import load_path
-from cdsm_core.io.bag import read_bag
+from cdsm_core.io.bag_reader import read_bag
 from rigid_model import rk4_step
 
 ROOT = Path(__file__).resolve().parents[2]
