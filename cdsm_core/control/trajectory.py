@@ -1,14 +1,24 @@
-"""The experiment's end-effector path and its joint-space trajectory (section 6.2.1).
+"""The experiment's reference q_d(t), q_d'(t), q_d''(t): two kinds, chosen by ``trajectory.type``.
 
-Path: a circular arc P0 -> P1 (radius R, central angle psi) with a cubic
-arc-length profile, then the tangent straight line P1 -> P2 with a trapezoidal
-velocity profile, then a hold at the plugging position P2.  The plug axis angle
-phi follows a cubic from phi0 to phi1 along the arc and stays at phi1 on the line
-(the plug moves along its own axis into the port).  Inverse kinematics turns the
-planar pose (x, z, phi) into q_d, q_d', q_d''.
+``plug_path`` (the default; section 6.2.1, needs the 3-DOF arm): the end-effector path.
+A circular arc P0 -> P1 (radius R, central angle psi) with a cubic arc-length profile,
+then the tangent straight line P1 -> P2 with a trapezoidal velocity profile, then a hold
+at the plugging position P2.  The plug axis angle phi follows a cubic from phi0 to phi1
+along the arc and stays at phi1 on the line (the plug moves along its own axis into the
+port).  Inverse kinematics turns the planar pose (x, z, phi) into q_d, q_d', q_d''.
+q_d and q_d' are continuous; q_d'' jumps where the paper's profiles do (cubic ends and
+trapezoid corners), which is why the paper sees a transient at 5-6 s.
 
-q_d and q_d' are continuous; q_d'' jumps where the paper's profiles do (cubic
-ends and trapezoid corners), which is why the paper sees a transient at 5-6 s.
+``joint_via_points`` (any n): a joint-space path through via points q_k at times t_k,
+quintic (fifth-order) polynomial segments between them, then a hold at the last point:
+
+* ``interpolation: rest_to_rest`` -- point to point: every segment starts and ends with
+  q' = q'' = 0 (the minimum-jerk profile q_k + (q_k+1 - q_k)(10 s^3 - 15 s^4 + 6 s^5));
+* ``interpolation: smooth`` -- through the via points without stopping: each segment is
+  the quintic Hermite polynomial matching (q, q', q'') at both of its knots, so q_d, q_d'
+  and q_d'' are continuous (C2); the knot rates are those of the C2 cubic spline through
+  the points with q' = 0 at both ends, except that q' = q'' = 0 at the first and last
+  point (the run starts and ends at rest).
 """
 from __future__ import annotations
 
@@ -18,6 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdsm_core.config import ConfigError, Fields, load_yaml
+
+TRAJECTORY_TYPES = ('plug_path', 'joint_via_points')
+INTERPOLATIONS = ('smooth', 'rest_to_rest')
 
 
 @dataclass(frozen=True)
@@ -200,6 +213,147 @@ class JointTrajectory:
                 'pose': np.array(pose)}
 
 
-def load_path(path, robot) -> JointTrajectory:
+# ---------------------------------------------------------------------- joint-space via points
+@dataclass(frozen=True)
+class JointViaPointSpec:
+    times: np.ndarray           # t_k of the via points, t_0 = 0 < t_1 < ... [s]
+    points: np.ndarray          # (K, n) joint positions q_k at t_k [rad]
+    interpolation: str          # 'smooth' (C2 through the points) | 'rest_to_rest'
+    hold_duration: float        # time at the last point after t_K-1 [s]
+    initial_offset: np.ndarray  # q(0) - q_d(0) [rad]
+
+    _KEYS = ('type', 'times', 'points', 'interpolation', 'hold_duration', 'initial_offset')
+
+    @classmethod
+    def from_fields(cls, fields: Fields, n: int) -> 'JointViaPointSpec':
+        for key in fields.data:
+            if key not in cls._KEYS:
+                raise fields.error(str(key), f'unknown field for type joint_via_points (expected one '
+                                             f'of: {", ".join(cls._KEYS)})')
+        times = fields.vector('times')
+        if times.size < 2:
+            raise fields.error('times', f'needs at least 2 via points, has {times.size}')
+        if times[0] != 0.0:
+            raise fields.error('times', f'must start at 0 (the run starts at the first point), '
+                                        f'got {times[0]:g}')
+        steps = np.diff(times)
+        if np.any(steps <= 0.0):
+            k = int(np.argmax(steps <= 0.0)) + 1
+            raise fields.error('times', f'must be strictly increasing: times[{k}] = {times[k]:g} '
+                                        f'after times[{k - 1}] = {times[k - 1]:g}')
+        raw_points = fields.raw('points')
+        if not isinstance(raw_points, list):
+            raise fields.error('points', f'must be a list of joint vectors, got {raw_points!r}')
+        if len(raw_points) != times.size:
+            raise fields.error('points', f'has {len(raw_points)} via points, times has {times.size}')
+        points = []
+        for k, point in enumerate(raw_points):
+            if isinstance(point, (int, float)) and not isinstance(point, bool):
+                point = [point]
+            if not isinstance(point, list) or len(point) != n:
+                size = len(point) if isinstance(point, list) else 'none'
+                raise fields.error(f'points[{k}]', f'must have {n} entries (the robot has n = {n} '
+                                                   f'joints), has {size}')
+            if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                   for v in point):
+                raise fields.error(f'points[{k}]', f'entries must be finite numbers, got {point!r}')
+            points.append([float(v) for v in point])
+        spec = cls(times=times, points=np.array(points),
+                   interpolation=fields.string('interpolation', 'smooth', choices=INTERPOLATIONS),
+                   hold_duration=fields.number('hold_duration', 0.0, nonnegative=True),
+                   initial_offset=fields.vector('initial_offset', n, 0.0))
+        return spec
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1]) + self.hold_duration
+
+
+def _quintic_coefficients(p0, v0, a0, p1, v1, a1, h):
+    """c_0..c_5 of p(s) = sum c_i s^i, s = (t - t_0)/h on [0, 1], matching position, rate
+    and acceleration at both ends (quintic Hermite); each c_i has the shape of p0."""
+    delta = p1 - p0
+    return np.stack([p0, v0 * h, 0.5 * a0 * h ** 2,
+                     10.0 * delta - (6.0 * v0 + 4.0 * v1) * h - 0.5 * (3.0 * a0 - a1) * h ** 2,
+                     -15.0 * delta + (8.0 * v0 + 7.0 * v1) * h + 0.5 * (3.0 * a0 - 2.0 * a1) * h ** 2,
+                     6.0 * delta - 3.0 * (v0 + v1) * h - 0.5 * (a0 - a1) * h ** 2])
+
+
+class JointViaPointTrajectory:
+    """q_d(t), q_d'(t), q_d''(t) through joint-space via points (``type: joint_via_points``).
+
+    Any number of joints.  Quintic segments (module docstring); before 0 and after the
+    last point the reference rests at the first / last point.  The same interface as
+    :class:`JointTrajectory`: ``q0``, ``duration``, ``spec.initial_offset``, ``sample``,
+    ``table``."""
+
+    def __init__(self, robot, spec: JointViaPointSpec):
+        if spec.points.shape[1] != robot.n:
+            raise ConfigError('trajectory.points', f'via points have {spec.points.shape[1]} joints, '
+                              f'the robot has n = {robot.n}')
+        self.robot = robot
+        self.spec = spec
+        self.duration = spec.duration
+        self.q0 = spec.points[0].copy()
+        times, points = spec.times, spec.points
+        if spec.interpolation == 'rest_to_rest':
+            rates = np.zeros_like(points)
+            accelerations = np.zeros_like(points)
+        else:
+            from scipy.interpolate import CubicSpline
+            spline = CubicSpline(times, points, axis=0, bc_type='clamped')
+            rates = spline(times, 1)
+            accelerations = spline(times, 2)
+            rates[[0, -1]] = 0.0
+            accelerations[[0, -1]] = 0.0
+        self.knot_rates = rates
+        self.knot_accelerations = accelerations
+        h = np.diff(times)[:, None]
+        # (K - 1, 6, n): one quintic per segment and joint
+        self._coefficients = np.transpose(_quintic_coefficients(
+            points[:-1], rates[:-1], accelerations[:-1], points[1:], rates[1:],
+            accelerations[1:], h), (1, 0, 2))
+        self._h = h[:, 0]
+
+    def _evaluate(self, t: np.ndarray):
+        times = self.spec.times
+        t = np.clip(np.asarray(t, float), 0.0, times[-1])
+        segment = np.clip(np.searchsorted(times, t, side='right') - 1, 0, len(times) - 2)
+        h = self._h[segment][:, None]
+        s = ((t - times[segment]) / self._h[segment])[:, None]
+        c = self._coefficients[segment]                      # (N, 6, n)
+        q = c[:, 0] + s * (c[:, 1] + s * (c[:, 2] + s * (c[:, 3] + s * (c[:, 4] + s * c[:, 5]))))
+        dq = (c[:, 1] + s * (2 * c[:, 2] + s * (3 * c[:, 3] + s * (4 * c[:, 4] + s * 5 * c[:, 5])))) / h
+        ddq = (2 * c[:, 2] + s * (6 * c[:, 3] + s * (12 * c[:, 4] + s * 20 * c[:, 5]))) / h ** 2
+        end = t >= times[-1]
+        q[end] = self.spec.points[-1]                        # the hold: exactly the last point
+        dq[end] = 0.0
+        ddq[end] = 0.0
+        return q, dq, ddq
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q_d, q_d', q_d'') at time t (clamped to [0, duration])."""
+        q, dq, ddq = self._evaluate(np.array([min(max(float(t), 0.0), self.duration)]))
+        return q[0], dq[0], ddq[0]
+
+    def table(self, dt: float) -> dict[str, np.ndarray]:
+        """The whole trajectory sampled every dt: t, q_d, dq_d, ddq_d, pose (x, z, phi of q_d)."""
+        times = np.arange(0.0, self.duration + 0.5 * dt, dt)
+        q, dq, ddq = self._evaluate(times)
+        pose = np.array([self.robot.end_effector_planar(row) for row in q])
+        return {'t': times, 'q': q, 'dq': dq, 'ddq': ddq, 'pose': pose}
+
+
+def load_path(path, robot) -> JointTrajectory | JointViaPointTrajectory:
+    """The experiment file's ``trajectory`` section as a joint-space reference for ``robot``.
+
+    ``trajectory.type``: ``plug_path`` (default, section 6.2.1) or ``joint_via_points``."""
     fields = Fields(load_yaml(path), path)
-    return JointTrajectory(robot, PathSpec.from_fields(fields.section('trajectory'), robot.n))
+    section = fields.section('trajectory')
+    kind = section.string('type', 'plug_path', choices=TRAJECTORY_TYPES)
+    if kind == 'joint_via_points':
+        return JointViaPointTrajectory(robot, JointViaPointSpec.from_fields(section, robot.n))
+    if robot.n != 3:
+        raise section.error('type', f'plug_path (the planar (x, z, phi) path of section 6.2.1) needs '
+                                    f'a 3-DOF arm, the robot has n = {robot.n}: use type: joint_via_points')
+    return JointTrajectory(robot, PathSpec.from_fields(section, robot.n))
