@@ -23,13 +23,29 @@ def config_dir() -> Path:
     return installed
 
 
+def closure_box(experiment_path, n: int) -> tuple[float, ...] | None:
+    """The experiment file's ``closure.torque_box`` (n half widths [N m]), None when absent."""
+    from cdsm_core.config import Fields, load_yaml
+    root = Fields(load_yaml(experiment_path), experiment_path)
+    if not root.has('closure'):
+        return None
+    return tuple(root.section('closure').vector('torque_box', n, nonnegative=True).tolist())
+
+
 def _report(args) -> int:
     from cdsm_core import load_robot
-    from cdsm_core.model.report import model_report
+    from cdsm_core.model.report import PROTOTYPE_CLOSURE_BOX, model_report
     from cdsm_core.control.trajectory import load_path
     robot = load_robot(args.robot)
     trajectory = load_path(args.experiment, robot)
-    print(model_report(robot, trajectory))
+    box = closure_box(args.experiment, robot.n)
+    if box is None:
+        box = PROTOTYPE_CLOSURE_BOX
+        if len(box) != robot.n:
+            raise ConfigError('closure.torque_box', f'missing: the force-closure check needs one torque '
+                              f'half width per joint (n = {robot.n}); the default {list(box)} N m is '
+                              f'the prototype\'s', args.experiment)
+    print(model_report(robot, trajectory, box))
     return 0
 
 

@@ -6,7 +6,12 @@ import numpy as np
 from cdsm_core.model.closure import path_closure
 
 
-def model_report(robot, trajectory=None, box=(10.0, 5.0, 2.0)) -> str:
+#: the prototype's torque box [N m] (test/model/test_closure.py gives its reasons); another
+#: robot's experiment file gives its own as closure.torque_box (cdsm_core/cli.py)
+PROTOTYPE_CLOSURE_BOX = (10.0, 5.0, 2.0)
+
+
+def model_report(robot, trajectory=None, box=PROTOTYPE_CLOSURE_BOX) -> str:
     lines = [f'robot {robot.name}: n = {robot.n} joints, m = {robot.m} cables, '
              f'{robot.cables.n_points} attachment points, {robot.cables.n_segments} segments',
              f'capstan mu = {robot.cables.mu}, tensions in [{robot.cables.tension_min:g}, '
@@ -22,6 +27,9 @@ def model_report(robot, trajectory=None, box=(10.0, 5.0, 2.0)) -> str:
         terms = [f'{c:+.3f} {n}' for c, n in zip(column, ident['names']) if abs(c) > 1e-3]
         lines.append('  ' + ' '.join(terms))
     if trajectory is not None:
+        if len(box) != robot.n:
+            raise ValueError(f'closure torque box {list(box)} has {len(box)} entries, the robot has '
+                             f'n = {robot.n} joints (the default is the prototype\'s; pass one per joint)')
         closure = path_closure(robot, trajectory.table(0.05), box)
         lines.append(f'force closure along the experiment path (torque box +-{list(box)} N m): '
                      f'min tension margin {closure["min_margin"]:.1f} N at t = {closure["worst_time"]:.2f} s')
