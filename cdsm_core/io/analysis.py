@@ -1016,7 +1016,10 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
         axes[0, 0].legend(fontsize=8)
         axes[0, 0].set_title('Joint space')
         axes[0, 1].set_title('Operational space')
-        axes[-1, 0].set_xlabel('t [s]')
+        for j in range(n, axes.shape[0]):      # fewer joints than the 3 operational rows
+            axes[j, 0].set_visible(False)
+        axes[n - 1, 0].xaxis.set_tick_params(labelbottom=True)
+        axes[n - 1, 0].set_xlabel('t [s]')
         axes[-1, 1].set_xlabel('t [s]')
         fig.tight_layout()
         save(fig, 'trajectories.png')
