@@ -116,7 +116,8 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
         plant_cfg.setdefault('plant', {})['seed'] = seed
     if loop is None:
         loop = LoopModel.from_config(plant_cfg, files.plant)
-    plant = Plant.from_config(robot_data, plant_cfg, seed=plant_cfg.get('plant', {}).get('seed'))
+    plant = Plant.from_config(robot_data, plant_cfg, seed=plant_cfg.get('plant', {}).get('seed'),
+                              plant_path=files.plant)
     high = make_high_level(law, robot, load_gains(files.controllers, law), path=files.controllers)
     low = TensionController.from_config(robot, load_gains(files.controllers, 'low_level'),
                                         path=files.controllers)

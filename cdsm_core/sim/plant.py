@@ -396,11 +396,13 @@ class Plant:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_config(cls, robot_config, plant_cfg: dict, seed: int | None = None) -> 'Plant':
+    def from_config(cls, robot_config, plant_cfg: dict, seed: int | None = None,
+                    plant_path: str | Path | None = None) -> 'Plant':
         """Build the plant from the nominal robot config (path or dict) and plant.yaml's mapping.
 
         ``seed`` drives the sensor noise (and the attachment offsets when
-        ``truth.attachment_offsets.seed`` is null); None takes ``plant.seed``."""
+        ``truth.attachment_offsets.seed`` is null); None takes ``plant.seed``.
+        ``plant_path``: the file plant_cfg came from, named in its errors."""
         if isinstance(robot_config, (str, Path)):
             source = str(robot_config)
             robot_config = load_yaml(robot_config)
@@ -408,7 +410,7 @@ class Plant:
             source = None
             robot_config = copy.deepcopy(robot_config)
         nominal = robot_from_dict(robot_config, source)
-        cfg = PlantConfig.from_dict(plant_cfg, nominal.n, nominal.m)
+        cfg = PlantConfig.from_dict(plant_cfg, nominal.n, nominal.m, plant_path)
         seed = cfg.seed if seed is None else int(seed)
         if seed < 0:
             raise ValueError(f'seed: must be >= 0, got {seed}')

@@ -106,3 +106,18 @@ def test_report_runs_on_the_planar_arm(tmp_path):
     with contextlib.redirect_stderr(err):
         code, _ = run_cli('report', '--robot', str(PLANAR / 'robot.yaml'), '--experiment', str(bare))
     assert code == 2 and 'closure.torque_box' in err.getvalue() and str(bare) in err.getvalue()
+
+
+@pytest.mark.parametrize('option, field', [('--plant', 'plant.truth.viscous_friction'),
+                                           ('--controllers', 'theorem1.Lambda'),
+                                           ('--experiment', 'trajectory.type')])
+def test_a_prototype_file_on_the_planar_arm_names_file_and_field(tmp_path, option, field):
+    """The easy mistake: one of the prototype's files (sized for n = 3, m = 6) left in."""
+    options = list(SIM_OPTIONS)
+    prototype = ROOT / 'config' / Path(options[options.index(option) + 1]).name
+    options[options.index(option) + 1] = str(prototype)
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        code, _ = run_cli('sim', *options, '--law', 'theorem1', '--duration', '0.1', '--out', str(tmp_path))
+    assert code == 2
+    assert f'{prototype}: {field}:' in err.getvalue(), err.getvalue()
