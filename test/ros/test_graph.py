@@ -265,7 +265,7 @@ def settle(probe, code: float, timeout: float = 5.0) -> None:
     probe.rx.clear()
 
 
-def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_path):
+def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_path, module_ros_domain):
     """After the watchdog test: hardware safe, low level dead.  E-stop latches over safe;
     reset -> waiting (holding); a restarted low level's first command -> running."""
     probe, procs = graph
@@ -285,7 +285,7 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_pat
     probe.spin(0.3)
     assert all(code == 0.0 for _, code in probe.hardware_state())      # waiting: no command yet
     log = tmp_path / 'low_level_controller.log'
-    procs['low_level_controller'] = start('low_level_controller', 71, log=log)
+    procs['low_level_controller'] = start('low_level_controller', module_ros_domain, log=log)
     assert probe.spin(30.0, until=lambda: any(code == 1.0 for _, code in probe.hardware_state())), (
         log.read_text()[-3000:], probe.diagnostics.get('/hardware_node: loop'),
         probe.diagnostics.get('/low_level_controller: loop'))
