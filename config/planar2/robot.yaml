@@ -57,8 +57,9 @@ cables:
   # Cables 1-2 end on link 1 (one each side of joint 1); cables 3-4 cross joint 1 and end
   # on link 2.  Cable 3 passes joint 1 on +x and joint 2 on -x, cable 4 the reverse: of
   # the two side patterns for cables 3-4 this one has the larger tension margin along the
-  # path (test/sim/test_planar2.py checks force closure along the whole path).  Each cable
-  # runs in its own plane y = -0.03 ... 0.03 m.
+  # path for the torque box of experiment.yaml (155 N; each cable on one side at both
+  # joints: 145 N); test/sim/test_planar2.py checks force closure along the whole path.
+  # Each cable runs in its own plane y = -0.03 ... 0.03 m.
   routing:
     - name: cable_1
       points:
