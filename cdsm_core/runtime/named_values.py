@@ -67,15 +67,3 @@ def state_values(state: State) -> np.ndarray:
     """The values of :func:`flatten_state`, in its order, without building the names
     (the per-cycle path: the names of a layout are built once)."""
     return np.concatenate([np.ravel(np.asarray(value, dtype=float)) for _, value in state.items()])
-
-
-def unflatten(names, values) -> dict[str, np.ndarray | float]:
-    """Inverse of flatten_state (vectors come back as arrays)."""
-    out: dict[str, list] = {}
-    for name, value in zip(names, values):
-        key, _, index = name.rpartition('.')
-        if key and index.isdigit():
-            out.setdefault(key, []).append(float(value))
-        else:
-            out[name] = float(value)
-    return {k: (np.array(v) if isinstance(v, list) else v) for k, v in out.items()}
