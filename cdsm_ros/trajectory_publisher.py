@@ -5,8 +5,9 @@ The whole trajectory is tabulated at start (a point every ``period``).  Nothing 
 until the graph is up and ready: the hardware's samples arrive, the nodes in
 ``wait_for_nodes`` are in the graph, joint_trajectory has ``min_subscribers`` subscribers
 (the high level, and a recorder), tension_setpoint and motor_command have publishers
-(the controllers create them only after building their objects), and the recorder has
-subscribed to ``wait_for_recorded_topics``.  Then experiment time 0
+(the controllers create them only after building their objects), the nodes of
+``wait_for_inputs`` report samples accepted on their inputs (their /diagnostics), and the
+recorder has subscribed to ``wait_for_recorded_topics``.  Then experiment time 0
 is set ``start_delay`` ahead and the trajectory goes out once on ``joint_trajectory``
 (trajectory_msgs/JointTrajectory as the message defines it: header.stamp = the start
 time, time_from_start per point; reliable, transient local, so a late subscriber still
@@ -22,6 +23,7 @@ from __future__ import annotations
 import time
 
 from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -64,6 +66,16 @@ class TrajectoryPublisher(Node):
                                   '"recorder" must have subscribed before the start, so the bag '
                                   'holds the whole run (the bring-up lists them); [\'\'] = none')
         self.recorded = [t for t in self.recorded if t]
+        # A node in the graph is not yet a matched reader: the hardware's samples can reach
+        # the high level a second after the graph looks complete (measured: 0.98 s after the
+        # start, so a run began without commands).  Each listed node must report samples
+        # accepted on its input (its /diagnostics 'accepted.<topic>') before the start.
+        self.wait_for_inputs = c.declare(self, 'wait_for_inputs', ['high_level_controller:joint_states',
+                                                                   'low_level_controller:cable_tensions'],
+                                         'node:topic pairs: the node must have accepted samples on the '
+                                         "topic (its /diagnostics) before the start; [''] = none")
+        self.wait_for_inputs = [x for x in self.wait_for_inputs if x]
+        self.accepted: dict[str, int] = {}
         self.ready_timeout = c.declare(self, 'ready_timeout', 120.0, 'Give up (exit 3) if the graph '
                                        'is not ready in this time [s]', 1.0, 3600.0)
         diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
@@ -79,6 +91,11 @@ class TrajectoryPublisher(Node):
         self.samples = 0
         self.sample_sub = self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.on_sample,
                                                    c.qos_profiles()['control_sub'])
+        if self.wait_for_inputs:
+            from rclpy.qos import QoSProfile, ReliabilityPolicy
+            self.diag_sub = self.create_subscription(
+                DiagnosticArray, T.DIAGNOSTICS, self.on_diagnostics,
+                QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.stats = c.LoopStats(0.1)
         self.diag = c.Diagnostics(self, self.stats, [], diag_period)
         self.t0 = None
@@ -88,6 +105,16 @@ class TrajectoryPublisher(Node):
 
     def on_sample(self, msg) -> None:
         self.samples += 1
+
+    def on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            node = status.name.split(':', 1)[0].lstrip('/')
+            for kv in status.values:
+                if kv.key.startswith('accepted.'):
+                    try:
+                        self.accepted[f'{node}:{kv.key[len("accepted."):]}'] = int(float(kv.value))
+                    except ValueError:
+                        pass
 
     def experiment_time(self) -> float:
         return float('nan') if self.t0 is None else (time.time_ns() - self.t0) * 1e-9
@@ -105,6 +132,10 @@ class TrajectoryPublisher(Node):
             missing.append('joint_states samples')
         if self.count_subscribers(T.relative(T.JOINT_TRAJECTORY_TOPIC)) < self.min_subscribers:
             missing.append(f'{self.min_subscribers} joint_trajectory subscribers')
+        for pair in self.wait_for_inputs:
+            if self.accepted.get(pair, 0) <= 0:
+                node, _, topic = pair.partition(':')
+                missing.append(f'{node} receiving {topic}')
         for topic in (T.relative(T.TENSION_SETPOINT), T.relative(T.MOTOR_COMMAND)):
             if self.count_publishers(topic) == 0:
                 missing.append(f'a {topic} publisher')
@@ -140,6 +171,8 @@ class TrajectoryPublisher(Node):
         # The samples were only a sign of life: as a 250 Hz reader on the normal scheduler
         # this process would only take CPU from the loop's neighbours.
         self.destroy_subscription(self.sample_sub)
+        if self.wait_for_inputs:
+            self.destroy_subscription(self.diag_sub)
         started = time.perf_counter()
         msg = trajectory_message(self.joint_names, self.table, 0)     # built first: ~0.1 s of Python
         self.t0 = time.time_ns() + int(self.start_delay * 1e9)

@@ -13,6 +13,7 @@ trajectory_publisher:
     wait_for_nodes: [hardware_node, high_level_controller, low_level_controller]
     min_subscribers: 1             # joint_trajectory subscribers: the high level (bring-up: 2, + the recorder)
     wait_for_recorded_topics: ['']  # topics the recorder must be on before the start ('' = none; bring-up lists them)
+    wait_for_inputs: ['high_level_controller:joint_states', 'low_level_controller:cable_tensions']  # samples these nodes must have accepted (their /diagnostics) before the start: a node in the graph is not yet a matched reader
     ready_timeout: 120.0           # [s]; exit code 3 if the graph is not ready by then
     diagnostics_period: 1.0
     realtime_priority: 0           # not in the 4 ms cycle: the normal scheduler is right
