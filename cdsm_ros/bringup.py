@@ -82,11 +82,8 @@ class Monitor:
         self.hardware_message = ''
         self.node.create_subscription(JointTrajectory, T.relative(T.JOINT_TRAJECTORY_TOPIC), self.on_trajectory,
                                       c.qos_profiles()['trajectory'])
-        # best effort: this process runs on the normal scheduler, and a reliable reader that
-        # is starved would make the nodes' diagnostics writers wait for its acknowledgement
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
         self.node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self.on_diag,
-                                      QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
+                                      c.qos_profiles()['status_sub'])
         self.executor = EventsExecutor()
         self.executor.add_node(self.node)
 

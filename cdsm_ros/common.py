@@ -88,7 +88,10 @@ def qos_profiles():
       a short queue so a descheduled reader still sees every sample it can catch up on.
     * ``trajectory``: joint_trajectory reliable, transient local, keep-last 1: the whole
       trajectory, sent once ahead of time, reaches a subscriber that joins later too.
-    * ``status``: diagnostics, reliable keep-last 10 (1 Hz: a reader has 10 s to acknowledge)."""
+    * ``status``: diagnostics, reliable keep-last 10 (1 Hz: a reader has 10 s to acknowledge).
+    * ``status_sub``: a reader of /diagnostics on the normal scheduler (the bring-up, the
+      trajectory publisher) subscribes best effort, keep-last 50: a starved reader never
+      makes a node's diagnostics writer wait for its acknowledgement."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     def keep_last(depth: int, reliability, durability=DurabilityPolicy.VOLATILE) -> QoSProfile:
@@ -99,6 +102,7 @@ def qos_profiles():
         'control_sub': keep_last(5, ReliabilityPolicy.BEST_EFFORT),
         'trajectory': keep_last(1, ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL),
         'status': keep_last(10, ReliabilityPolicy.RELIABLE),
+        'status_sub': keep_last(50, ReliabilityPolicy.BEST_EFFORT),
     }
 
 
@@ -452,16 +456,22 @@ def middleware_environment(environ=None) -> dict:
             'FASTRTPS_DEFAULT_PROFILES_FILE': config_path(UDP_LOOPBACK_PROFILE)}
 
 
-def init_rclpy(args=None) -> None:
-    """rclpy.init with the middleware settings above and without rclpy's signal handlers
-    (the callers install their own: a signal only sets a flag the loops check)."""
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
+def apply_middleware_environment() -> None:
+    """Set (or unset) this process's variables as :func:`middleware_environment` says;
+    before rclpy.init, which reads them."""
     for name, value in middleware_environment().items():
         if value is None:
             os.environ.pop(name, None)
         else:
             os.environ[name] = value
+
+
+def init_rclpy(args=None) -> None:
+    """rclpy.init with the middleware settings above and without rclpy's signal handlers
+    (the callers install their own: a signal only sets a flag the loops check)."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    apply_middleware_environment()
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
 
 

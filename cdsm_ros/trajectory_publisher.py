@@ -92,10 +92,8 @@ class TrajectoryPublisher(Node):
         self.sample_sub = self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.on_sample,
                                                    c.qos_profiles()['control_sub'])
         if self.wait_for_inputs:
-            from rclpy.qos import QoSProfile, ReliabilityPolicy
-            self.diag_sub = self.create_subscription(
-                DiagnosticArray, T.DIAGNOSTICS, self.on_diagnostics,
-                QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
+            self.diag_sub = self.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self.on_diagnostics,
+                                                     c.qos_profiles()['status_sub'])
         self.stats = c.LoopStats(0.1)
         self.diag = c.Diagnostics(self, self.stats, [], diag_period)
         self.t0 = None
