@@ -6,9 +6,12 @@ object is built and long before anything moves.
 """
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 import re
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +27,11 @@ class ConfigError(ValueError):
         self.path = str(path) if path is not None else '<dict>'
         super().__init__(f'{self.path}: {field}: {message}')
 
+
+#: The control period [s]: the paper's 4 ms POWERLINK cycle (section 6.1).  The one place it is
+#: written: every node's ``period`` parameter defaults to it (cdsm_core/node_parameters.py), the
+#: headless loop runs at it, and the analysis falls back to it for a bag without samples.
+CONTROL_PERIOD = 0.004
 
 PACKAGE = 'cdsm_ros'                                  # the ament package that ships config/
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]    # a checkout, or site-packages when installed
@@ -162,3 +170,143 @@ class Fields:
         if nonnegative and np.any(array < 0.0):
             raise self.error(key, 'entries must be non-negative')
         return array
+
+
+# ---------------------------------------------------------------------- schemas
+# A schema is a frozen dataclass whose fields are made with :func:`setting`: each field
+# carries its description, unit, bounds and default, so one definition validates a config
+# section (:func:`parse`), declares a node's ROS parameters (cdsm_ros/common.py) and writes
+# the documentation (cdsm_core/node_parameters.py renders config/nodes.yaml and README's
+# parameter table from it; a test keeps them equal).
+
+KINDS = ('number', 'integer', 'string', 'bool', 'vector', 'strings', 'section', 'sections')
+
+
+@dataclass(frozen=True)
+class Setting:
+    """What a schema field accepts and why (the metadata of a :func:`setting` field)."""
+
+    description: str
+    unit: str = ''
+    kind: str = 'number'
+    length: str | int | None = None       # vector: 'n' joints, 'm' cables, 'p' parameters, or a count
+    positive: bool = False
+    nonnegative: bool = False
+    lo: float | None = None               # inclusive range (a ROS parameter's range too)
+    hi: float | None = None
+    below: float | None = None            # exclusive upper bound (a probability < 1)
+    choices: tuple[str, ...] | None = None
+    key: str | None = None                # the YAML name where it is not a Python name ('lambda')
+    schema: type | None = None            # kind 'section' / 'sections': the nested schema (of each item)
+    config_file: str | None = None        # a config-file path parameter: '' = config/<config_file>
+    reason: str = ''                      # why the default is what it is (config/nodes.yaml comments)
+    # Whether the value may change while the node runs (a ROS parameter set at run time).
+    # Nothing is live yet: every parameter is read once at start-up.
+    live: bool = False
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f'kind must be one of {", ".join(KINDS)}, got {self.kind!r}')
+
+
+def setting(description: str, unit: str = '', *, default: Any = dataclasses.MISSING, **spec):
+    """A schema field (see :class:`Setting`); no ``default`` = a required field."""
+    meta = {'setting': Setting(description, unit, **spec)}
+    if isinstance(default, (list, dict)):
+        return dataclasses.field(default_factory=lambda: copy.deepcopy(default), metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def settings(schema) -> list[tuple[dataclasses.Field, Setting]]:
+    """The fields of a schema (class or instance) with their settings, in declaration order."""
+    return [(f, f.metadata['setting']) for f in dataclasses.fields(schema) if 'setting' in f.metadata]
+
+
+def default_of(field_: dataclasses.Field) -> Any:
+    """A field's default (a fresh copy for lists), or dataclasses.MISSING if required."""
+    if field_.default_factory is not dataclasses.MISSING:
+        return field_.default_factory()
+    return field_.default
+
+
+def key_of(field_: dataclasses.Field, spec: Setting) -> str:
+    return spec.key or field_.name
+
+
+def parse(schema: type, fields: Fields, sizes: dict[str, int] | None = None,
+          ignored: tuple[str, ...] = ('paper',)):
+    """Validate one config section against ``schema`` and return the typed object.
+
+    Unknown keys are refused naming the file and the field (a misspelt gain must not fall
+    back to its default); ``ignored`` keys (the paper's printed values, kept for reference)
+    are skipped.  ``sizes`` gives the vector lengths ('n', 'm', 'p').  After the fields, the
+    schema's ``check(fields)`` method (if any) applies rules across fields."""
+    sizes = sizes or {}
+    specs = settings(schema)
+    allowed = [key_of(f, s) for f, s in specs]
+    for key in fields.data:
+        if key not in allowed and key not in ignored:
+            raise fields.error(str(key), f'unknown field (expected one of: {", ".join(sorted(allowed))})')
+    values = {f.name: _read(fields, key_of(f, s), s, default_of(f), sizes) for f, s in specs}
+    try:
+        obj = schema(**values)
+    except ValueError as exc:                        # the schema's own __post_init__ rules
+        raise ConfigError(fields.prefix or '<root>', str(exc), fields.path) from None
+    check = getattr(obj, 'check', None)
+    if check is not None:
+        check(fields)
+    return obj
+
+
+def _read(fields: Fields, key: str, spec: Setting, default: Any, sizes: dict[str, int]) -> Any:
+    if default is dataclasses.MISSING:
+        default = ...                                # Fields' "required"
+    if default is None and fields.raw(key, None) is None:
+        return None                                  # optional, and not given (or null)
+    if spec.kind == 'section':
+        return parse(spec.schema, fields.section(key, {}), sizes)
+    if spec.kind == 'sections':
+        if not fields.has(key):
+            return default
+        return tuple(parse(spec.schema, item, sizes) for item in fields.sections(key))
+    if spec.kind == 'vector':
+        length = sizes[spec.length] if isinstance(spec.length, str) else spec.length
+        return fields.vector(key, length, default, positive=spec.positive, nonnegative=spec.nonnegative)
+    if spec.kind == 'integer':
+        value = fields.integer(key, default, minimum=None if spec.lo is None else int(spec.lo))
+    elif spec.kind == 'string':
+        return fields.string(key, default, choices=spec.choices)
+    elif spec.kind == 'bool':
+        value = fields.raw(key, default)
+        if not isinstance(value, bool):
+            raise fields.error(key, f'must be true or false, got {value!r}')
+        return value
+    elif spec.kind == 'strings':
+        value = fields.raw(key, default)
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise fields.error(key, f'must be a list of strings, got {value!r}')
+        return list(value)
+    else:
+        value = fields.number(key, default, positive=spec.positive, nonnegative=spec.nonnegative)
+    if spec.lo is not None and value < spec.lo or spec.hi is not None and value > spec.hi:
+        raise fields.error(key, f'must lie in [{spec.lo}, {spec.hi}], got {value}')
+    if spec.below is not None and value >= spec.below:
+        raise fields.error(key, f'must be < {spec.below}, got {value}')
+    return value
+
+
+def describe(schema: type, prefix: str = '') -> list[dict]:
+    """One row per field (nested sections flattened to dotted names) for the documentation:
+    name, kind, unit, default, description, reason."""
+    rows = []
+    for f, s in settings(schema):
+        name = f'{prefix}{key_of(f, s)}'
+        if s.kind in ('section', 'sections'):
+            rows += describe(s.schema, name + ('[].' if s.kind == 'sections' else '.'))
+            continue
+        default = default_of(f)
+        kind = s.kind if s.kind != 'vector' else f'vector ({s.length})' if s.length else 'vector'
+        rows.append(dict(name=name, kind=kind, unit=s.unit,
+                         default='required' if default is dataclasses.MISSING else default,
+                         description=s.description, reason=s.reason, spec=s))
+    return rows

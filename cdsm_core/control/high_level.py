@@ -18,8 +18,8 @@ then ``update(t, dt, JointSample, JointReference) -> HighLevelOutput`` once per 
 ``state()`` for ~/state.  ``dt`` is the *measured* time since the previous sample (the ROS
 graph has jitter and the VM stalls); every integral (adaptation, PID integrator) uses
 it, capped at ``max_dt`` (default 8 ms, two samples).  A new high-level law subclasses
-:class:`HighLevelController` (``_parse_gains``, ``_reset_law``, ``_joint_torque`` and its
-``State``) and gets one line in the registry.
+:class:`HighLevelController` (its ``Settings`` schema, ``_reset_law``, ``_joint_torque`` and
+its ``State``) and gets one line in the registry.
 
 Across a gap (a controller stall: samples skipped while the drives hold, then one update
 with dt = the whole gap), stage by stage:
@@ -41,14 +41,15 @@ dt_k * pi_hat'(sigma_k, Phi_k)) before mu is formed, so mu uses the newest estim
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields as dataclass_fields
 from typing import ClassVar
 
 import numpy as np
 
-from cdsm_core.config import Fields
+from cdsm_core.config import Fields, parse, setting
 from cdsm_core.control.interface import HIGH, Controller, HighLevelOutput, JointReference, JointSample
-from cdsm_core.control.tension_distribution import SetpointRate, TensionDistribution, TensionStatus, _reject_unknown
+from cdsm_core.control.tension_distribution import (SetpointRate, TensionDistribution, TensionDistributionSettings,
+                                                    TensionStatus, sizes)
 from cdsm_core.runtime.input_checks import check_scalar, check_vector
 from cdsm_core.runtime.named_values import NamedValues
 
@@ -129,6 +130,88 @@ class PIDState(HighLevelState):
     integral_term: np.ndarray       # (n,) K_I int q~ dt [N m]
 
 
+# ---------------------------------------------------------------------- settings
+# One schema per law's section of controllers.yaml (cdsm_core/config.py: parse): the
+# fields every law shares, then each law's gains.  The values and their reasons live in
+# controllers.yaml; the schema says what is accepted, with units.
+@dataclass(frozen=True, kw_only=True)
+class HighLevelSettings:
+    tension_distribution: TensionDistributionSettings = setting(
+        "this law's tension distribution (17); default the file's top-level section",
+        kind='section', schema=TensionDistributionSettings, default=None)
+    max_dt: float = setting('longest dt any integral takes in one update (after a stall)', 's',
+                            positive=True, default=0.008)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProjectionSettings:
+    """The smooth box Proj keeps pi_hat in, around the nominal parameters (not in (19))."""
+
+    enabled: bool = setting('project pi_hat onto the box', kind='bool', default=True)
+    relative_width: float = setting('half width, as a fraction of |pi_i|', nonnegative=True, default=0.5)
+    absolute_width: float = setting('half width added to every parameter (so near-zero ones can '
+                                    'change sign)', 'parameter units', nonnegative=True, default=0.05)
+    boundary_layer: float = setting('smoothing layer, as a fraction of the half width (at most 0.5)',
+                                    positive=True, hi=0.5, default=0.1)
+
+    def check(self, fields: Fields) -> None:
+        if self.enabled and self.relative_width == 0.0 and self.absolute_width == 0.0:
+            raise fields.error('relative_width', 'relative_width and absolute_width cannot both be 0')
+
+
+@dataclass(frozen=True, kw_only=True)
+class SlotineLiSettings(HighLevelSettings):
+    Lambda: np.ndarray = setting('diagonal of Lambda (16)', '1/s', kind='vector', length='n', positive=True)
+    K_D: np.ndarray = setting('diagonal of K_D (15)', 'N m s/rad', kind='vector', length='n',
+                              nonnegative=True)
+    K_pi: np.ndarray = setting('diagonal of K_pi (19)/(21), one per inertial parameter',
+                               'parameter units', kind='vector', length='p', positive=True)
+    pi_hat0_factor: float = setting('pi_hat(0) = factor x nominal pi (section 6.2.2)', positive=True,
+                                    default=0.9)
+    projection: ProjectionSettings = setting('the box Proj keeps pi_hat in', kind='section',
+                                             schema=ProjectionSettings, default=ProjectionSettings())
+
+
+@dataclass(frozen=True, kw_only=True)
+class Theorem1Settings(SlotineLiSettings):
+    rho: float = setting('bound rho of the robust term (52)', 'N m', nonnegative=True)
+    epsilon1: float = setting('boundary layer epsilon1 of (52)', 'rad/s', positive=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Theorem2Settings(SlotineLiSettings):
+    beta0: float = setting('sigma-modification of (21)', nonnegative=True)
+    beta: float = setting('leakage beta of (22)', nonnegative=True)
+    lambda_: float = setting('adaptation time scale lambda of (22)', key='lambda', positive=True)
+    epsilon2: float = setting('epsilon2 of (20)', 'N m rad/s', positive=True)
+    zeta_min: float = setting('lower bound of Proj for zeta_hat', 'N m', nonnegative=True)
+    zeta_max: float = setting('upper bound of Proj for zeta_hat', 'N m', positive=True)
+    zeta_hat0: float = setting('zeta_hat(0), in [zeta_min, zeta_max]', 'N m', nonnegative=True)
+    zeta_layer: float | None = setting('smoothing layer of Proj for zeta_hat; default 10 % of '
+                                       'zeta_max - zeta_min', 'N m', positive=True, default=None)
+
+    def check(self, fields: Fields) -> None:
+        if self.zeta_max <= self.zeta_min:
+            raise fields.error('zeta_max', f'must exceed zeta_min ({self.zeta_min})')
+        if not self.zeta_min <= self.zeta_hat0 <= self.zeta_max:
+            raise fields.error('zeta_hat0', f'must lie in [zeta_min, zeta_max] = '
+                                            f'[{self.zeta_min}, {self.zeta_max}]')
+        width = self.zeta_max - self.zeta_min
+        if self.zeta_layer is not None and 2.0 * self.zeta_layer > width:
+            raise fields.error('zeta_layer', f'must be at most half of zeta_max - zeta_min ({width})')
+
+
+@dataclass(frozen=True, kw_only=True)
+class PIDSettings(HighLevelSettings):
+    K_P: np.ndarray = setting('proportional gains', 'N m/rad', kind='vector', length='n', nonnegative=True)
+    K_I: np.ndarray = setting('integral gains', 'N m/(rad s)', kind='vector', length='n', nonnegative=True)
+    K_D: np.ndarray = setting('derivative gains', 'N m s/rad', kind='vector', length='n', nonnegative=True)
+    integral_limit: np.ndarray = setting('clamp of the integral term K_I int q~ dt', 'N m', kind='vector',
+                                         length='n', nonnegative=True)
+    mu_limit: np.ndarray | None = setting('clip of mu (integration freezes while clipped); null = none',
+                                          'N m', kind='vector', length='n', positive=True, default=None)
+
+
 # ---------------------------------------------------------------------- base class
 class HighLevelController(Controller):
     """Common life cycle: input checks, errors (16), tension distribution (17), set-point rate.
@@ -139,8 +222,7 @@ class HighLevelController(Controller):
 
     level = HIGH
     State: ClassVar[type] = HighLevelState
-    _GAIN_KEYS: set[str] = set()
-    _COMMON_KEYS = {'paper', 'tension_distribution', 'max_dt'}
+    Settings: ClassVar[type] = HighLevelSettings    # the law's section of controllers.yaml
 
     def __init__(self, robot, tension: TensionDistribution, capstan_mu: float | None = None,
                  rate_time_constant: float = 0.0, max_dt: float = 0.008):
@@ -159,21 +241,25 @@ class HighLevelController(Controller):
         """Build from the law's section of controllers.yaml; ``prefix`` (the section's name)
         starts the field names in ConfigError."""
         fields = Fields(section, path, prefix)
-        _reject_unknown(fields, cls._COMMON_KEYS | cls._GAIN_KEYS)
-        td_fields = fields.section('tension_distribution', {})
-        tension = TensionDistribution.from_config(robot, td_fields.data, path, td_fields.prefix)
-        capstan_mu = td_fields.raw('capstan_mu', None)
-        if capstan_mu is not None:
-            capstan_mu = td_fields.number('capstan_mu', nonnegative=True)
-        common = dict(capstan_mu=capstan_mu,
-                      rate_time_constant=td_fields.number('rate_filter_time_constant', 0.0,
-                                                          nonnegative=True),
-                      max_dt=fields.number('max_dt', 0.008, positive=True))
-        return cls(robot, tension, **cls._parse_gains(fields, robot), **common)
+        return cls.from_settings(robot, parse(cls.Settings, fields, sizes(robot)), fields)
 
     @classmethod
-    def _parse_gains(cls, fields: Fields, robot) -> dict:
-        raise NotImplementedError
+    def from_settings(cls, robot, settings: HighLevelSettings, fields: Fields | None = None):
+        """Build from validated settings (the rules that need the robot raise here)."""
+        fields = fields if fields is not None else Fields({}, None, cls.__name__)
+        td_settings = settings.tension_distribution or TensionDistributionSettings()
+        td_fields = fields.section('tension_distribution', {})
+        tension = TensionDistribution.from_settings(robot, td_settings, td_fields)
+        common = dict(capstan_mu=td_settings.capstan_mu,
+                      rate_time_constant=td_settings.rate_filter_time_constant,
+                      max_dt=settings.max_dt)
+        return cls(robot, tension, **cls._gains(settings, robot, fields), **common)
+
+    @classmethod
+    def _gains(cls, settings, robot, fields: Fields) -> dict:
+        """The constructor's gain arguments: every field of the law's schema beyond the shared ones."""
+        shared = {f.name for f in dataclass_fields(HighLevelSettings)}
+        return {f.name: getattr(settings, f.name) for f in dataclass_fields(settings) if f.name not in shared}
 
     # ---------------------------------------------------------------- life cycle
     def reset(self, t0: float, sample: JointSample) -> None:
@@ -229,7 +315,7 @@ class HighLevelController(Controller):
 class _SlotineLiController(HighLevelController):
     """Shared part of Theorems 1 and 2: errors (16), regressor, mu of (15), adaptation of pi_hat."""
 
-    _GAIN_KEYS = {'Lambda', 'K_D', 'K_pi', 'pi_hat0_factor', 'projection'}
+    Settings = SlotineLiSettings
 
     def __init__(self, robot, tension, *, Lambda, K_D, K_pi, pi_hat0_factor=0.9,
                  projection: SmoothBoxProjection | None = None, **common):
@@ -244,13 +330,9 @@ class _SlotineLiController(HighLevelController):
         self.pi_hat = self.pi_hat0.copy()
 
     @classmethod
-    def _parse_gains(cls, fields: Fields, robot) -> dict:
-        n, r = robot.n, robot.n_parameters
-        gains = dict(Lambda=fields.vector('Lambda', n, positive=True),
-                     K_D=fields.vector('K_D', n, nonnegative=True),
-                     K_pi=fields.vector('K_pi', r, positive=True),
-                     pi_hat0_factor=fields.number('pi_hat0_factor', 0.9, positive=True))
-        gains['projection'] = _parse_parameter_projection(fields, robot, gains['pi_hat0_factor'])
+    def _gains(cls, settings, robot, fields: Fields) -> dict:
+        gains = super()._gains(settings, robot, fields)
+        gains['projection'] = _parameter_projection(settings, robot, fields)
         return gains
 
     def _reset_law(self) -> None:
@@ -283,19 +365,12 @@ class Theorem1Controller(_SlotineLiController):
     (see SmoothBoxProjection) and stops drift along the 3 unidentifiable directions."""
 
     State = Theorem1State
-    _GAIN_KEYS = _SlotineLiController._GAIN_KEYS | {'rho', 'epsilon1'}
+    Settings = Theorem1Settings
 
     def __init__(self, robot, tension, *, rho, epsilon1, **kwargs):
         super().__init__(robot, tension, **kwargs)
         self.rho = float(rho)
         self.epsilon1 = float(epsilon1)
-
-    @classmethod
-    def _parse_gains(cls, fields, robot):
-        gains = super()._parse_gains(fields, robot)
-        gains['rho'] = fields.number('rho', nonnegative=True)
-        gains['epsilon1'] = fields.number('epsilon1', positive=True)
-        return gains
 
     def robust_term(self, sigma_q: np.ndarray) -> np.ndarray:
         """omega of (52)."""
@@ -328,9 +403,7 @@ class Theorem2Controller(_SlotineLiController):
     linear gain zeta_hat^2/epsilon2, and zeta_max caps it at what the loop supports."""
 
     State = Theorem2State
-    _GAIN_KEYS = _SlotineLiController._GAIN_KEYS | {'beta0', 'beta', 'lambda', 'epsilon2',
-                                                    'zeta_hat0', 'zeta_min', 'zeta_max',
-                                                    'zeta_layer'}
+    Settings = Theorem2Settings
 
     def __init__(self, robot, tension, *, beta0, beta, lambda_, epsilon2, zeta_hat0, zeta_min,
                  zeta_max, zeta_layer=None, **kwargs):
@@ -344,27 +417,6 @@ class Theorem2Controller(_SlotineLiController):
             zeta_layer = 0.1 * (zeta_max - zeta_min)
         self.zeta_projection = SmoothBoxProjection([zeta_min], [zeta_max], [zeta_layer])
         self.zeta_hat = self.zeta_hat0
-
-    @classmethod
-    def _parse_gains(cls, fields, robot):
-        gains = super()._parse_gains(fields, robot)
-        gains.update(beta0=fields.number('beta0', nonnegative=True),
-                     beta=fields.number('beta', nonnegative=True),
-                     lambda_=fields.number('lambda', positive=True),
-                     epsilon2=fields.number('epsilon2', positive=True),
-                     zeta_min=fields.number('zeta_min', nonnegative=True),
-                     zeta_max=fields.number('zeta_max', positive=True),
-                     zeta_hat0=fields.number('zeta_hat0', nonnegative=True))
-        if gains['zeta_max'] <= gains['zeta_min']:
-            raise fields.error('zeta_max', f'must exceed zeta_min ({gains["zeta_min"]})')
-        if not gains['zeta_min'] <= gains['zeta_hat0'] <= gains['zeta_max']:
-            raise fields.error('zeta_hat0', f'must lie in [zeta_min, zeta_max] = '
-                                            f'[{gains["zeta_min"]}, {gains["zeta_max"]}]')
-        width = gains['zeta_max'] - gains['zeta_min']
-        gains['zeta_layer'] = fields.number('zeta_layer', 0.1 * width, positive=True)
-        if 2.0 * gains['zeta_layer'] > width:
-            raise fields.error('zeta_layer', f'must be at most half of zeta_max - zeta_min ({width})')
-        return gains
 
     def _reset_law(self) -> None:
         super()._reset_law()
@@ -389,28 +441,17 @@ class Theorem2Controller(_SlotineLiController):
                     'pi_hat': self.pi_hat.copy(), 'zeta_hat': self.zeta_hat}
 
 
-def _parse_parameter_projection(fields: Fields, robot, pi_hat0_factor: float):
+def _parameter_projection(settings: SlotineLiSettings, robot, fields: Fields):
     """The ``projection`` section: box around the nominal pi; None if disabled."""
-    proj = fields.section('projection', {})
-    _reject_unknown(proj, {'enabled', 'relative_width', 'absolute_width', 'boundary_layer'})
-    enabled = proj.raw('enabled', True)
-    if not isinstance(enabled, bool):
-        raise proj.error('enabled', f'must be true or false, got {enabled!r}')
-    if not enabled:
+    proj = settings.projection
+    if not proj.enabled:
         return None
-    relative = proj.number('relative_width', 0.5, nonnegative=True)
-    absolute = proj.number('absolute_width', 0.05, nonnegative=True)
-    if relative == 0.0 and absolute == 0.0:
-        raise proj.error('relative_width', 'relative_width and absolute_width cannot both be 0')
-    layer_fraction = proj.number('boundary_layer', 0.1, positive=True)
-    if layer_fraction > 0.5:
-        raise proj.error('boundary_layer', f'is a fraction of the half width, at most 0.5, got {layer_fraction}')
     pi = robot.parameters()
-    lower, upper = parameter_box(pi, relative, absolute)
-    pi_hat0 = pi_hat0_factor * pi
+    lower, upper = parameter_box(pi, proj.relative_width, proj.absolute_width)
+    pi_hat0 = settings.pi_hat0_factor * pi
     if np.any(pi_hat0 < lower) or np.any(pi_hat0 > upper):
         raise fields.error('pi_hat0_factor', 'puts pi_hat(0) outside the projection box')
-    return SmoothBoxProjection(lower, upper, layer_fraction * 0.5 * (upper - lower))
+    return SmoothBoxProjection(lower, upper, proj.boundary_layer * 0.5 * (upper - lower))
 
 
 # ---------------------------------------------------------------------- PID baseline
@@ -426,7 +467,7 @@ class PIDController(HighLevelController):
     so the gain search can be documented in config."""
 
     State = PIDState
-    _GAIN_KEYS = {'K_P', 'K_I', 'K_D', 'integral_limit', 'mu_limit'}
+    Settings = PIDSettings
 
     def __init__(self, robot, tension, *, K_P, K_I, K_D, integral_limit, mu_limit=None, **common):
         super().__init__(robot, tension, **common)
@@ -437,17 +478,6 @@ class PIDController(HighLevelController):
         self.mu_limit = None if mu_limit is None else np.asarray(mu_limit, float)
         self.integral = np.zeros(self.n)      # int q~ dt [rad s]
         self._saturated = False
-
-    @classmethod
-    def _parse_gains(cls, fields, robot):
-        n = robot.n
-        gains = dict(K_P=fields.vector('K_P', n, nonnegative=True),
-                     K_I=fields.vector('K_I', n, nonnegative=True),
-                     K_D=fields.vector('K_D', n, nonnegative=True),
-                     integral_limit=fields.vector('integral_limit', n, nonnegative=True))
-        if fields.raw('mu_limit', None) is not None:
-            gains['mu_limit'] = fields.vector('mu_limit', n, positive=True)
-        return gains
 
     def _reset_law(self) -> None:
         self.integral = np.zeros(self.n)

@@ -56,17 +56,45 @@ for the state topic only and never enters tau_m.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, fields as dataclass_fields
+
 import numpy as np
 
-from dataclasses import dataclass
-
-from cdsm_core.config import Fields
+from cdsm_core.config import Fields, parse, setting
 from cdsm_core.control.interface import LOW, CableSample, Controller, LowLevelOutput, TensionSetpoint
-from cdsm_core.control.tension_distribution import _reject_unknown
+from cdsm_core.control.tension_distribution import sizes
 from cdsm_core.runtime.input_checks import check_scalar, check_vector
 from cdsm_core.runtime.named_values import NamedValues
 
 FORMS = ('scaled', 'printed')
+
+
+@dataclass(frozen=True, kw_only=True)
+class TensionControllerSettings:
+    """controllers.yaml ``low_level``: Theorem 3's gains, per cable (one value: every cable)."""
+
+    Lambda1: np.ndarray = setting('Lambda1 of (54)/(59)', '1/s', kind='vector', length='m', positive=True)
+    K_s: np.ndarray = setting('K_s of (59)', kind='vector', length='m', nonnegative=True)
+    K_r: np.ndarray = setting('K_r of (59), the sign term', 'N/s', kind='vector', length='m',
+                              nonnegative=True)
+    form: str = setting('scaled: (58) with zeta scaled by D and active damping; printed: (58) as '
+                        'printed (unstable on the prototype, kept for tests)', kind='string',
+                        choices=FORMS, default='scaled')
+    active_damping: np.ndarray = setting('damper c_a across the cable spring (scaled form)', 'N s/m',
+                                         kind='vector', length='m', nonnegative=True, default=0.0)
+    damping_stiffness: float | None = setting('cable stiffness estimate: the damper references '
+                                              "tau0_d'/k; null = the damper references 0", 'N/m',
+                                              positive=True, default=None)
+    friction_feedforward: bool = setting("tau_f' of (58): the viscous part D^2 C_T theta_m'",
+                                         kind='bool', default=False)
+    torque_limit: np.ndarray | None = setting("motor torque clip; null = the drive's rated torque",
+                                              'N m', kind='vector', length='m', positive=True, default=None)
+    max_dt: float = setting('longest dt the integrators take in one update (after a stall)', 's',
+                            positive=True, default=0.008)
+
+    def check(self, fields: Fields) -> None:
+        if self.form == 'printed' and np.any(np.asarray(self.active_damping) > 0):
+            raise fields.error('active_damping', 'the printed form of (58) has no active damping; set 0')
 
 
 @dataclass(slots=True)
@@ -113,27 +141,15 @@ class TensionController(Controller):
     def from_config(cls, robot, section: dict, path=None, prefix: str = '') -> 'TensionController':
         """Build from the law's section of controllers.yaml; ``prefix`` (the section's name)
         starts the field names in ConfigError."""
-        fields = Fields(section, path, prefix)
-        _reject_unknown(fields, {'paper', 'Lambda1', 'K_s', 'K_r', 'form', 'active_damping',
-                                 'damping_stiffness', 'friction_feedforward', 'torque_limit',
-                                 'max_dt'})
-        m = robot.m
-        kwargs = dict(Lambda1=fields.vector('Lambda1', m, positive=True),
-                      K_s=fields.vector('K_s', m, nonnegative=True),
-                      K_r=fields.vector('K_r', m, nonnegative=True),
-                      form=fields.string('form', 'scaled', choices=FORMS),
-                      active_damping=fields.vector('active_damping', m, [0.0] * m, nonnegative=True),
-                      max_dt=fields.number('max_dt', 0.008, positive=True))
-        if fields.raw('damping_stiffness', None) is not None:
-            kwargs['damping_stiffness'] = fields.number('damping_stiffness', positive=True)
-        feedforward = fields.raw('friction_feedforward', False)
-        if not isinstance(feedforward, bool):
-            raise fields.error('friction_feedforward', f'must be true or false, got {feedforward!r}')
-        kwargs['friction_feedforward'] = feedforward
-        if fields.raw('torque_limit', None) is not None:
-            kwargs['torque_limit'] = fields.vector('torque_limit', m, positive=True)
-        if kwargs['form'] == 'printed' and np.any(kwargs['active_damping'] > 0):
-            raise fields.error('active_damping', 'the printed form of (58) has no active damping; set 0')
+        return cls.from_settings(robot, parse(TensionControllerSettings, Fields(section, path, prefix),
+                                              sizes(robot)))
+
+    @classmethod
+    def from_settings(cls, robot, settings: 'TensionControllerSettings', fields: Fields | None = None):
+        kwargs = {f.name: getattr(settings, f.name) for f in dataclass_fields(settings)}
+        for optional in ('damping_stiffness', 'torque_limit'):
+            if kwargs[optional] is None:
+                del kwargs[optional]         # the constructor's default (from the robot)
         return cls(robot, **kwargs)
 
     # ---------------------------------------------------------------- life cycle

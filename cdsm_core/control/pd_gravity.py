@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdsm_core.config import Fields
-from cdsm_core.control.high_level import HighLevelController, HighLevelState
+from cdsm_core.config import setting
+from cdsm_core.control.high_level import HighLevelController, HighLevelSettings, HighLevelState
 
 
 @dataclass(slots=True)
@@ -31,21 +31,22 @@ class PDGravityState(HighLevelState):
     g_hat: np.ndarray               # (n,) nominal gravity torque g_hat(q) [N m]
 
 
+@dataclass(frozen=True, kw_only=True)
+class PDGravitySettings(HighLevelSettings):
+    K_P: np.ndarray = setting('proportional gains', 'N m/rad', kind='vector', length='n', nonnegative=True)
+    K_D: np.ndarray = setting('derivative gains', 'N m s/rad', kind='vector', length='n', nonnegative=True)
+
+
 class PDGravityController(HighLevelController):
     """(PD+G) of the module docstring; gains K_P [N m/rad], K_D [N m s/rad] per joint."""
 
     State = PDGravityState
-    _GAIN_KEYS = {'K_P', 'K_D'}
+    Settings = PDGravitySettings
 
     def __init__(self, robot, tension, *, K_P, K_D, **common):
         super().__init__(robot, tension, **common)
         self.K_P = np.asarray(K_P, float)
         self.K_D = np.asarray(K_D, float)
-
-    @classmethod
-    def _parse_gains(cls, fields: Fields, robot) -> dict:
-        return dict(K_P=fields.vector('K_P', robot.n, nonnegative=True),
-                    K_D=fields.vector('K_D', robot.n, nonnegative=True))
 
     def _reset_law(self) -> None:
         """Nothing to reset: the law has no memory."""

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 import daqp
 import numpy as np
 
-from cdsm_core.config import ConfigError, Fields
+from cdsm_core.config import Fields, parse, setting
 
 # DAQP exit flags (https://darnstrom.github.io/daqp/parameters): 1 optimal,
 # 2 soft-optimal, -1 primal infeasible, -2 cycling, -3 unbounded, -4 iteration
@@ -109,19 +109,22 @@ class TensionDistribution:
                     prefix: str = 'tension_distribution') -> 'TensionDistribution':
         """Build from a ``tension_distribution`` mapping; bounds default to robot.cables."""
         fields = Fields(cfg or {}, path, prefix)
-        _reject_unknown(fields, {'reference', 'tension_min', 'tension_max', 'fallback_weight',
-                                 'capstan_mu', 'rate_filter_time_constant'})
-        t_min = fields.number('tension_min', robot.cables.tension_min, nonnegative=True)
-        t_max = fields.number('tension_max', robot.cables.tension_max, positive=True)
+        return cls.from_settings(robot, parse(TensionDistributionSettings, fields, sizes(robot)), fields)
+
+    @classmethod
+    def from_settings(cls, robot, settings: 'TensionDistributionSettings',
+                      fields: Fields | None = None) -> 'TensionDistribution':
+        """Build from validated settings; the rules that need the robot raise here, naming
+        the field when ``fields`` (where they came from) is given."""
+        fields = fields if fields is not None else Fields({}, None, 'tension_distribution')
+        t_min = robot.cables.tension_min if settings.tension_min is None else settings.tension_min
+        t_max = robot.cables.tension_max if settings.tension_max is None else settings.tension_max
         if t_max <= t_min:
             raise fields.error('tension_max', f'must exceed tension_min ({t_min}), got {t_max}')
-        reference = None
-        if fields.has('reference'):
-            reference = fields.vector('reference', robot.m)
-            if np.any(reference < t_min) or np.any(reference > t_max):
-                raise fields.error('reference', f'must lie within [{t_min}, {t_max}] N')
-        return cls(robot.n, robot.m, t_min, t_max, reference,
-                   fallback_weight=fields.number('fallback_weight', 1e-6, positive=True))
+        reference = settings.reference
+        if reference is not None and (np.any(reference < t_min) or np.any(reference > t_max)):
+            raise fields.error('reference', f'must lie within [{t_min}, {t_max}] N')
+        return cls(robot.n, robot.m, t_min, t_max, reference, fallback_weight=settings.fallback_weight)
 
     def solve(self, J: np.ndarray, mu: np.ndarray) -> TensionResult:
         """Distribute joint torque mu (n,) over the cables of structure matrix J (n x m)."""
@@ -184,10 +187,31 @@ class SetpointRate:
         return self.rate.copy()
 
 
-def _reject_unknown(fields: Fields, allowed: set[str]) -> None:
-    """A misspelt gain must not silently fall back to a default."""
-    for key in fields.data:
-        if key not in allowed:
-            raise ConfigError(fields._name(str(key)),
-                              f'unknown field (expected one of: {", ".join(sorted(allowed))})',
-                              fields.path)
+def sizes(robot) -> dict[str, int]:
+    """Vector lengths of the controllers' schemas: n joints, m cables, p inertial parameters."""
+    return {'n': robot.n, 'm': robot.m, 'p': robot.n_parameters}
+
+
+@dataclass(frozen=True, kw_only=True)
+class TensionDistributionSettings:
+    """controllers.yaml ``tension_distribution`` (shared by every high-level law; a law's
+    own section may override it)."""
+
+    reference: np.ndarray | None = setting(
+        'tau_ref of (TD): the tensions the QP stays nearest to (one value: every cable); '
+        'default: tension_min + 10 % of the range', 'N', kind='vector', length='m', default=None)
+    tension_min: float | None = setting(
+        "lowest set-point; default the robot's cables.tension_bounds.min", 'N', nonnegative=True,
+        default=None)
+    tension_max: float | None = setting(
+        "highest set-point; default the robot's cables.tension_bounds.max", 'N', positive=True,
+        default=None)
+    fallback_weight: float = setting(
+        'weight of ||tau0 - tau_ref||^2 in the least-squares fallback when (17) is infeasible',
+        positive=True, default=1e-6)
+    capstan_mu: float | None = setting(
+        "capstan coefficient in the structure matrix J(q; mu); null = the robot's; 0 ignores "
+        'pulley friction', nonnegative=True, default=None)
+    rate_filter_time_constant: float = setting(
+        'first-order filter of the set-point rate tau0_d\' (a finite difference); 0 = none', 's',
+        nonnegative=True, default=0.0)

@@ -32,9 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cdsm_core.config import Fields
+from cdsm_core.config import Fields, parse, setting
 from cdsm_core.runtime.drive_supervisor import STATE_CODES, Supervisor
-from cdsm_core.control.tension_distribution import _reject_unknown
 
 JITTER_DISTRIBUTIONS = ('uniform', 'half_normal')
 
@@ -52,8 +51,8 @@ TENSION_LIMIT_FACTOR = 1.25   # tension trip at 1.25 x cables.tension_max (1000 
 class Stall:
     """The controllers skip every sample with start <= t < start + duration [s]."""
 
-    start: float
-    duration: float
+    start: float = setting('first skipped sample time', 's', nonnegative=True)
+    duration: float = setting('how long the controllers skip samples', 's', positive=True)
 
 
 @dataclass(frozen=True)
@@ -65,12 +64,17 @@ class LoopModel:
     ``loss``: probability that a command never arrives; ``seed``: of the latency/loss
     stream (None: derived from the run's seed)."""
 
-    delay: float = 0.0
-    jitter: float = 0.0
-    jitter_distribution: str = 'uniform'
-    loss: float = 0.0
-    stalls: tuple[Stall, ...] = ()
-    seed: int | None = None
+    delay: float = setting('sample -> command at the drives', 's', nonnegative=True, default=0.0)
+    jitter: float = setting('random extra delay: the bound (uniform) or the sigma (half_normal)', 's',
+                            nonnegative=True, default=0.0)
+    jitter_distribution: str = setting('how the jitter is drawn', kind='string', choices=JITTER_DISTRIBUTIONS,
+                                       default='uniform')
+    loss: float = setting('probability that a command never arrives', nonnegative=True, below=1.0,
+                          default=0.0)
+    stalls: tuple[Stall, ...] = setting('controller stalls: the samples the controllers skip',
+                                        kind='sections', schema=Stall, default=())
+    seed: int | None = setting("seed of the latency/loss stream; null = derived from the run's seed",
+                               kind='integer', lo=0, default=None)
 
     def __post_init__(self):
         if not (math.isfinite(self.delay) and self.delay >= 0.0):
@@ -92,25 +96,7 @@ class LoopModel:
         fields = root.section('plant') if root.has('plant') else root
         if not fields.has('loop'):
             return cls()
-        loop = fields.section('loop')
-        _reject_unknown(loop, {'delay', 'jitter', 'jitter_distribution', 'loss', 'stalls', 'seed'})
-        loss = loop.number('loss', 0.0, nonnegative=True)
-        if loss >= 1.0:
-            raise loop.error('loss', f'is the fraction of commands lost, must be < 1, got {loss}')
-        stalls = []
-        if loop.raw('stalls', None) is not None:
-            for item in loop.sections('stalls'):
-                _reject_unknown(item, {'start', 'duration'})
-                stalls.append(Stall(item.number('start', nonnegative=True),
-                                    item.number('duration', positive=True)))
-        seed = None
-        if loop.raw('seed', None) is not None:
-            seed = loop.integer('seed', minimum=0)
-        return cls(delay=loop.number('delay', 0.0, nonnegative=True),
-                   jitter=loop.number('jitter', 0.0, nonnegative=True),
-                   jitter_distribution=loop.string('jitter_distribution', 'uniform',
-                                                   choices=JITTER_DISTRIBUTIONS),
-                   loss=loss, stalls=tuple(stalls), seed=seed)
+        return parse(cls, fields.section('loop'))
 
     def with_(self, **changes) -> 'LoopModel':
         """A copy with some values changed (Monte Carlo, tests)."""
