@@ -143,10 +143,28 @@ def declare_config(node, name: str, filename: str, what: str) -> str:
     """A config-file parameter; '' (the default) means share/cdsm_ros/config/<filename>."""
     path = declare(node, name, '', f'{what} (YAML file). Empty: share/cdsm_ros/config/{filename} '
                    f'of the installed package, else the source tree\'s config/{filename}')
+    return _config_file(node, name, path, filename)
+
+
+def _config_file(node, name: str, path: str, filename: str) -> str:
     path = path or config_path(filename)
     if not os.path.isfile(path):
         raise ParameterError(f'{node.get_fully_qualified_name()}: parameter {name!r}: no such file {path}')
     return path
+
+
+def declare_parameters(node, schema):
+    """Declare every parameter of ``schema`` (one of cdsm_core/node_parameters.py's, the source
+    of config/nodes.yaml) with its description and range; return the values as the schema's
+    typed object, config-file paths resolved ('' = the package's config/<file>)."""
+    from cdsm_core.config import default_of, settings
+    from cdsm_core.node_parameters import explain
+    values = {}
+    for f, spec in settings(schema):
+        value = declare(node, f.name, default_of(f), explain(spec), spec.lo, spec.hi, spec.choices,
+                        read_only=not spec.live)
+        values[f.name] = _config_file(node, f.name, value, spec.config_file) if spec.config_file else value
+    return schema(**values)
 
 
 class Diagnostics:
@@ -374,12 +392,15 @@ def apply_realtime(priority: int, cpus: set[int], logger=None, this_thread_only:
 
 
 def declare_realtime(node) -> tuple[int, set[int]]:
-    """The two scheduling parameters every node has (the bring-up sets them; default off)."""
-    priority = declare(node, 'realtime_priority', 0, 'SCHED_FIFO priority of every thread of this '
-                       'node (1-98; 0 = normal scheduler). Needs root or CAP_SYS_NICE; '
-                       'falls back with a warning', 0, 98)
-    cpus = declare(node, 'cpu_affinity', '', "CPUs this node's threads may run on, e.g. '1' or "
-                   "'0-1'; '' = any")
+    """The two scheduling parameters every node has (the bring-up sets them; default off):
+    read if the node's schema declared them (declare_parameters), else declared here."""
+    if node.has_parameter('realtime_priority'):
+        priority = node.get_parameter('realtime_priority').value
+        cpus = node.get_parameter('cpu_affinity').value
+    else:
+        from cdsm_core.node_parameters import Scheduling
+        scheduling = declare_parameters(node, Scheduling)
+        priority, cpus = scheduling.realtime_priority, scheduling.cpu_affinity
     try:
         return priority, parse_cpus(cpus)
     except ValueError:

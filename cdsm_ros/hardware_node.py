@@ -40,49 +40,20 @@ from cdsm_core.config import load_yaml
 from cdsm_core.io import topics as T
 from cdsm_core.control.trajectory import load_path
 from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.node_parameters import HardwareParameters
 from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected, HardwareError,
                                                   load_backend, motor_names)
 
 from . import common as c
 
-DEFAULT_BACKEND = 'cdsm_core.sim.plant_backend:PlantBackend'
 
 
 class HardwareNode(Node):
     def __init__(self):
         super().__init__('hardware_node')
-        backend_name = c.declare(self, 'hardware_backend', DEFAULT_BACKEND,
-                                 'The drives: a class implementing cdsm_core.runtime.hardware_interface.'
-                                 'HardwareInterface, as package.module:ClassName (default: the '
-                                 'simulated plant)')
-        robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model: names, '
-                                      'drive constants and limits')
-        plant_path = c.declare_config(self, 'plant_config', 'plant.yaml', 'Simulated plant (the truth), '
-                                      'for the plant backend')
-        hardware_config = c.declare(self, 'hardware_config', '', "The backend's own settings (YAML "
-                                    "file; '' = none), handed to its configure()")
-        experiment_path = c.declare_config(self, 'experiment_config', 'experiment.yaml',
-                                           'Experiment: the initial pose q(0) = q_d(0) + initial_offset')
-        self.period = c.declare(self, 'period', 0.004, 'Sample period [s] (the paper: 4 ms)', 0.0005, 0.1)
-        seed = c.declare(self, 'seed', -1, 'Sensor-noise seed of the plant backend; -1 takes plant.seed '
-                         'of plant_config', -1, 2**31 - 1)
-        timeout = c.declare(self, 'watchdog_timeout', 0.1, 'No fresh motor command for this long '
-                            'after the first one -> safe state (quick stop and hold) [s]', 0.008, 10.0)
-        torque_limit = c.declare(self, 'torque_limit', 0.0, 'Motor torque limit [N m]; 0 = the '
-                                 "drive's rated torque (robot_config drive.torque_limit)", 0.0, 100.0)
-        tension_limit = c.declare(self, 'tension_limit', 0.0, 'Cable tension limit [N]: a measured '
-                                  'tension above it -> safe state; torques clipped to D*limit. '
-                                  '0 = 1.25 x cables.tension_bounds.max', 0.0, 1e5)
-        stiffness = c.declare(self, 'hold_stiffness', 0.05, 'Quick-stop hold: motor angle stiffness '
-                              '[N m/rad]', 0.0, 10.0)
-        damping = c.declare(self, 'hold_damping', 5.0e-3, 'Quick-stop hold: motor damping [N m s/rad]',
-                            0.0, 1.0)
-        stale = c.declare(self, 'stale_timeout', 0.020, 'A motor command for a sample older than '
-                          'this at a tick is stale: hold the tension of that tick until a fresh '
-                          'one arrives, instead of applying it open-loop [s]', 0.004, 10.0)
-        stale_damping = c.declare(self, 'stale_damping', 3.5e-4, 'Stale-command tension hold: damping '
-                                  'of motor-speed changes [N m s/rad]', 0.0, 1.0)
-        diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
+        p = c.declare_parameters(self, HardwareParameters)
+        backend_name, hardware_config, robot_path = p.hardware_backend, p.hardware_config, p.robot_config
+        plant_path, experiment_path, seed, self.period = p.plant_config, p.experiment_config, p.seed, p.period
         if hardware_config and not os.path.isfile(hardware_config):
             raise c.ParameterError(f'{self.get_fully_qualified_name()}: parameter \'hardware_config\': '
                                    f'no such file {hardware_config}')
@@ -96,15 +67,13 @@ class HardwareNode(Node):
         self.robot = robot_from_dict(robot_data, robot_path)
         trajectory = load_path(experiment_path, self.robot)
         self.q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
-        drive = self.robot.drive
-        torque_limits = drive.torque_limit if torque_limit == 0.0 else np.full(self.robot.m, torque_limit)
-        tension_limit = tension_limit or 1.25 * self.robot.cables.tension_max
+        torque_limits, tension_limit = p.limits(self.robot)
         self.backend_name = backend_name
         self.backend = backend_class()
         self.backend.configure(self.robot, self.period, {
             'robot_config': robot_path, 'hardware_config': hardware_config, 'plant_config': plant_path,
             'seed': None if seed < 0 else seed, 'torque_limit': torque_limits,
-            'tension_limit': tension_limit, 'hold_stiffness': stiffness, 'hold_damping': damping})
+            'tension_limit': tension_limit, 'hold_stiffness': p.hold_stiffness, 'hold_damping': p.hold_damping})
         self.joints = list(self.robot.joint_names)
         self.motors = list(motor_names(self.robot))
         self.cables = list(self.robot.cable_names)
@@ -113,9 +82,7 @@ class HardwareNode(Node):
         meas = self.measurement
         # the supervisor decides when the drives hold; the backend's hold() does the holding (the
         # hold torque the supervisor computes then only counts in torque_clipped)
-        self.supervisor = c.Supervisor(
-            timeout, torque_limits, tension_limit, drive.lead, stiffness, damping,
-            meas.motor_position, meas.cable_tension, stale, stale_damping)
+        self.supervisor = p.supervisor(self.robot, meas.motor_position, meas.cable_tension)
 
         qos = c.qos_profiles()
         n, m_ = self.robot.n, self.robot.m
@@ -127,7 +94,7 @@ class HardwareNode(Node):
         self.state_pub = c.StatePublisher(self)
         self.guard = c.InputGuard('motor_command', self.get_logger())
         self.stats = c.LoopStats(self.period)
-        self.diag = c.Diagnostics(self, self.stats, [self.guard], diag_period)
+        self.diag = c.Diagnostics(self, self.stats, [self.guard], p.diagnostics_period)
         self.diag.extra = self.diag_values
         self.create_subscription(JointState, T.relative(T.MOTOR_COMMAND), self.on_command, qos['control_sub'])
         self.create_service(Trigger, '~/estop', self.on_estop)
@@ -155,7 +122,7 @@ class HardwareNode(Node):
         self.parts = c.Sections()
         self.loop_parts = c.Sections()
         self.get_logger().info(f'hardware ready ({backend_name}): q(0) = {np.round(self.q0, 4).tolist()} '
-                               f'rad, {1 / self.period:.0f} Hz, watchdog {timeout * 1e3:.0f} ms')
+                               f'rad, {1 / self.period:.0f} Hz, watchdog {p.watchdog_timeout * 1e3:.0f} ms')
 
     def aligned(self, measurement):
         """A backend's sample with every vector in the robot config's name order."""

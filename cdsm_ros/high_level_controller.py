@@ -30,6 +30,7 @@ from cdsm_core.control import registry
 from cdsm_core.control.interface import JointReference, JointSample
 from cdsm_core.io import topics as T
 from cdsm_core.model.robot import load_robot
+from cdsm_core.node_parameters import HighLevelParameters
 
 from . import common as c
 
@@ -37,19 +38,11 @@ from . import common as c
 class HighLevelController(Node):
     def __init__(self):
         super().__init__('high_level_controller')
-        self.law = c.declare(self, 'law', registry.DEFAULTS[registry.HIGH], 'High-level law',
-                             choices=registry.names(registry.HIGH))
-        robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model')
-        gains_path = c.declare_config(self, 'controller_config', 'controllers.yaml', 'Controller gains')
-        period = c.declare(self, 'period', 0.004, 'Nominal sample period [s] (statistics only; '
-                           'the law uses the measured dt)', 0.0005, 0.1)
-        frame_id = c.declare(self, 'frame_id', 'base', 'Frame of end_effector_reference')
-        delay = c.declare(self, 'observer_delay', 0.0015, 'Delay of ~/state, joint_reference and '
-                          'end_effector_reference after the set-point [s], so they do not compete '
-                          'with the rest of the cycle', 0.0, 0.1)
-        self.defer_ns = int(delay * 1e9)
+        p = c.declare_parameters(self, HighLevelParameters)
+        self.law, robot_path, gains_path, period = p.law, p.robot_config, p.controller_config, p.period
+        frame_id, diag_period = p.frame_id, p.diagnostics_period
+        self.defer_ns = int(p.observer_delay * 1e9)
         self.deferred = None
-        diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
         self.robot = load_robot(robot_path)
         self.ctrl = registry.make(self.law, self.robot, gains_path, registry.HIGH)
         self.joints = list(self.robot.joint_names)

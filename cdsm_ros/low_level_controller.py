@@ -28,6 +28,7 @@ from cdsm_core.control import registry
 from cdsm_core.control.interface import CableSample, TensionSetpoint
 from cdsm_core.io import topics as T
 from cdsm_core.model.robot import load_robot
+from cdsm_core.node_parameters import LowLevelParameters
 
 from . import common as c
 
@@ -35,21 +36,12 @@ from . import common as c
 class LowLevelController(Node):
     def __init__(self):
         super().__init__('low_level_controller')
-        self.law = c.declare(self, 'law', registry.DEFAULTS[registry.LOW], 'Low-level law',
-                             choices=registry.names(registry.LOW))
-        robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model')
-        gains_path = c.declare_config(self, 'controller_config', 'controllers.yaml',
-                                      "Controller gains (the law's section, cdsm_core/control/registry.py)")
-        period = c.declare(self, 'period', 0.004, 'Nominal sample period [s] (statistics only)', 0.0005, 0.1)
-        wait = c.declare(self, 'setpoint_wait', 0.002, 'How long a sample waits for the set-point '
-                         'carrying its stamp before the newest one is used [s]', 0.0, 0.1)
-        diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
+        p = c.declare_parameters(self, LowLevelParameters)
+        self.law, robot_path, gains_path, period = p.law, p.robot_config, p.controller_config, p.period
+        diag_period, max_age = p.diagnostics_period, p.setpoint_max_age
         self.robot = load_robot(robot_path)
         self.ctrl = registry.make(self.law, self.robot, gains_path, registry.LOW)
-        max_age = c.declare(self, 'setpoint_max_age', 0.05, 'A set-point older than this (relative '
-                            'to the sample) is not extrapolated: no command, the watchdog acts [s]',
-                            0.0, 1.0)
-        self.pairer = c.SamplePairer(wait, max_age)
+        self.pairer = c.SamplePairer(p.setpoint_wait, max_age)
         m, zero = self.robot.m, np.zeros(self.robot.n)   # warm-up: compile the numba paths now
         self.ctrl.reset(0.0, CableSample(np.full(m, 100.0), np.zeros(m)))
         self.ctrl.update(0.0, period, CableSample(np.full(m, 100.0), np.zeros(m), self.robot.cable_rate(zero, zero)),

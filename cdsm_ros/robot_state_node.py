@@ -28,6 +28,7 @@ from visualization_msgs.msg import MarkerArray
 
 from cdsm_core.model.robot import load_robot
 from cdsm_core.runtime.hardware_interface import name_order
+from cdsm_core.node_parameters import RobotStateParameters
 from cdsm_core.runtime.input_checks import Rejected, check_stamp, check_vector
 
 from . import common as c
@@ -51,14 +52,9 @@ def parse_named(ns: int, names, fields: dict, expected: list[str], key: str, las
 class RobotStateNode(Node):
     def __init__(self):
         super().__init__('robot_state_node')
-        robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model: the '
-                                      'kinematics of end_effector and the markers')
-        self.frame_id = c.declare(self, 'frame_id', 'base', 'Frame of end_effector and the markers')
-        marker_rate = c.declare(self, 'marker_rate', 10.0, 'robot_markers MarkerArray rate [Hz]; 0 = off',
-                                0.0, 50.0)
-        period = c.declare(self, 'period', 0.004, 'Nominal joint_states period [s] (statistics only)',
-                           0.0005, 0.1)
-        diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
+        p = c.declare_parameters(self, RobotStateParameters)
+        robot_path, self.frame_id, marker_rate = p.robot_config, p.frame_id, p.marker_rate
+        period, diag_period = p.period, p.diagnostics_period
         self.robot = load_robot(robot_path)
         self.joints = list(self.robot.joint_names)
         self.cables = list(self.robot.cable_names)

@@ -31,6 +31,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from cdsm_core.model.robot import load_robot
 from cdsm_core.control.trajectory import load_path
 from cdsm_core.io import topics as T
+from cdsm_core.node_parameters import TrajectoryPublisherParameters
 
 from . import common as c
 
@@ -52,33 +53,15 @@ def trajectory_message(joint_names, table: dict, start_ns: int) -> JointTrajecto
 class TrajectoryPublisher(Node):
     def __init__(self):
         super().__init__('trajectory_publisher')
-        robot_path = c.declare_config(self, 'robot_config', 'robot.yaml', 'Nominal robot model')
-        experiment_path = c.declare_config(self, 'experiment_config', 'experiment.yaml', 'Experiment path')
-        self.period = c.declare(self, 'period', 0.004, 'Spacing of the trajectory points [s]', 0.0005, 0.1)
-        self.start_delay = c.declare(self, 'start_delay', 0.5, 'Experiment time 0 is this long after '
-                                     'the graph is ready and the trajectory is sent [s]', 0.0, 10.0)
-        self.wait_for = c.declare(self, 'wait_for_nodes', ['hardware_node', 'high_level_controller',
-                                                           'low_level_controller'],
-                                  'Nodes (names) that must be in the graph before the start')
-        self.min_subscribers = c.declare(self, 'min_subscribers', 1, 'Subscribers joint_trajectory '
-                                         'needs before the start (2 with a recorder)', 0, 100)
-        self.recorded = c.declare(self, 'wait_for_recorded_topics', [''], 'Topics a node named '
-                                  '"recorder" must have subscribed before the start, so the bag '
-                                  'holds the whole run (the bring-up lists them); [\'\'] = none')
-        self.recorded = [t for t in self.recorded if t]
-        # A node in the graph is not yet a matched reader: the hardware's samples can reach
-        # the high level a second after the graph looks complete (measured: 0.98 s after the
-        # start, so a run began without commands).  Each listed node must report samples
+        p = c.declare_parameters(self, TrajectoryPublisherParameters)
+        robot_path, experiment_path, diag_period = p.robot_config, p.experiment_config, p.diagnostics_period
+        self.period, self.start_delay, self.wait_for = p.period, p.start_delay, p.wait_for_nodes
+        self.min_subscribers, self.ready_timeout = p.min_subscribers, p.ready_timeout
+        self.recorded = [t for t in p.wait_for_recorded_topics if t]
+        # A node in the graph is not yet a matched reader: each listed node must report samples
         # accepted on its input (its /diagnostics 'accepted.<topic>') before the start.
-        self.wait_for_inputs = c.declare(self, 'wait_for_inputs', ['high_level_controller:joint_states',
-                                                                   'low_level_controller:cable_tensions'],
-                                         'node:topic pairs: the node must have accepted samples on the '
-                                         "topic (its /diagnostics) before the start; [''] = none")
-        self.wait_for_inputs = [x for x in self.wait_for_inputs if x]
+        self.wait_for_inputs = [x for x in p.wait_for_inputs if x]
         self.accepted: dict[str, int] = {}
-        self.ready_timeout = c.declare(self, 'ready_timeout', 120.0, 'Give up (exit 3) if the graph '
-                                       'is not ready in this time [s]', 1.0, 3600.0)
-        diag_period = c.declare(self, 'diagnostics_period', 1.0, '/diagnostics period [s]', 0.1, 60.0)
         robot = load_robot(robot_path)
         trajectory = load_path(experiment_path, robot)
         self.duration = trajectory.duration

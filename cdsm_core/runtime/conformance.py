@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cdsm_core.config import CONTROL_PERIOD
 from cdsm_core.runtime.hardware_interface import CommandRejected, HardwareError, Measurement, motor_names
 
 RULES = ('stamps_advance_by_period', 'names_match_robot', 'names_map_channels', 'hold_keeps_still',
@@ -99,7 +100,7 @@ class _Session:
         return sample.aligned(*self.names)
 
 
-def check_backend(make_backend: Callable[[], object], robot, q0=None, *, period: float = 0.004,
+def check_backend(make_backend: Callable[[], object], robot, q0=None, *, period: float = CONTROL_PERIOD,
                   realtime: bool = False, stamp_tolerance: float | None = None,
                   hold_tolerance: float = 1e-3, torque_tolerance: float = 1e-9,
                   rules: tuple[str, ...] = RULES) -> list[Failure]:

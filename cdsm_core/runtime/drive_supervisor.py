@@ -3,11 +3,64 @@
 A real driver can reuse it as is; the hardware node wraps it around the plant."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+from cdsm_core.config import CONTROL_PERIOD, setting
 
 
 RUNNING, WAITING, SAFE, ESTOP = 'running', 'waiting', 'safe', 'estop'
 STATE_CODES = {WAITING: 0, RUNNING: 1, SAFE: 2, ESTOP: 3}
+
+
+@dataclass(frozen=True, kw_only=True)
+class SupervisorSettings:
+    """The supervisor's settings: the hardware node's safety parameters (config/nodes.yaml is
+    generated from them, cdsm_core/node_parameters.py) and the headless loop's drives."""
+
+    watchdog_timeout: float = setting(
+        'no fresh motor command for this long after the first one -> safe state (quick stop and hold)',
+        's', lo=0.008, hi=10.0, default=0.1,
+        reason='like fieldbus drives: a short VM stall must not trip it')
+    stale_timeout: float = setting(
+        'a motor command for a sample older than this at a tick is stale: hold the tension of that '
+        'tick until a fresh one arrives, instead of applying it open-loop', 's', lo=CONTROL_PERIOD, hi=10.0,
+        default=0.02, reason='above normal jitter (four late commands), below a stall')
+    stale_damping: float = setting(
+        'stale-command tension hold: damping of motor-speed changes', 'N m s/rad', lo=0.0, hi=1.0,
+        default=3.5e-4,
+        reason='c = d/D^2 = 860 N s/m, damping ratio ~0.3 of the 5.6 Hz slider-cable mode '
+               '(2 sqrt(k m_r) = 2860 N s/m); the headless stall tests measured 0 to 1e-3 alike')
+    torque_limit: float = setting(
+        "motor torque limit; 0 = the drive's rated torque (robot_config drive.torque_limit)", 'N m',
+        lo=0.0, hi=100.0, default=0.0)
+    tension_limit: float = setting(
+        'cable tension limit: a measured tension above it -> safe state; torques clipped to D x '
+        'limit; 0 = 1.25 x cables.tension_bounds.max', 'N', lo=0.0, hi=1e5, default=0.0,
+        reason='1.25 x 800 N = 1000 N on the prototype')
+    hold_stiffness: float = setting('quick-stop hold: motor angle stiffness', 'N m/rad', lo=0.0, hi=10.0,
+                                    default=0.05)
+    hold_damping: float = setting('quick-stop hold: motor damping', 'N m s/rad', lo=0.0, hi=1.0,
+                                  default=0.005, reason='B dt / J_rotor = 1.2 < 2: a stable explicit step')
+
+    def limits(self, robot) -> tuple[np.ndarray, float]:
+        """(torque limit per motor [N m], tension limit [N]) with the 0 = default rules applied."""
+        drive = robot.drive
+        torque = (np.asarray(drive.torque_limit, float) if self.torque_limit == 0.0
+                  else np.full(robot.m, self.torque_limit))
+        return torque, self.tension_limit or TENSION_LIMIT_FACTOR * robot.cables.tension_max
+
+    def supervisor(self, robot, motor_position, tension) -> 'Supervisor':
+        """The supervisor of ``robot``'s drives, holding ``motor_position`` at ``tension`` until
+        the first command."""
+        torque, tension_limit = self.limits(robot)
+        return Supervisor(self.watchdog_timeout, torque, tension_limit, robot.drive.lead,
+                          self.hold_stiffness, self.hold_damping, motor_position, tension,
+                          self.stale_timeout, self.stale_damping)
+
+
+TENSION_LIMIT_FACTOR = 1.25   # the default tension trip: 1.25 x cables.tension_max
 
 
 class Supervisor:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdsm_core.config import load_yaml
+from cdsm_core.config import CONTROL_PERIOD, load_yaml
 from cdsm_core.control import registry
 from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
 from cdsm_core.runtime.named_values import flatten_state, state_values
@@ -27,7 +27,7 @@ from cdsm_core.model.robot import load_robot, robot_from_dict
 from cdsm_core.control.trajectory import load_path
 
 LAWS = registry.names(registry.HIGH, comparison_only=True)   # what `cdsm sim --law all` runs
-SAMPLE_TIME = 0.004  # the paper's 4 ms control cycle (section 6.1)
+SAMPLE_TIME = CONTROL_PERIOD  # the paper's 4 ms control cycle (section 6.1)
 FRAME = 'base'  # frame of the end-effector poses, as the hardware node publishes them (frame_id)
 
 

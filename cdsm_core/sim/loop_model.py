@@ -33,19 +33,9 @@ from pathlib import Path
 import numpy as np
 
 from cdsm_core.config import Fields, parse, setting
-from cdsm_core.runtime.drive_supervisor import STATE_CODES, Supervisor
+from cdsm_core.runtime.drive_supervisor import STATE_CODES, Supervisor, SupervisorSettings
 
 JITTER_DISTRIBUTIONS = ('uniform', 'half_normal')
-
-# The hardware node's supervisor parameters at their defaults (config/nodes.yaml,
-# hardware_node; a test keeps the two equal).
-WATCHDOG_TIMEOUT = 0.1        # [s] no fresh command for longer -> safe (quick stop and hold)
-STALE_TIMEOUT = 0.02          # [s] newest command older than this at a tick -> tension hold
-STALE_DAMPING = 3.5e-4        # [N m s/rad] damping of the tension hold
-HOLD_STIFFNESS = 0.05         # [N m/rad] quick-stop hold of the motor angle
-HOLD_DAMPING = 0.005          # [N m s/rad]
-TENSION_LIMIT_FACTOR = 1.25   # tension trip at 1.25 x cables.tension_max (1000 N)
-
 
 @dataclass(frozen=True)
 class Stall:
@@ -115,15 +105,12 @@ def _ns(seconds: float) -> int:
     return int(round(seconds * 1e9))
 
 
-def make_supervisor(robot, plant) -> Supervisor:
-    """The drive supervisor exactly as the hardware node builds it at its default parameters
-    (``robot``: the nominal model; ``plant``: just reset)."""
-    drive = robot.drive
+def make_supervisor(robot, plant, settings: SupervisorSettings | None = None) -> Supervisor:
+    """The drive supervisor as the hardware node builds it (``settings``: its parameters,
+    default their defaults; ``robot``: the nominal model; ``plant``: just reset)."""
     measurement = plant.measure()
-    return Supervisor(WATCHDOG_TIMEOUT, drive.torque_limit,
-                      TENSION_LIMIT_FACTOR * robot.cables.tension_max, drive.lead,
-                      HOLD_STIFFNESS, HOLD_DAMPING, measurement.motor_position,
-                      plant.holding_torque / drive.lead, STALE_TIMEOUT, STALE_DAMPING)
+    return (settings or SupervisorSettings()).supervisor(robot, measurement.motor_position,
+                                                         plant.holding_torque / robot.drive.lead)
 
 
 @dataclass

@@ -91,13 +91,13 @@ def test_cli_and_bringup_take_their_choices_from_the_registry():
 
 
 def test_nodes_declare_the_registered_laws():
-    """The nodes' `law` parameter: choices and default from the registry (read from the source:
-    the nodes need a ROS graph to start)."""
+    """The nodes' `law` parameter: choices and default from the registry (their schemas in
+    cdsm_core/node_parameters.py; the nodes need a ROS graph to start)."""
+    from cdsm_core.config import settings
+    from cdsm_core.node_parameters import NODES
     for node, level in (('high_level_controller', registry.HIGH), ('low_level_controller', registry.LOW)):
+        law = next((f, s) for f, s in settings(NODES[node]) if f.name == 'law')
+        assert law[0].default == registry.DEFAULTS[level] and law[1].choices == registry.names(level), node
         source = (ROOT / 'cdsm_ros' / f'{node}.py').read_text()
-        declared = re.search(r"c\.declare\(self, 'law', (.+?)\)\n", source, re.S)
-        assert declared, node
-        text = declared.group(1)
-        assert f'registry.DEFAULTS[registry.{level.upper()}]' in text and \
-            f'choices=registry.names(registry.{level.upper()})' in text, text
+        assert 'c.declare_parameters(self, ' in source and 'p.law' in source, node
         assert f'registry.make(self.law, self.robot, gains_path, registry.{level.upper()})' in source

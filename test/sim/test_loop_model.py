@@ -136,16 +136,6 @@ def test_a_stall_skips_samples_and_the_drives_hold(reference):
     assert rec.drive('stale_events')[-1] == 1 and rec.drive('trips')[-1] == 0
 
 
-def test_supervisor_defaults_are_the_hardware_nodes():
-    from cdsm_core.sim import loop_model
-    hw = hardware_parameters()
-    assert (loop_model.WATCHDOG_TIMEOUT, loop_model.STALE_TIMEOUT, loop_model.HOLD_STIFFNESS,
-            loop_model.HOLD_DAMPING, loop_model.STALE_DAMPING) == (
-                hw['watchdog_timeout'], hw['stale_timeout'], hw['hold_stiffness'], hw['hold_damping'],
-                hw['stale_damping'])
-    assert hw['tension_limit'] == 0.0 and hw['torque_limit'] == 0.0   # 0: the derived defaults
-
-
 @pytest.mark.parametrize('field, value, message', [
     ('delay', -1e-3, 'plant.loop.delay'), ('jitter', 'x', 'plant.loop.jitter'),
     ('loss', 1.0, 'plant.loop.loss'), ('jitter_distribution', 'gauss', 'plant.loop.jitter_distribution'),

@@ -1,0 +1,266 @@
+"""The ROS parameters of the cdsm_ros nodes, one schema per node (ROS-free).
+
+Each node declares its parameters from its schema here (cdsm_ros/common.py:
+declare_parameters): name, type, default, unit, range and description are written once.
+``config/nodes.yaml`` (the standard ``node: ros__parameters:`` file) and the parameter table
+in README.md ("Parameters") are generated from the same schemas::
+
+    python -m cdsm_core.node_parameters --write     # regenerate both in a checkout
+    python -m cdsm_core.node_parameters --check     # exit 1 if either differs
+
+and test/test_node_parameters.py regenerates both and finds no difference, so they cannot
+drift.  ``Setting.live`` is where a parameter that may change while the node runs will be
+marked; today every parameter is read once, at start-up (read-only).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import textwrap
+from dataclasses import dataclass
+from pathlib import Path
+
+from cdsm_core.config import CONTROL_PERIOD, PACKAGE_ROOT, default_of, settings, setting
+from cdsm_core.control import registry
+from cdsm_core.runtime.drive_supervisor import SupervisorSettings
+
+DEFAULT_BACKEND = 'cdsm_core.sim.plant_backend:PlantBackend'
+
+
+# ---------------------------------------------------------------------- shared parameters
+def _config(filename: str, description: str, reason: str = ''):
+    return setting(description, kind='string', config_file=filename, default='', reason=reason)
+
+
+def _period(description: str, reason: str = ''):
+    return setting(description, 's', lo=0.0005, hi=0.1, default=CONTROL_PERIOD, reason=reason)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scheduling:
+    """How a node's threads are scheduled (every node, the recorder too)."""
+
+    realtime_priority: int = setting(
+        'SCHED_FIFO priority of every thread of this node (1-98; 0 = normal scheduler). Needs '
+        'root or CAP_SYS_NICE; falls back with a warning', kind='integer', lo=0, hi=98, default=0,
+        reason='cdsm run sets them for the nodes in the 4 ms cycle')
+    cpu_affinity: str = setting("CPUs this node's threads may run on, e.g. '1' or '0-1'; '' = any",
+                                kind='string', default='')
+
+
+@dataclass(frozen=True, kw_only=True)
+class Common(Scheduling):
+    """What every node of config/nodes.yaml has (listed last there)."""
+
+    diagnostics_period: float = setting('/diagnostics period', 's', lo=0.1, hi=60.0, default=1.0)
+
+
+COMMON = tuple(f.name for f, _ in settings(Common))
+
+
+# ---------------------------------------------------------------------- the nodes
+@dataclass(frozen=True, kw_only=True)
+class TrajectoryPublisherParameters(Common):
+    robot_config: str = _config('robot.yaml', 'nominal robot model')
+    experiment_config: str = _config('experiment.yaml', 'experiment: the path, its timing, the initial offset')
+    period: float = _period('spacing of the trajectory points')
+    start_delay: float = setting('experiment time 0 is this long after the graph is ready and the '
+                                 'trajectory is sent', 's', lo=0.0, hi=10.0, default=0.5)
+    wait_for_nodes: list = setting('nodes (names) that must be in the graph before the start',
+                                   kind='strings',
+                                   default=['hardware_node', 'high_level_controller', 'low_level_controller'])
+    min_subscribers: int = setting('subscribers joint_trajectory needs before the start', kind='integer',
+                                   lo=0, hi=100, default=1,
+                                   reason='the high level; the bring-up asks 2, with the recorder')
+    wait_for_recorded_topics: list = setting(
+        'topics a node named "recorder" must have subscribed before the start, so the bag holds the '
+        "whole run; [''] = none", kind='strings', default=[''], reason='the bring-up lists them')
+    wait_for_inputs: list = setting(
+        "node:topic pairs: the node must have accepted samples on the topic (its /diagnostics) "
+        "before the start; [''] = none", kind='strings',
+        default=['high_level_controller:joint_states', 'low_level_controller:cable_tensions'],
+        reason='a node in the graph is not yet a matched reader: the high level once got its first '
+               'sample 0.98 s after the start')
+    ready_timeout: float = setting('give up (exit code 3) if the graph is not ready in this time', 's',
+                                   lo=1.0, hi=3600.0, default=120.0)
+    realtime_priority: int = setting(
+        'SCHED_FIFO priority of every thread of this node (1-98; 0 = normal scheduler)', kind='integer',
+        lo=0, hi=98, default=0, reason='not in the 4 ms cycle: the normal scheduler is right')
+
+
+@dataclass(frozen=True, kw_only=True)
+class HighLevelParameters(Common):
+    law: str = setting('high-level law: a name of cdsm_core/control/registry.py (HIGH)', kind='string',
+                       choices=registry.names(registry.HIGH), default=registry.DEFAULTS[registry.HIGH])
+    robot_config: str = _config('robot.yaml', 'nominal robot model')
+    controller_config: str = _config('controllers.yaml', 'gains of every law and the tension distribution')
+    period: float = _period('nominal sample period, for the statistics only (the law uses the measured dt)')
+    frame_id: str = setting('frame of end_effector_reference', kind='string', default='base')
+    observer_delay: float = setting(
+        '~/state, joint_reference and end_effector_reference go out this long after the set-point',
+        's', lo=0.0, hi=0.1, default=0.0015,
+        reason='off the cycle the low level and the hardware are finishing')
+
+
+@dataclass(frozen=True, kw_only=True)
+class LowLevelParameters(Common):
+    law: str = setting('low-level law: a name of cdsm_core/control/registry.py (LOW)', kind='string',
+                       choices=registry.names(registry.LOW), default=registry.DEFAULTS[registry.LOW])
+    robot_config: str = _config('robot.yaml', 'nominal robot model')
+    controller_config: str = _config('controllers.yaml', "controller gains (the law's section)")
+    period: float = _period('nominal sample period, for the statistics only')
+    setpoint_wait: float = setting('how long a sample waits for the set-point carrying its stamp '
+                                   'before the newest one is used', 's', lo=0.0, hi=0.1, default=0.002)
+    setpoint_max_age: float = setting(
+        'a set-point (or joint/motor state) older than this, relative to the sample, is not '
+        'extrapolated: no command, and the hardware\'s watchdog acts', 's', lo=0.0, hi=1.0, default=0.05)
+
+
+@dataclass(frozen=True, kw_only=True)
+class HardwareParameters(Common, SupervisorSettings):
+    hardware_backend: str = setting(
+        'the drives: a class implementing cdsm_core.runtime.hardware_interface.HardwareInterface, '
+        'as package.module:ClassName', kind='string', default=DEFAULT_BACKEND,
+        reason='the simulated plant')
+    hardware_config: str = setting("the backend's own settings (YAML file; '' = none), handed to its "
+                                   'configure()', kind='string', default='',
+                                   reason='the plant backend uses plant_config')
+    robot_config: str = _config('robot.yaml', 'nominal robot model: names, drive constants and limits')
+    plant_config: str = _config('plant.yaml', 'the simulated plant (the truth), for the plant backend')
+    experiment_config: str = _config('experiment.yaml', 'experiment: q(0) = q_d(0) + initial_offset')
+    period: float = _period('sample period', reason="the paper's 4 ms")
+    seed: int = setting('sensor-noise seed of the plant backend; -1 takes plant.seed of plant_config',
+                        kind='integer', lo=-1, hi=2**31 - 1, default=-1)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotStateParameters(Common):
+    robot_config: str = _config('robot.yaml', 'nominal robot model: the kinematics of end_effector '
+                                'and the markers')
+    frame_id: str = setting('frame of end_effector and robot_markers', kind='string', default='base')
+    marker_rate: float = setting('robot_markers rate; 0 = off', 'Hz', lo=0.0, hi=50.0, default=10.0,
+                                 reason='~0.3 ms a build: 10 Hz is < 0.5 % of a core')
+    period: float = _period('nominal joint_states period, for the statistics only')
+    realtime_priority: int = setting(
+        'SCHED_FIFO priority of every thread of this node (1-98; 0 = normal scheduler)', kind='integer',
+        lo=0, hi=98, default=0, reason='not in the 4 ms cycle (nothing waits for its topics)')
+
+
+#: node name -> its schema, in the order of config/nodes.yaml
+NODES: dict[str, type] = {
+    'trajectory_publisher': TrajectoryPublisherParameters,
+    'high_level_controller': HighLevelParameters,
+    'low_level_controller': LowLevelParameters,
+    'hardware_node': HardwareParameters,
+    'robot_state_node': RobotStateParameters,
+}
+
+
+def ordered(schema) -> list:
+    """The schema's fields: the node's own first, then inherited ones (the hardware's
+    supervisor settings), the common ones last."""
+    fields = settings(schema)
+    own = set(vars(schema).get('__annotations__', {})) - set(COMMON)
+    return ([fs for fs in fields if fs[0].name in own]
+            + [fs for fs in fields if fs[0].name not in own and fs[0].name not in COMMON]
+            + [fs for fs in fields if fs[0].name in COMMON])
+
+
+def explain(spec) -> str:
+    """One line: description [unit]; reason."""
+    text = spec.description + (f' [{spec.unit}]' if spec.unit else '')
+    if spec.config_file:
+        text += f"; '' = config/{spec.config_file} of the package"
+    return text + (f'; {spec.reason}' if spec.reason else '')
+
+
+def _yaml_value(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, str):
+        return f"'{value}'" if value == '' or ':' in value or value[:1] in "[{'#" else value
+    if isinstance(value, float):       # always with a decimal point: YAML 1.1 reads 1e-06 as a string
+        mantissa, e, exponent = repr(value).partition('e')
+        return (mantissa if '.' in mantissa else mantissa + '.0') + e + exponent
+    if isinstance(value, list):
+        return '[' + ', '.join(_yaml_value(v) if v else "''" for v in value) + ']'
+    return str(value)
+
+
+NODES_YAML_HEADER = """\
+# Parameters of the five cdsm_ros nodes, in the standard ROS 2 form:
+#   <exe> --ros-args --params-file config/nodes.yaml
+# GENERATED from cdsm_core/node_parameters.py (python -m cdsm_core.node_parameters --write);
+# edit the schema there, not this file.  Every parameter is listed with its default.  Floats
+# must be written with a decimal point (ROS parameters are typed: `0.1`, not `1`), and
+# out-of-range values are refused at start, naming the parameter, before anything moves.
+"""
+
+
+def render_nodes_yaml(width: int = 100, column: int = 35) -> str:
+    out = [NODES_YAML_HEADER]
+    for node, schema in NODES.items():
+        out.append(f'\n{node}:\n  ros__parameters:\n')
+        for f, spec in ordered(schema):
+            line = f'    {f.name}: {_yaml_value(default_of(f))}'
+            if len(line) + 2 <= column:       # the comment beside the value
+                lines = textwrap.wrap(explain(spec), width - column - 2)
+                out.append(f'{line.ljust(column)}# {lines[0]}\n')
+                out += [f'{"":{column}}# {rest}\n' for rest in lines[1:]]
+            else:                             # a long value: the comment above it
+                out += [f'    # {text}\n' for text in textwrap.wrap(explain(spec), width - 6)]
+                out.append(line + '\n')
+    return ''.join(out)
+
+
+TABLE_BEGIN = '<!-- parameters: generated by python -m cdsm_core.node_parameters --write -->'
+TABLE_END = '<!-- parameters: end -->'
+
+
+def render_parameter_table() -> str:
+    rows = ['| node | parameter | default | what |', '|---|---|---|---|']
+    for node, schema in NODES.items():
+        for f, spec in ordered(schema):
+            default = default_of(f)
+            shown = _yaml_value(default).replace('|', '\\|')
+            rows.append(f'| `{node}` | `{f.name}` | `{shown}` | {explain(spec).replace("|", "/")} |')
+    return '\n'.join([TABLE_BEGIN, *rows, TABLE_END])
+
+
+def _with_table(readme: str) -> str:
+    start, end = readme.index(TABLE_BEGIN), readme.index(TABLE_END) + len(TABLE_END)
+    return readme[:start] + render_parameter_table() + readme[end:]
+
+
+def generated_files(root: Path = PACKAGE_ROOT) -> dict[Path, str]:
+    """Each generated file of a checkout and the text it must have."""
+    readme = root / 'README.md'
+    return {root / 'config' / 'nodes.yaml': render_nodes_yaml(),
+            readme: _with_table(readme.read_text(encoding='utf-8'))}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog='python -m cdsm_core.node_parameters', description=__doc__.split('\n')[0])
+    action = parser.add_mutually_exclusive_group(required=True)
+    action.add_argument('--write', action='store_true', help='regenerate config/nodes.yaml and README\'s table')
+    action.add_argument('--check', action='store_true', help='exit 1 if either differs from the schemas')
+    action.add_argument('--print', action='store_true', help='print the nodes.yaml text')
+    args = parser.parse_args(argv)
+    if args.print:
+        sys.stdout.write(render_nodes_yaml())
+        return 0
+    if not (PACKAGE_ROOT / 'README.md').is_file():
+        parser.error(f'{PACKAGE_ROOT} is not a checkout (no README.md): nothing to write or check')
+    stale = [path for path, text in generated_files().items() if path.read_text(encoding='utf-8') != text]
+    if args.check:
+        for path in stale:
+            print(f'{path}: differs from cdsm_core/node_parameters.py; run python -m cdsm_core.node_parameters --write')
+        return 1 if stale else 0
+    for path, text in generated_files().items():
+        path.write_text(text, encoding='utf-8')
+    print('\n'.join(f'wrote {p}' for p in stale) or 'up to date')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
