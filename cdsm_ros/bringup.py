@@ -280,12 +280,9 @@ def headless_rms(laws, duration: float) -> dict[str, float]:
     from cdsm_core.sim import experiment
     files = experiment.ExperimentFiles(*(Path(c.config_path(name)) for name in (
         'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml')))
-    reference = experiment.reference_table(files)
-    out = {}
-    for law in laws:
-        out[law] = experiment.rms_joint_error(experiment.run_law(law, files, reference=reference,
-                                                                 duration=duration))
-    return out
+    setup = experiment.ExperimentSetup.load(files)
+    return {law: experiment.rms_joint_error(experiment.run_law(law, setup, duration=duration))
+            for law in laws}
 
 
 def main(argv=None) -> int:

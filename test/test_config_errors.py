@@ -77,3 +77,33 @@ def test_scientific_notation_reads_as_float(tmp_path, nominal):
     text = path.read_text().replace('stiffness: 50000.0', 'stiffness: 5.0e4')
     path.write_text(text)
     assert load_robot(path).cables.stiffness == 5.0e4
+
+
+PLANT = ROBOT.parent / 'plant.yaml'
+PLANT_CASES = {
+    'misspelt key, deep': (lambda d: d['plant']['sensors']['load_cell'].__setitem__('nosie', 0.3),
+                           'plant.sensors.load_cell.nosie'),
+    'misspelt section': (lambda d: d['plant'].__setitem__('sensor', {}), 'plant.sensor'),
+    'missing field': (lambda d: pop(d['plant']['truth'], 'capstan_friction'), 'plant.truth.capstan_friction'),
+    'wrong length': (lambda d: d['plant']['truth'].__setitem__('viscous_friction', [0.6, 0.6]),
+                     'plant.truth.viscous_friction'),
+    'rule across fields': (lambda d: d['plant']['reset'].__setitem__('pretension', 10.0),
+                           'plant.reset.pretension'),
+    'loop probability': (lambda d: d['plant']['loop'].__setitem__('loss', 1.0), 'plant.loop.loss'),
+}
+
+
+@pytest.mark.parametrize('case', sorted(PLANT_CASES))
+def test_bad_plant_config_names_field_and_file(tmp_path, nominal, case):
+    """plant.yaml against its schema (cdsm_core/sim/plant.py: PlantSettings): a misspelt key
+    is refused, not ignored (the value it meant to set would silently keep its default)."""
+    from cdsm_core.sim.plant import Plant
+    change, field = PLANT_CASES[case]
+    data = copy.deepcopy(load_yaml(PLANT))
+    change(data)
+    path = tmp_path / 'plant.yaml'
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as info:
+        Plant.from_config(nominal, load_yaml(path), plant_path=path)
+    assert info.value.field == field
+    assert str(path) in str(info.value)

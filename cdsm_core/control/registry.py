@@ -65,13 +65,14 @@ def get(name: str, level: str | None = None) -> Law:
     return law
 
 
-def load_section(path, name: str) -> dict:
-    """The config section of law ``name`` in a controllers.yaml, as a new dict.
+def load_section(path, name: str, data: dict | None = None) -> dict:
+    """The config section of law ``name`` in a controllers.yaml, as a new dict (``data``:
+    the file already read, else it is read here).
 
     A high-level law gets the file's top-level ``tension_distribution`` unless its section
     has its own."""
     law = get(name)
-    data = load_yaml(path)
+    data = load_yaml(path) if data is None else data
     if law.section not in data:
         raise ConfigError(law.section, 'missing required section', path)
     section = data[law.section]
@@ -83,11 +84,13 @@ def load_section(path, name: str) -> dict:
     return section
 
 
-def make(name: str, robot, path: str | Path, level: str | None = None, section: dict | None = None):
+def make(name: str, robot, path: str | Path, level: str | None = None, section: dict | None = None,
+         data: dict | None = None):
     """Build law ``name`` for ``robot`` from its section of the controllers.yaml at ``path``
-    (or from ``section``, e.g. a modified copy of :func:`load_section`; ``path`` then only
-    names the file in errors).  ConfigError names the file and the field."""
+    (``data``: that file already read; or from ``section``, e.g. a modified copy of
+    :func:`load_section`; ``path`` then only names the file in errors).  ConfigError names
+    the file and the field."""
     law = get(name, level)
     if section is None:
-        section = load_section(path, name)
+        section = load_section(path, name, data)
     return law.controller_class().from_config(robot, section, path, prefix=law.section)

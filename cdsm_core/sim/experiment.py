@@ -12,6 +12,7 @@ at the simulated sample times.
 """
 from __future__ import annotations
 
+import copy
 import gc
 import time
 from dataclasses import dataclass, field
@@ -88,44 +89,68 @@ class Recording:
         return {k: np.asarray(v) for k, v in self.__dict__.items() if isinstance(v, list)}
 
 
+@dataclass
+class ExperimentSetup:
+    """Everything a headless run reads, loaded once: each file read once, the controllers'
+    nominal robot built once, the reference planned once (as a robot would, before any run),
+    and handed down to every law's run."""
+
+    files: ExperimentFiles
+    robot_data: dict          # robot.yaml as read (the plant perturbs its own copy)
+    robot: object             # the controllers' (nominal) model, cdsm_core.model.robot.Robot
+    trajectory: object        # the experiment's path (cdsm_core.control.trajectory)
+    plant_data: dict          # plant.yaml as read
+    controllers_data: dict    # controllers.yaml as read
+    reference: dict           # q_d, q_d', q_d'' on the CONTROL_PERIOD grid
+
+    @classmethod
+    def load(cls, files: ExperimentFiles) -> 'ExperimentSetup':
+        robot_data = load_yaml(files.robot)
+        robot = robot_from_dict(robot_data, files.robot)
+        trajectory = load_path(files.experiment, robot)
+        return cls(files, robot_data, robot, trajectory, load_yaml(files.plant),
+                   load_yaml(files.controllers), trajectory.table(SAMPLE_TIME))
+
+
 def reference_table(files: ExperimentFiles) -> dict:
     """q_d, q_d', q_d'' on the 4 ms grid, planned once before any run (as a robot would)."""
     robot = load_robot(files.robot)
     return load_path(files.experiment, robot).table(SAMPLE_TIME)
 
 
-def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
+def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None = None,
             duration: float | None = None, reference: dict | None = None,
             loop: LoopModel | None = None) -> Recording:
     """Run one high-level law (any in cdsm_core/control/registry.py) through the whole
     experiment with Theorem 3 below it, and return its recording.
 
-    ``reference`` is the planned trajectory from :func:`reference_table` (computed here
-    when not given); the loop itself does no inverse kinematics.  ``loop`` overrides the
-    plant config's ``plant.loop`` (delay, jitter, loss, stalls; LoopModel() is the ideal
-    loop: each command acts from its own sample on)."""
+    ``files``: the config files, or an :class:`ExperimentSetup` already loaded from them
+    (what `cdsm sim` hands every law).  ``reference`` is the planned trajectory from
+    :func:`reference_table` (default: the setup's); the loop itself does no inverse
+    kinematics.  ``loop`` overrides the plant config's ``plant.loop`` (delay, jitter, loss,
+    stalls; LoopModel() is the ideal loop: each command acts from its own sample on)."""
     from cdsm_core.control.interface import CableSample, JointReference, JointSample, TensionSetpoint
     from cdsm_core.sim.plant import Plant
 
     registry.get(law, registry.HIGH)                        # an unknown law fails before any work
-    robot_data = load_yaml(files.robot)
-    robot = robot_from_dict(robot_data, files.robot)       # the controllers' (nominal) model
-    trajectory = load_path(files.experiment, robot)
-    plant_cfg = load_yaml(files.plant)
+    setup = files if isinstance(files, ExperimentSetup) else ExperimentSetup.load(files)
+    files, robot, trajectory = setup.files, setup.robot, setup.trajectory
+    plant_cfg = copy.deepcopy(setup.plant_data)
     if seed is not None:
         plant_cfg.setdefault('plant', {})['seed'] = seed
     if loop is None:
         loop = LoopModel.from_config(plant_cfg, files.plant)
-    plant = Plant.from_config(robot_data, plant_cfg, seed=plant_cfg.get('plant', {}).get('seed'),
-                              plant_path=files.plant)
-    high = registry.make(law, robot, files.controllers, registry.HIGH)
-    low = registry.make(registry.DEFAULTS[registry.LOW], robot, files.controllers, registry.LOW)
+    plant = Plant.from_config(setup.robot_data, plant_cfg, seed=plant_cfg.get('plant', {}).get('seed'),
+                              plant_path=files.plant, nominal=robot)
+    high = registry.make(law, robot, files.controllers, registry.HIGH, data=setup.controllers_data)
+    low = registry.make(registry.DEFAULTS[registry.LOW], robot, files.controllers, registry.LOW,
+                        data=setup.controllers_data)
+    if reference is None:
+        reference = setup.reference
 
     dt = SAMPLE_TIME
     period_ns = int(round(dt * 1e9))
     duration = trajectory.duration if duration is None else float(duration)
-    if reference is None:
-        reference = trajectory.table(dt)
     steps = min(int(round(duration / dt)) + 1, len(reference['t']))
     q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
     plant.reset(q0)
@@ -299,9 +324,9 @@ def sim_main(args) -> int:
     laws = LAWS if args.law == 'all' else (args.law,)
     out = Path(args.out)
     bags = []
-    reference = reference_table(files)
+    setup = ExperimentSetup.load(files)
     for law in laws:
-        rec = run_law(law, files, seed=args.seed, duration=args.duration, reference=reference)
+        rec = run_law(law, setup, seed=args.seed, duration=args.duration)
         simulated = rec.t[-1]
         a = rec.arrays()
         ran = a['controlled'].astype(bool)

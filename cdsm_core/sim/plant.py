@@ -70,8 +70,9 @@ import pinocchio as pin
 from numba import njit
 
 from cdsm_core.model._cable_kernel import cable_terms as _cable_terms, chain_arrays, support_matrix
-from cdsm_core.config import ConfigError, Fields, load_yaml
+from cdsm_core.config import ConfigError, Fields, load_yaml, parse, setting
 from cdsm_core.model.robot import Robot, robot_from_dict
+from cdsm_core.sim.loop_model import LoopModel
 
 
 
@@ -230,6 +231,103 @@ class PlantState:
     motor_torque: np.ndarray      # applied (saturated) tau_m [N m]
 
 
+# ---------------------------------------------------------------------- plant.yaml's schema
+# One schema per section (cdsm_core/config.py: parse); PlantConfig below is the flat view
+# the plant reads.  The values and their reasons live in config/plant.yaml.
+@dataclass(frozen=True, kw_only=True)
+class IntegrationSettings:
+    substep: float = setting('RK4 step inside a cycle (at most max_interval)', 's', positive=True)
+    max_interval: float = setting('longest interval with frozen configuration terms', 's', positive=True)
+    max_angle: float = setting('largest joint rotation within one frozen interval', 'rad', positive=True)
+
+    def check(self, fields: Fields) -> None:
+        if self.substep > self.max_interval:
+            raise fields.error('substep', f'must not exceed max_interval ({self.max_interval}), '
+                                          f'got {self.substep}')
+
+
+@dataclass(frozen=True, kw_only=True)
+class AttachmentOffsetSettings:
+    range: float = setting('half-width of the uniform offset of each attachment point, per in-plane '
+                           'coordinate', 'm', nonnegative=True)
+    seed: int | None = setting("seed of the offsets (a fixed as-built robot); null = the run's seed",
+                               kind='integer', lo=0, default=None)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CoulombFrictionSettings:
+    torque: np.ndarray = setting('tau_c of tau_c tanh(q\'/v_c); 0 = off', 'N m', kind='vector', length='n',
+                                 nonnegative=True)
+    velocity_scale: float = setting('v_c of the tanh', 'rad/s', positive=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TruthSettings:
+    attachment_offsets: AttachmentOffsetSettings = setting(
+        'mounting tolerance of eyelets, guides and pulleys', kind='section', schema=AttachmentOffsetSettings)
+    capstan_friction: float = setting('true capstan coefficient mu of (A4)', nonnegative=True)
+    viscous_friction: np.ndarray = setting('true joint viscous friction F_ii', 'N m s/rad', kind='vector',
+                                           length='n', nonnegative=True)
+    coulomb_friction: CoulombFrictionSettings = setting('smooth Coulomb joint friction', kind='section',
+                                                        schema=CoulombFrictionSettings)
+    cable_stiffness: np.ndarray | None = setting("true k_i; null = the robot config's cables.stiffness",
+                                                 'N/m', kind='vector', length='m', positive=True, default=None)
+    cable_damping: np.ndarray = setting('cable damping c_i, only while taut', 'N s/m', kind='vector',
+                                        length='m', nonnegative=True)
+    slider_damping: np.ndarray | None = setting("true guide damping C_T; null = the robot config's",
+                                                'N s/m', kind='vector', length='m', nonnegative=True,
+                                                default=None)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ResetSettings:
+    pretension: float = setting('preferred tension of the initial static balance', 'N', positive=True)
+    min_pretension: float = setting('lowest tension the initial balance allows', 'N', positive=True)
+
+    def check(self, fields: Fields) -> None:
+        if self.pretension < self.min_pretension:
+            raise fields.error('pretension', f'must be >= min_pretension ({self.min_pretension})')
+
+
+@dataclass(frozen=True, kw_only=True)
+class EncoderSettings:
+    counts_per_rev: float = setting('encoder counts per revolution', positive=True)
+    noise_counts: float = setting('encoder noise (sigma)', 'counts', nonnegative=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MotorEncoderSettings(EncoderSettings):
+    velocity_window: float = setting("the drive's velocity differencing window", 's', positive=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoadCellSettings:
+    resolution: float = setting('load cell resolution', 'N', nonnegative=True)
+    noise: float = setting('load cell noise (sigma)', 'N', nonnegative=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SensorSettings:
+    joint_encoder: EncoderSettings = setting('joint encoders', kind='section', schema=EncoderSettings)
+    motor_encoder: MotorEncoderSettings = setting('motor encoders', kind='section', schema=MotorEncoderSettings)
+    load_cell: LoadCellSettings = setting('load cells', kind='section', schema=LoadCellSettings)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlantSettings:
+    """plant.yaml's ``plant`` section."""
+
+    seed: int = setting('default run seed (sensor noise) when a caller passes none', kind='integer',
+                        lo=0, default=0)
+    loop: LoopModel = setting('the loop between the controllers and the drives (delay, jitter, loss, '
+                              'stalls); absent = the ideal loop', kind='section', schema=LoopModel,
+                              default=LoopModel())
+    integration: IntegrationSettings = setting('the integrator', kind='section', schema=IntegrationSettings)
+    truth: TruthSettings = setting('the true arm, cables and drives', kind='section', schema=TruthSettings)
+    reset: ResetSettings = setting('the initial static balance', kind='section', schema=ResetSettings)
+    sensors: SensorSettings = setting('encoders and load cells', kind='section', schema=SensorSettings)
+
+
 @dataclass(frozen=True)
 class PlantConfig:
     substep: float                # RK4 step inside a cycle [s]
@@ -257,55 +355,31 @@ class PlantConfig:
 
     @classmethod
     def from_dict(cls, data: dict, n: int, m: int, path: str | Path | None = None) -> 'PlantConfig':
+        """plant.yaml's mapping (its ``plant`` section, or the section itself), validated by
+        :class:`PlantSettings` (unknown keys refused naming the field)."""
         root = Fields(data, path)
         fields = root.section('plant') if root.has('plant') else root
-        integ = fields.section('integration')
-        truth = fields.section('truth')
-        offsets = truth.section('attachment_offsets')
-        coulomb = truth.section('coulomb_friction')
-        reset = fields.section('reset')
-        sensors = fields.section('sensors')
-        joint = sensors.section('joint_encoder')
-        motor = sensors.section('motor_encoder')
-        cell = sensors.section('load_cell')
+        return cls.from_settings(parse(PlantSettings, fields, {'n': n, 'm': m}))
 
-        def optional_vector(section, key, length):
-            if section.raw(key, None) is None:
-                return None
-            return section.vector(key, length, positive=(key == 'cable_stiffness'),
-                                  nonnegative=True)
-
-        seed_value = offsets.raw('seed', None)
-        cfg = cls(
-            substep=integ.number('substep', positive=True),
-            max_interval=integ.number('max_interval', positive=True),
-            max_angle=integ.number('max_angle', positive=True),
-            attachment_offset=offsets.number('range', nonnegative=True),
-            attachment_seed=None if seed_value is None else offsets.integer('seed', minimum=0),
-            capstan_friction=truth.number('capstan_friction', nonnegative=True),
-            viscous_friction=truth.vector('viscous_friction', n, nonnegative=True),
-            coulomb_torque=coulomb.vector('torque', n, nonnegative=True),
-            coulomb_velocity=coulomb.number('velocity_scale', positive=True),
-            cable_stiffness=optional_vector(truth, 'cable_stiffness', m),
-            cable_damping=truth.vector('cable_damping', m, nonnegative=True),
-            slider_damping=optional_vector(truth, 'slider_damping', m),
-            pretension=reset.number('pretension', positive=True),
-            min_pretension=reset.number('min_pretension', positive=True),
-            joint_counts=joint.number('counts_per_rev', positive=True),
-            joint_noise=joint.number('noise_counts', nonnegative=True),
-            motor_counts=motor.number('counts_per_rev', positive=True),
-            motor_noise=motor.number('noise_counts', nonnegative=True),
-            motor_velocity_window=motor.number('velocity_window', positive=True),
-            load_cell_resolution=cell.number('resolution', nonnegative=True),
-            load_cell_noise=cell.number('noise', nonnegative=True),
-            seed=fields.integer('seed', 0, minimum=0),
+    @classmethod
+    def from_settings(cls, settings: PlantSettings) -> 'PlantConfig':
+        integ, truth, reset, sensors = settings.integration, settings.truth, settings.reset, settings.sensors
+        offsets, coulomb = truth.attachment_offsets, truth.coulomb_friction
+        joint, motor, cell = sensors.joint_encoder, sensors.motor_encoder, sensors.load_cell
+        return cls(
+            substep=integ.substep, max_interval=integ.max_interval, max_angle=integ.max_angle,
+            attachment_offset=offsets.range, attachment_seed=offsets.seed,
+            capstan_friction=truth.capstan_friction, viscous_friction=truth.viscous_friction,
+            coulomb_torque=coulomb.torque, coulomb_velocity=coulomb.velocity_scale,
+            cable_stiffness=truth.cable_stiffness, cable_damping=truth.cable_damping,
+            slider_damping=truth.slider_damping,
+            pretension=reset.pretension, min_pretension=reset.min_pretension,
+            joint_counts=joint.counts_per_rev, joint_noise=joint.noise_counts,
+            motor_counts=motor.counts_per_rev, motor_noise=motor.noise_counts,
+            motor_velocity_window=motor.velocity_window,
+            load_cell_resolution=cell.resolution, load_cell_noise=cell.noise,
+            seed=settings.seed,
         )
-        if cfg.substep > cfg.max_interval:
-            raise integ.error('substep', f'must not exceed max_interval ({cfg.max_interval}), '
-                              f'got {cfg.substep}')
-        if cfg.pretension < cfg.min_pretension:
-            raise reset.error('pretension', f'must be >= min_pretension ({cfg.min_pretension})')
-        return cfg
 
 
 def perturbed_robot_config(robot_config: dict, cfg: PlantConfig, rng: np.random.Generator,
@@ -393,19 +467,21 @@ class Plant:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_config(cls, robot_config, plant_cfg: dict, seed: int | None = None,
-                    plant_path: str | Path | None = None) -> 'Plant':
+                    plant_path: str | Path | None = None, nominal=None) -> 'Plant':
         """Build the plant from the nominal robot config (path or dict) and plant.yaml's mapping.
 
         ``seed`` drives the sensor noise (and the attachment offsets when
         ``truth.attachment_offsets.seed`` is null); None takes ``plant.seed``.
-        ``plant_path``: the file plant_cfg came from, named in its errors."""
+        ``plant_path``: the file plant_cfg came from, named in its errors.  ``nominal``: the
+        robot already built from ``robot_config`` (else built here)."""
         if isinstance(robot_config, (str, Path)):
             source = str(robot_config)
             robot_config = load_yaml(robot_config)
         else:
             source = None
             robot_config = copy.deepcopy(robot_config)
-        nominal = robot_from_dict(robot_config, source)
+        if nominal is None:
+            nominal = robot_from_dict(robot_config, source)
         cfg = PlantConfig.from_dict(plant_cfg, nominal.n, nominal.m, plant_path)
         seed = cfg.seed if seed is None else int(seed)
         if seed < 0:
