@@ -24,6 +24,7 @@ class ConfigError(ValueError):
 
     def __init__(self, field: str, message: str, path: str | Path | None = None):
         self.field = field
+        self.message = message
         self.path = str(path) if path is not None else '<dict>'
         super().__init__(f'{self.path}: {field}: {message}')
 
@@ -90,7 +91,9 @@ class Fields:
         self.path = path
         self.prefix = prefix
 
-    def _name(self, key: str) -> str:
+    def _name(self, key: str | int) -> str:
+        if isinstance(key, int):                     # an item of a list
+            return f'{self.prefix}[{key}]'
         return f'{self.prefix}.{key}' if self.prefix else key
 
     def error(self, key: str, message: str) -> ConfigError:
@@ -179,7 +182,7 @@ class Fields:
 # the documentation (cdsm_core/node_parameters.py renders config/nodes.yaml and README's
 # parameter table from it; a test keeps them equal).
 
-KINDS = ('number', 'integer', 'string', 'bool', 'vector', 'strings', 'section', 'sections')
+KINDS = ('number', 'integer', 'string', 'bool', 'vector', 'vectors', 'strings', 'section', 'sections')
 
 
 @dataclass(frozen=True)
@@ -189,7 +192,7 @@ class Setting:
     description: str
     unit: str = ''
     kind: str = 'number'
-    length: str | int | None = None       # vector: 'n' joints, 'm' cables, 'p' parameters, or a count
+    length: str | int | None = None       # vector(s): 'n' joints, 'm' cables, 'p' parameters, or a count
     positive: bool = False
     nonnegative: bool = False
     lo: float | None = None               # inclusive range (a ROS parameter's range too)
@@ -269,9 +272,23 @@ def _read(fields: Fields, key: str, spec: Setting, default: Any, sizes: dict[str
         if not fields.has(key):
             return default
         return tuple(parse(spec.schema, item, sizes) for item in fields.sections(key))
-    if spec.kind == 'vector':
+    if spec.kind in ('vector', 'vectors'):
         length = sizes[spec.length] if isinstance(spec.length, str) else spec.length
-        return fields.vector(key, length, default, positive=spec.positive, nonnegative=spec.nonnegative)
+        try:
+            if spec.kind == 'vector':
+                return fields.vector(key, length, default, positive=spec.positive, nonnegative=spec.nonnegative)
+            rows = fields.raw(key, default)          # a list of vectors, each of `length`
+            if not isinstance(rows, list):
+                raise fields.error(key, f'must be a list of vectors, got {rows!r}')
+            items = Fields(dict(enumerate(rows)), fields.path, fields._name(key))
+            return np.array([items.vector(k, length, positive=spec.positive, nonnegative=spec.nonnegative)
+                             for k in range(len(rows))]).reshape(len(rows), length or 0)
+        except ConfigError as exc:
+            if not isinstance(spec.length, str) or 'entries, has' not in exc.message:
+                raise
+            what = {'n': 'joints', 'm': 'cables', 'p': 'inertial parameters'}.get(spec.length, spec.length)
+            raise ConfigError(exc.field, f'{exc.message} (the robot has {spec.length} = {length} {what})',
+                              exc.path) from None
     if spec.kind == 'integer':
         value = fields.integer(key, default, minimum=None if spec.lo is None else int(spec.lo))
     elif spec.kind == 'string':

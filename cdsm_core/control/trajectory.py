@@ -27,43 +27,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdsm_core.config import ConfigError, Fields, load_yaml
+from cdsm_core.config import ConfigError, Fields, load_yaml, parse, setting
 
 TRAJECTORY_TYPES = ('plug_path', 'joint_via_points')
 INTERPOLATIONS = ('smooth', 'rest_to_rest')
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PathSpec:
-    radius: float           # R [m]
-    central_angle: float    # psi [rad]
-    phi0: float             # plug angle at P0 [rad]
-    phi1: float             # plug angle at P1 and along the line [rad]
-    plug_position: np.ndarray  # P2 (x, z) in the plane of motion [m]
-    line_length: float      # |P1 P2| [m]
-    arc_duration: float     # the arc-to-line switch time [s]
-    line_duration: float    # [s]
-    line_accel_fraction: float  # share of the line time spent accelerating (and decelerating)
-    hold_duration: float    # time at P2 after the line [s]
-    initial_offset: np.ndarray  # q(0) - q_d(0) [rad]
-    ik_seed: np.ndarray     # joint guess near P0 that picks the elbow branch
+    """experiment.yaml ``trajectory`` of type ``plug_path``: the path of section 6.2.1."""
+
+    radius: float = setting('R, the arc radius', 'm', positive=True)
+    central_angle: float = setting('psi, the arc angle', 'rad', positive=True)
+    phi0: float = setting('plug angle at P0', 'rad')
+    phi1: float = setting('plug angle at P1 and along the line (the port axis)', 'rad')
+    plug_position: np.ndarray = setting('P2 (x, z) in the plane of motion', 'm', kind='vector', length=2)
+    line_length: float = setting('|P1 P2|, the plugging stroke', 'm', positive=True)
+    arc_duration: float = setting('the arc-to-line switch time', 's', positive=True)
+    line_duration: float = setting('time along the line', 's', positive=True)
+    line_accel_fraction: float = setting('share of the line time spent accelerating (and braking)',
+                                         positive=True, hi=0.5, default=0.25)
+    hold_duration: float = setting('time at P2 after the line', 's', nonnegative=True, default=0.0)
+    initial_offset: np.ndarray = setting('q(0) - q_d(0) (one value: every joint)', 'rad', kind='vector',
+                                         length='n', default=0.15)
+    ik_seed: np.ndarray = setting('joint guess near P0 that picks the elbow branch', 'rad', kind='vector',
+                                  length='n')
 
     @classmethod
     def from_fields(cls, fields: Fields, n: int) -> 'PathSpec':
-        spec = cls(radius=fields.number('radius', positive=True),
-                   central_angle=fields.number('central_angle', positive=True),
-                   phi0=fields.number('phi0'), phi1=fields.number('phi1'),
-                   plug_position=fields.vector('plug_position', 2),
-                   line_length=fields.number('line_length', positive=True),
-                   arc_duration=fields.number('arc_duration', positive=True),
-                   line_duration=fields.number('line_duration', positive=True),
-                   line_accel_fraction=fields.number('line_accel_fraction', 0.25, positive=True),
-                   hold_duration=fields.number('hold_duration', 0.0, nonnegative=True),
-                   initial_offset=fields.vector('initial_offset', n, 0.15),
-                   ik_seed=fields.vector('ik_seed', n))
-        if spec.line_accel_fraction > 0.5:
-            raise fields.error('line_accel_fraction', 'must be at most 0.5')
-        return spec
+        return parse(cls, fields, {'n': n}, ignored=('type',))
 
     @property
     def duration(self) -> float:
@@ -214,23 +206,25 @@ class JointTrajectory:
 
 
 # ---------------------------------------------------------------------- joint-space via points
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class JointViaPointSpec:
-    times: np.ndarray           # t_k of the via points, t_0 = 0 < t_1 < ... [s]
-    points: np.ndarray          # (K, n) joint positions q_k at t_k [rad]
-    interpolation: str          # 'smooth' (C2 through the points) | 'rest_to_rest'
-    hold_duration: float        # time at the last point after t_K-1 [s]
-    initial_offset: np.ndarray  # q(0) - q_d(0) [rad]
+    """experiment.yaml ``trajectory`` of type ``joint_via_points``: any n-DOF robot."""
 
-    _KEYS = ('type', 'times', 'points', 'interpolation', 'hold_duration', 'initial_offset')
+    times: np.ndarray = setting('t_k of the via points, t_0 = 0 < t_1 < ...', 's', kind='vector')
+    points: np.ndarray = setting('joint positions q_k at t_k, one vector of n per via point', 'rad',
+                                 kind='vectors', length='n')
+    interpolation: str = setting('smooth: C2 through the points; rest_to_rest: stop at each', kind='string',
+                                 choices=INTERPOLATIONS, default='smooth')
+    hold_duration: float = setting('time at the last point after t_K-1', 's', nonnegative=True, default=0.0)
+    initial_offset: np.ndarray = setting('q(0) - q_d(0) (one value: every joint)', 'rad', kind='vector',
+                                         length='n', default=0.0)
 
     @classmethod
     def from_fields(cls, fields: Fields, n: int) -> 'JointViaPointSpec':
-        for key in fields.data:
-            if key not in cls._KEYS:
-                raise fields.error(str(key), f'unknown field for type joint_via_points (expected one '
-                                             f'of: {", ".join(cls._KEYS)})')
-        times = fields.vector('times')
+        return parse(cls, fields, {'n': n}, ignored=('type',))
+
+    def check(self, fields: Fields) -> None:
+        times = self.times
         if times.size < 2:
             raise fields.error('times', f'needs at least 2 via points, has {times.size}')
         if times[0] != 0.0:
@@ -241,28 +235,8 @@ class JointViaPointSpec:
             k = int(np.argmax(steps <= 0.0)) + 1
             raise fields.error('times', f'must be strictly increasing: times[{k}] = {times[k]:g} '
                                         f'after times[{k - 1}] = {times[k - 1]:g}')
-        raw_points = fields.raw('points')
-        if not isinstance(raw_points, list):
-            raise fields.error('points', f'must be a list of joint vectors, got {raw_points!r}')
-        if len(raw_points) != times.size:
-            raise fields.error('points', f'has {len(raw_points)} via points, times has {times.size}')
-        points = []
-        for k, point in enumerate(raw_points):
-            if isinstance(point, (int, float)) and not isinstance(point, bool):
-                point = [point]
-            if not isinstance(point, list) or len(point) != n:
-                size = len(point) if isinstance(point, list) else 'none'
-                raise fields.error(f'points[{k}]', f'must have {n} entries (the robot has n = {n} '
-                                                   f'joints), has {size}')
-            if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
-                   for v in point):
-                raise fields.error(f'points[{k}]', f'entries must be finite numbers, got {point!r}')
-            points.append([float(v) for v in point])
-        spec = cls(times=times, points=np.array(points),
-                   interpolation=fields.string('interpolation', 'smooth', choices=INTERPOLATIONS),
-                   hold_duration=fields.number('hold_duration', 0.0, nonnegative=True),
-                   initial_offset=fields.vector('initial_offset', n, 0.0))
-        return spec
+        if len(self.points) != times.size:
+            raise fields.error('points', f'has {len(self.points)} via points, times has {times.size}')
 
     @property
     def duration(self) -> float:
