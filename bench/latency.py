@@ -74,7 +74,8 @@ def graph_run(args, out: Path) -> dict:
         print(proc.stdout[-3000:])
         raise SystemExit(f'bring-up failed ({proc.returncode})')
 
-    from cdsm_core.io.analysis import command_receipts, load_run, recorder_latency
+    from cdsm_core.io.analysis.health import command_receipts, recorder_latency
+    from cdsm_core.io.analysis.run import load_run
     run = load_run(out / args.law)
     bag = recorder_latency(run)
     drive = command_receipts(run)

@@ -144,7 +144,8 @@ def report(result: dict, tolerance: float) -> str:
 def stages(result: dict) -> str:
     """Where a cycle's time goes (the controllers' ~/state input_latency and compute_time,
     the drive's receipts) and what each process costs (CPU seconds / wall seconds)."""
-    from cdsm_core.io.analysis import command_receipts, load_run
+    from cdsm_core.io.analysis.health import command_receipts
+    from cdsm_core.io.analysis.run import load_run
     keys = ('high in', 'high compute', 'low in', 'low compute', 'drive')
     per = {k: [] for k in keys}
     cpu: dict[str, list] = {}

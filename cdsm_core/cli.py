@@ -64,7 +64,7 @@ def _recover(args) -> int:
 
 
 def _analyze(argv) -> int:
-    from cdsm_core.io.analysis import analyze_main
+    from cdsm_core.io.analysis.cli import analyze_main
     return analyze_main(argv)
 
 

@@ -12,7 +12,7 @@ transient local), so it keeps counting if the trajectory publisher dies; the har
 order -- recorder (the bag closes while the loop still runs), robot-state node, trajectory
 publisher, hardware, high level, low level -- each with SIGINT, then SIGTERM, then SIGKILL.
 Every bag is then analysed with cdsm_core.io.analysis and each law-run judged
-(cdsm_core.io.analysis.run_problems, against the headless run of the same law): the exit code
+(cdsm_core.io.analysis.metrics.run_problems, against the headless run of the same law): the exit code
 is non-zero, with one line per bad law-run, if any failed.  Logs: DIR/logs/<law>/<node>.log;
 what was seen: DIR/summary.json.
 """
@@ -344,7 +344,8 @@ def main(argv=None) -> int:
     metrics = {}
     readable = [r for r in results if (r.bag / 'metadata.yaml').exists()]
     if not args.no_analysis and readable:
-        from cdsm_core.io.analysis import analyze_bags, run_problems
+        from cdsm_core.io.analysis.cli import analyze_bags
+        from cdsm_core.io.analysis.metrics import run_problems
         analysed = analyze_bags([r.bag for r in readable], robot_path=c.config_path('robot.yaml'),
                                 figures_dir=Path(args.out) / 'figures')
         reference = headless_rms([r.law for r in readable], args.duration)

@@ -293,7 +293,7 @@ def run_summary(rec: Recording) -> str:
 
 def sim_main(args) -> int:
     """`cdsm sim`: run the chosen law(s), write one bag per law, print the metrics table."""
-    from cdsm_core.io.analysis import analyze_bags
+    from cdsm_core.io.analysis.cli import analyze_bags
 
     files = ExperimentFiles(Path(args.robot), Path(args.experiment), Path(args.controllers), Path(args.plant))
     laws = LAWS if args.law == 'all' else (args.law,)

@@ -8,7 +8,7 @@ from rosbags.highlevel import AnyReader
 
 from cdsm_core import load_robot
 from cdsm_core.sim import experiment
-from cdsm_core.io.analysis import analyze_bag
+from cdsm_core.io.analysis.metrics import analyze_bag
 
 ROOT = Path(__file__).resolve().parents[2]
 REFERENCE = ROOT / 'bags' / 'reference'

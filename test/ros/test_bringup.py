@@ -136,7 +136,8 @@ def test_a_killed_robot_state_node_is_noted_and_spoils_no_metric(bringup):
     assert metrics['trip_time'] is None and metrics['commanded'] >= 0.97
     assert metrics['ee_rms'] is not None and 0.0 < metrics['ee_rms'] < 0.05     # [m], over the whole run
     # the bag's /end_effector stops where the node died; the metric's plug pose does not
-    from cdsm_core.io.analysis import load_run, path_error
+    from cdsm_core.io.analysis.run import load_run
+    from cdsm_core.io.analysis.tracking import path_error
     from cdsm_core.model.robot import load_robot
     recorded = load_run(run.out / 'theorem1')
     poses = recorded.get('/end_effector')

@@ -13,7 +13,9 @@ import pytest
 
 from cdsm_core import cli, load_robot
 from cdsm_core.control.trajectory import JointViaPointTrajectory, load_path
-from cdsm_core.io.analysis import compute_metrics, joint_error, load_run
+from cdsm_core.io.analysis.metrics import compute_metrics
+from cdsm_core.io.analysis.run import load_run
+from cdsm_core.io.analysis.tracking import joint_error
 from cdsm_core.model.closure import box_margin, path_closure
 
 ROOT = Path(__file__).resolve().parents[2]
