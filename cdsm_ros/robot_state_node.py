@@ -12,7 +12,7 @@ the wrong length, a non-finite value or a stamp that does not advance is rejecte
 counted in /diagnostics.
 
 Nothing in the 4 ms cycle reads these topics (the analysis computes the plug pose from
-joint_states itself, cdsm_core/io/analysis.py), so this node runs on the normal scheduler
+joint_states itself, cdsm_core/io/analysis/tracking.py), so this node runs on the normal scheduler
 (the bring-up starts it so): a starved viewer cannot stall the control loop or spoil a
 metric.
 """
