@@ -24,7 +24,8 @@ from cdsm_core.control import registry
 from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
 from cdsm_core.runtime.named_values import flatten_state, state_values
 from cdsm_core.model.robot import load_robot, robot_from_dict
-from cdsm_core.control.trajectory import load_path
+from cdsm_core.control.trajectory import JointViaPointTrajectory, load_path
+from cdsm_core.io.analysis.run import JOINT_VIA_POINTS, PLUG_PATH, PathInfo
 
 LAWS = registry.names(registry.HIGH, comparison_only=True)   # what `cdsm sim --law all` runs
 SAMPLE_TIME = 0.004  # the paper's 4 ms control cycle (section 6.1)
@@ -79,6 +80,7 @@ class Recording:
     commands_lost: int = 0
     wall_time: float = 0.0
     compute_time: list = field(default_factory=list)  # controller wall time per cycle [s] (0: skipped)
+    trajectory: PathInfo = field(default_factory=PathInfo)  # the path followed (the bag's custom_data)
 
     def drive(self, name: str) -> np.ndarray:
         """One named drive value per sample ('state', 'trips', 'applied_torque.1', ...)."""
@@ -86,6 +88,14 @@ class Recording:
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v) for k, v in self.__dict__.items() if isinstance(v, list)}
+
+
+def path_info(trajectory) -> PathInfo:
+    """What the analysis needs of the path (:class:`cdsm_core.io.analysis.run.PathInfo`):
+    the paper's path and its arc-to-line switch, or the via points' times."""
+    if isinstance(trajectory, JointViaPointTrajectory):
+        return PathInfo(JOINT_VIA_POINTS, via_times=tuple(float(t) for t in trajectory.spec.times))
+    return PathInfo(PLUG_PATH, switch_time=float(trajectory.spec.arc_duration))
 
 
 def reference_table(files: ExperimentFiles) -> dict:
@@ -134,7 +144,8 @@ def run_law(law: str, files: ExperimentFiles, seed: int | None = None,
     high.reset(0.0, JointSample(measurement.q, measurement.dq))
     low.reset(0.0, CableSample(measurement.tau0, measurement.motor_velocity))
 
-    rec = Recording(law, list(robot.joint_names), list(robot.cable_names))
+    rec = Recording(law, list(robot.joint_names), list(robot.cable_names),
+                    trajectory=path_info(trajectory))
     rec.drive_state_names = flatten_state(drives.status.values())[0]
     out = tau_m = high_state = low_state = None
     last_ns = -period_ns        # as if the sample before the first one had been controlled
@@ -220,7 +231,9 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
     drives publish /hardware_node/state (the node's named values) and
     /hardware_node/command_receipts: per sample, one entry ``command_<i>`` per command
     that reached the drives since the previous sample, position = its latency (arrival
-    - its sample's stamp) [s], velocity = this sample's stamp - its sample's stamp [s]."""
+    - its sample's stamp) [s], velocity = this sample's stamp - its sample's stamp [s].
+    ``custom_data``: ``cdsm.law``, ``cdsm.source`` = headless and the path the run followed
+    (:meth:`cdsm_core.io.analysis.run.PathInfo.custom_data`)."""
     from cdsm_core.io import topics as T
     from cdsm_core.io.bag_writer import BagWriter
 
@@ -231,7 +244,7 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
     ran = a['controlled'].astype(bool)
     tc = t[ran]
     path = Path(path)
-    with BagWriter(path, custom_data={'cdsm.law': rec.law, 'cdsm.source': 'headless'},
+    with BagWriter(path, custom_data={'cdsm.law': rec.law, 'cdsm.source': 'headless', **rec.trajectory.custom_data()},
                    compress=compress) as bag:
         bag.joint_states(T.JOINT_STATES, t, joints, a['q'], a['dq'])
         bag.joint_states(T.CABLE_TENSIONS, t, cables, effort=a['tau0'])

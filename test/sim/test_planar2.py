@@ -97,6 +97,42 @@ def test_no_slack_cable_no_infeasible_cycle_no_trip(sim):
     assert text.count('no trip') == 3
 
 
+def test_table_and_figures_claim_no_switch_and_no_p2(sim, tmp_path, monkeypatch):
+    """The bag names its path (joint_via_points): the "after" metrics start at the last via
+    point, and neither the table nor a figure speaks of a switch, P0, P1 or P2."""
+    import matplotlib.axes
+    import matplotlib.figure
+    from cdsm_core.io.analysis.figures import plot_runs
+    from cdsm_core.io.analysis.table import format_table
+    text, runs, metrics = sim
+    last_via = 9.0                                              # config/planar2/experiment.yaml
+    for law in LAWS:
+        m = metrics[law]
+        assert runs[law].trajectory.kind == 'joint_via_points' and m.trajectory == 'joint_via_points'
+        assert m.switch_time == last_via and m.switch_event == 'last via point'
+        t, _, _, q_tilde = joint_error(runs[law])
+        error = np.linalg.norm(q_tilde, axis=1)
+        assert m.q_max_after_switch == error[t >= last_via].max()
+    table = format_table([metrics[law] for law in LAWS])
+    for shown in (text, table):                                 # what cdsm sim printed, and the table
+        assert 'after the last via point (t >= 9 s)' in shown and 'EE error over the final hold' in shown
+        assert 'switch' not in shown and 'P2' not in shown and 'plug' not in shown.lower()
+    words = []
+    for method in ('annotate', 'set_title', 'set_xlabel', 'set_ylabel', 'suptitle', 'legend', 'text'):
+        owner = matplotlib.figure.Figure if method == 'suptitle' else matplotlib.axes.Axes
+        original = getattr(owner, method)
+
+        def spy(self, *args, _original=original, **kwargs):
+            words.extend(str(a) for a in args if isinstance(a, str))
+            return _original(self, *args, **kwargs)
+        monkeypatch.setattr(owner, method, spy)
+    written = plot_runs([runs[law] for law in LAWS], tmp_path, load_robot(PLANAR / 'robot.yaml'))
+    assert {'paths.png', 'joint_error.png', 'trajectories.png'} <= {p.name for p in written}
+    assert 'Norm of the joint-tracking error (dotted: last via point)' in words
+    said = ' '.join(words)
+    assert not any(name in said for name in ('P0', 'P1', 'P2', 'switch', 'plug'))
+
+
 def test_report_runs_on_the_planar_arm(tmp_path):
     code, text = run_cli('report', *FILE_OPTIONS)
     assert code == 0

@@ -4,7 +4,7 @@ One analyzer for the headless simulation and the ROS graph: both write the same 
 (README, "Topics"). One module per job, each with its definitions in its docstring:
 
 - :mod:`~cdsm_core.io.analysis.run`: a bag as a :class:`Run` (:func:`load_run`), the run
-  window and the alignment helpers;
+  window, the path it followed (:class:`PathInfo`) and the alignment helpers;
 - :mod:`~cdsm_core.io.analysis.tracking`: joint, end-effector path and tension errors over time;
 - :mod:`~cdsm_core.io.analysis.health`: command receipts, latency, trips, stale holds,
   infeasible cycles, ``/diagnostics`` counters;
@@ -22,12 +22,12 @@ from cdsm_core.io.analysis.health import (command_receipts, hardware_health, hea
                                           recorder_latency, topic_rates)
 from cdsm_core.io.analysis.metrics import (MIN_COMMANDED, RunMetrics, analyze_bag, compute_metrics,
                                            health_events, run_problems)
-from cdsm_core.io.analysis.run import Run, load_run
+from cdsm_core.io.analysis.run import PathInfo, Run, load_run
 from cdsm_core.io.analysis.table import format_table, print_table
 from cdsm_core.io.analysis.tracking import (HOLD_TOLERANCE, joint_error, path_error, planar_pose, plug_pose,
                                             tension_error)
 
-__all__ = ['HOLD_TOLERANCE', 'MIN_COMMANDED', 'Run', 'RunMetrics', 'analyze_bag', 'analyze_bags',
+__all__ = ['HOLD_TOLERANCE', 'MIN_COMMANDED', 'PathInfo', 'Run', 'RunMetrics', 'analyze_bag', 'analyze_bags',
            'analyze_main', 'command_receipts', 'compute_metrics', 'format_table', 'hardware_health',
            'health_events', 'health_spans', 'joint_error', 'latency', 'load_run', 'path_error',
            'planar_pose', 'plot_runs', 'plug_pose', 'print_table', 'recorder_latency', 'run_problems',

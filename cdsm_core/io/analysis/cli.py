@@ -13,7 +13,7 @@ from pathlib import Path
 from cdsm_core.config import config_file
 from cdsm_core.io.analysis.figures import plot_runs
 from cdsm_core.io.analysis.metrics import RunMetrics, compute_metrics
-from cdsm_core.io.analysis.run import DEFAULT_SWITCH_TIME, Run, load_run
+from cdsm_core.io.analysis.run import Run, load_run
 from cdsm_core.io.analysis.table import print_table
 from cdsm_core.io.bag_format import BagError
 
@@ -23,7 +23,7 @@ DEFAULT_ROBOT = config_file('robot.yaml')      # the nominal model, where no bag
 
 
 def analyze_bags(bags: Sequence[str | Path], robot_path: str | Path | None = DEFAULT_ROBOT,
-                 figures_dir: str | Path | None = None, switch_time: float = DEFAULT_SWITCH_TIME,
+                 figures_dir: str | Path | None = None, switch_time: float | None = None,
                  file=None) -> list[RunMetrics]:
     """Read ``bags``, print the comparison table, write the figures into ``figures_dir`` (if
     given) and return the metrics — what ``cdsm sim`` and ``cdsm run`` call after a run."""
@@ -71,8 +71,9 @@ def analyze_main(argv: Sequence[str] | None = None) -> int:
                                       'else <common parent>/figures)')
     parser.add_argument('--robot', default=str(DEFAULT_ROBOT),
                         help='robot config giving the true parameters pi (default: config/robot.yaml)')
-    parser.add_argument('--switch-time', type=float, default=DEFAULT_SWITCH_TIME,
-                        help='arc-to-line switch [s] for the "after switch" metrics (default 5)')
+    parser.add_argument('--switch-time', type=float, default=None,
+                        help='start [s] of the "after" metrics (default: from each bag\'s path: the '
+                             'arc-to-line switch, 5 s on the paper\'s; a via-point path\'s last via point)')
     parser.add_argument('--no-figures', action='store_true', help='print the table only')
     parser.add_argument('--json', help='also write the metrics as JSON to this file')
     args = parser.parse_args(argv)

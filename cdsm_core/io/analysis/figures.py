@@ -1,5 +1,9 @@
 """The paper's figures (7-18) of one run or several overlaid (:func:`plot_runs`).
 
+Labels say only what the run's path defines (``Run.trajectory``): P0, P1 and P2 and the
+arc-to-line switch on the paper's path; on a ``joint_via_points`` path the dotted line is
+the last via point and the path carries no P labels.
+
 matplotlib is imported only when a figure is drawn (Agg backend): reading bags and
 printing the table never need it.
 """
@@ -12,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cdsm_core.io.analysis.health import health_spans
-from cdsm_core.io.analysis.run import DEFAULT_SWITCH_TIME, Run, _window
+from cdsm_core.io.analysis.run import PathInfo, Run, _window
 from cdsm_core.io.analysis.tracking import _true_parameters, joint_error, path_error, planar_pose, tension_error
 from cdsm_core.io.topics import HIGH_STATE
 
@@ -45,7 +49,7 @@ _SPAN_STYLE = {
 
 
 def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
-              switch_time: float = DEFAULT_SWITCH_TIME) -> list[Path]:
+              switch_time: float | None = None) -> list[Path]:
     """Write the paper's figures for one run or several overlaid; returns the PNG paths.
 
     - ``paths.png`` (Figs. 7, 12, 17): desired and actual end-effector paths in the plane.
@@ -55,7 +59,8 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
     - ``trajectories.png`` (Figs. 10, 15): desired vs actual in joint and operational space.
     - ``tensions_<law>.png`` (Figs. 11, 16, 18): planned vs actual cable tensions, per law.
 
-    Every time axis shades where the run was unhealthy (:func:`health_spans`): hardware
+    Every time axis has a dotted line at ``switch_time`` (None: where the first run's path
+    enters its last phase, ``PathInfo.phase_start``) and shades where the run was unhealthy (:func:`health_spans`): hardware
     safe / e-stop red, stale-command holds orange, infeasible cycles grey, each with a
     legend entry; a clean run draws none of them.
     """
@@ -71,6 +76,12 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
         fig.savefig(path, dpi=110)
         plt.close(fig)
         written.append(path)
+
+    path = runs[0].trajectory if runs else PathInfo()
+    if switch_time is None or switch_time == path.phase_start:
+        switch_time, event = path.phase_start, path.phase_event
+    else:
+        event = f't = {switch_time:g} s'
 
     def switch_line(ax):
         ax.axvline(switch_time, color='0.6', lw=0.8, ls=':')
@@ -98,11 +109,12 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
             if not drawn_ref:
                 ref = pe['reference']
                 ax.plot(ref[:, plane[0]], ref[:, plane[1]], 'k--', lw=1.6, label='desired')
-                for k, name in ((0, 'P0'), (-1, 'P2')):
+                plug = r.trajectory.plug_points          # only the paper's path has P0, P1, P2
+                for k, name in ((0, 'P0'), (-1, 'P2')) if plug else ():
                     ax.annotate(name, (ref[k, plane[0]], ref[k, plane[1]]), textcoords='offset points',
                                 xytext=(5, 5))
-                sw = np.searchsorted(pe['t'], switch_time)
-                if 0 < sw < len(pe['t']):
+                sw = np.searchsorted(pe['t'], r.trajectory.switch_time)
+                if plug and 0 < sw < len(pe['t']):
                     ax.plot(ref[sw, plane[0]], ref[sw, plane[1]], 'ko', ms=4)
                     ax.annotate('P1', (ref[sw, plane[0]], ref[sw, plane[1]]), textcoords='offset points',
                                 xytext=(5, -12))
@@ -137,7 +149,7 @@ def plot_runs(runs: Sequence[Run], out_dir: str | Path, robot=None,
             ax.set_ylabel('||q~|| [rad]')
         ax1.legend()
         ax2.set_xlabel('t [s]')
-        ax1.set_title('Norm of the joint-tracking error (dotted: arc-to-line switch)')
+        ax1.set_title(f'Norm of the joint-tracking error (dotted: {event})')
         fig.tight_layout()
         save(fig, 'joint_error.png')
 

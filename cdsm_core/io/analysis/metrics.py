@@ -3,9 +3,11 @@ they say about it: :func:`health_events`, printed under the table, and :func:`ru
 which of them make a run bad (what ``cdsm run`` exits non-zero on).
 
 - RMS ||q~|| = sqrt(mean ||q~||^2), max ||q~||: over the whole run, for t >= 1 s and for
-  t >= the arc-to-line switch (5 s by default).
-- End-effector path error: RMS, max, and the error at the plugging position P2 = its mean
-  over the final hold.
+  t >= the switch time: by default where the run's path (``Run.trajectory``) enters its last
+  phase -- the arc-to-line switch of the paper's path (5 s), the last via point of a
+  ``joint_via_points`` path.
+- End-effector path error: RMS, max, and the error over the final hold = its mean there
+  (on the paper's path: at the plugging position P2).
 - Tension tracking: RMS over samples and cables; min/max measured tension; mean total
   tension (sum over cables, the paper's energy argument).
 - Infeasible cycles, commands at the drive, latency, trips and stale holds: from
@@ -23,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from cdsm_core.io.analysis.health import hardware_health, latency, sample_stamps, topic_rates
-from cdsm_core.io.analysis.run import DEFAULT_SWITCH_TIME, NAN, Run, _t, _window, load_run
+from cdsm_core.io.analysis.run import DEFAULT_SWITCH_TIME, NAN, PLUG_PATH, Run, _t, _window, load_run
 from cdsm_core.io.analysis.tracking import _true_parameters, joint_error, path_error, tension_error
 from cdsm_core.io.topics import COMMAND_RECEIPTS, HARDWARE_STATE, HIGH_STATE
 
@@ -56,12 +58,14 @@ class RunMetrics:
     q_max: float = NAN
     q_rms_after_1s: float = NAN
     q_max_after_1s: float = NAN
-    q_rms_after_switch: float = NAN       # t >= switch_time (plugging phase)
+    q_rms_after_switch: float = NAN       # t >= switch_time (the path's last phase)
     q_max_after_switch: float = NAN
     switch_time: float = DEFAULT_SWITCH_TIME
+    trajectory: str = PLUG_PATH           # the path's type; only 'plug_path' has P0, P1, P2
+    switch_event: str = 'arc-to-line switch'   # what the path does at switch_time ('' if none)
     ee_rms: float = NAN                   # end-effector position error [m]
     ee_max: float = NAN
-    ee_final: float = NAN                 # mean error over the final hold at P2 [m]
+    ee_final: float = NAN                 # mean error over the final hold (at P2 on the plug path) [m]
     ee_hold_duration: float = NAN
     tension_rms: float = NAN              # RMS tracking error [N]
     tension_min: float = NAN              # measured [N]
@@ -97,9 +101,14 @@ class RunMetrics:
         return asdict(self)
 
 
-def compute_metrics(run: Run, switch_time: float = DEFAULT_SWITCH_TIME, robot=None) -> RunMetrics:
-    """All :class:`RunMetrics` of one run; ``robot`` (cdsm_core Robot) gives pi for ||pi~||."""
-    m = RunMetrics(label=run.label, path=run.path, switch_time=switch_time)
+def compute_metrics(run: Run, switch_time: float | None = None, robot=None) -> RunMetrics:
+    """All :class:`RunMetrics` of one run; ``robot`` (cdsm_core Robot) gives pi for ||pi~||.
+    ``switch_time`` [s] starts the "after" window; None: the run's path's (``PathInfo.phase_start``)."""
+    path = run.trajectory
+    event = path.phase_event if switch_time is None or switch_time == path.phase_start else ''
+    switch_time = path.phase_start if switch_time is None else switch_time
+    m = RunMetrics(label=run.label, path=run.path, switch_time=switch_time, trajectory=path.kind,
+                   switch_event=event)
     if not math.isnan(run.t0):
         m.duration = run.t1 - run.t0
     je = joint_error(run)
@@ -245,7 +254,7 @@ def run_problems(metrics: RunMetrics | Sequence[RunMetrics], *, min_commanded: f
     return problems
 
 
-def analyze_bag(path: str | Path, switch_time: float = DEFAULT_SWITCH_TIME, robot=None,
+def analyze_bag(path: str | Path, switch_time: float | None = None, robot=None,
                 label: str | None = None) -> RunMetrics:
     """Read a bag and compute its metrics."""
     return compute_metrics(load_run(path, label), switch_time, robot)

@@ -7,12 +7,17 @@ rosbag2/MCAP bags, read here with :func:`cdsm_core.io.bag_reader.read_bag`; a na
 
 The run window: from the first to the last ``/joint_reference`` stamp; ``t`` is measured
 from the first reference stamp, the trajectory's t = 0.
+
+The path a run followed (:class:`PathInfo`, ``Run.trajectory``) comes from the bag's
+``custom_data`` (``cdsm.trajectory``, ``cdsm.switch_time``, ``cdsm.via_times``, written by
+:func:`cdsm_core.sim.experiment.write_bag`); a bag that names none followed the paper's path
+(the default experiment, the one ``cdsm run`` runs).
 """
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -23,12 +28,66 @@ from cdsm_core.io.topics import (CABLE_TENSIONS, COMMAND_RECEIPTS, DIAGNOSTICS, 
                                  HARDWARE_STATE, HIGH_STATE, JOINT_REFERENCE, JOINT_STATES, LOW_STATE,
                                  MOTOR_COMMAND, TENSION_SETPOINT)
 
-__all__ = ['DEFAULT_SWITCH_TIME', 'NAN', 'Run', 'load_run']
+__all__ = ['DEFAULT_SWITCH_TIME', 'JOINT_VIA_POINTS', 'NAN', 'PLUG_PATH', 'PathInfo', 'Run', 'load_run']
 
 #: the arc-to-line switch [s] of the paper's path, for the "after the switch" metrics
 DEFAULT_SWITCH_TIME = 5.0
 
 NAN = float('nan')
+
+#: the trajectory types of cdsm_core/control/trajectory.py
+PLUG_PATH = 'plug_path'
+JOINT_VIA_POINTS = 'joint_via_points'
+
+
+@dataclass(frozen=True)
+class PathInfo:
+    """The path a run followed, as far as the analysis needs it.
+
+    ``plug_path`` (section 6.2.1): the arc P0 -> P1, the switch to the line at
+    ``switch_time``, the line P1 -> P2, the hold at P2.  ``joint_via_points``: joint-space
+    via points at ``via_times``, then the hold at the last one; no switch, no P0-P2."""
+    kind: str = PLUG_PATH
+    switch_time: float = DEFAULT_SWITCH_TIME      # plug_path only
+    via_times: tuple[float, ...] = ()             # joint_via_points only
+
+    @property
+    def plug_points(self) -> bool:
+        """Whether the path defines P0, P1 (the switch) and P2 (the plugging position)."""
+        return self.kind == PLUG_PATH
+
+    @property
+    def phase_start(self) -> float:
+        """Where the "after" metrics start [s]: the arc-to-line switch, or the last via point."""
+        if self.kind == JOINT_VIA_POINTS and self.via_times:
+            return self.via_times[-1]
+        return self.switch_time
+
+    @property
+    def phase_event(self) -> str:
+        """What happens at :attr:`phase_start`, in words."""
+        return 'last via point' if self.kind == JOINT_VIA_POINTS and self.via_times else 'arc-to-line switch'
+
+    def custom_data(self) -> dict[str, str]:
+        """The bag ``custom_data`` entries that name this path (read back by :meth:`from_custom_data`)."""
+        if self.kind == JOINT_VIA_POINTS:
+            times = ' '.join(repr(float(t)) for t in self.via_times)
+            return {'cdsm.trajectory': self.kind, 'cdsm.via_times': times}
+        return {'cdsm.trajectory': self.kind, 'cdsm.switch_time': repr(float(self.switch_time))}
+
+    @classmethod
+    def from_custom_data(cls, custom: Mapping[str, str]) -> PathInfo:
+        """The path a bag names; the paper's path (switch at 5 s) when it names none."""
+        kind = custom.get('cdsm.trajectory') or PLUG_PATH
+        try:
+            if kind == JOINT_VIA_POINTS:
+                return cls(kind, via_times=tuple(float(t) for t in str(custom.get('cdsm.via_times', '')).split()))
+            if kind == PLUG_PATH:
+                return cls(kind, switch_time=float(custom.get('cdsm.switch_time', DEFAULT_SWITCH_TIME)))
+        except ValueError as err:
+            raise BagError(f'custom_data of the path ({kind}) unreadable: {err}') from None
+        raise BagError(f'custom_data cdsm.trajectory: unknown path type {kind!r} '
+                       f'(expected {PLUG_PATH} or {JOINT_VIA_POINTS})')
 
 
 @dataclass
@@ -41,6 +100,7 @@ class Run:
     t1: float = NAN
     t0_ns: int | None = None      # exact window bounds: float s lose ns at wall-clock stamps
     t1_ns: int | None = None
+    trajectory: PathInfo = field(default_factory=PathInfo)     # the path the run followed
 
     def get(self, topic: str) -> TopicData | None:
         data = self.topics.get(topic)
@@ -68,13 +128,14 @@ def _canonical(topics: Mapping[str, TopicData]) -> dict[str, TopicData]:
 
 
 def load_run(path: str | Path, label: str | None = None) -> Run:
-    """Read a bag; the label is ``custom_data['cdsm.law']`` if set, else the directory name."""
+    """Read a bag; the label is ``custom_data['cdsm.law']`` if set, else the directory name;
+    the path it followed from ``custom_data`` (:class:`PathInfo`)."""
     path = Path(path)
     topics = _canonical(read_bag(path))
+    custom = bag_info(path)['custom_data']
     if label is None:
-        custom = bag_info(path)['custom_data']
         label = custom.get('cdsm.law') or path.resolve().name
-    run = Run(label=label, path=str(path), topics=topics)
+    run = Run(label=label, path=str(path), topics=topics, trajectory=PathInfo.from_custom_data(custom))
     ref = run.get(JOINT_REFERENCE)
     if ref is not None:
         run.t0, run.t1 = float(ref.stamp.min()), float(ref.stamp.max())

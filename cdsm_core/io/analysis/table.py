@@ -1,5 +1,6 @@
 """The comparison table: one column per run (law), one row per metric, and each run's
-health events under it.
+health events under it.  Row titles name only what the runs' path defines: P2 only for the
+paper's path, and the "after" rows by their time (and, on another path, by its event).
 """
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import sys
 from collections.abc import Sequence
 
 from cdsm_core.io.analysis.metrics import RunMetrics
+from cdsm_core.io.analysis.run import PLUG_PATH
 
 __all__ = ['format_table', 'print_table']
 
@@ -74,6 +76,15 @@ def _cell(value, scale, fmt) -> str:
     return fmt.format(value * scale if scale is not None else value)
 
 
+def _after(m: RunMetrics) -> str:
+    """The "after switch" rows' window: its time, and on a path other than the paper's what
+    the path does there (the paper's table has always said just the time)."""
+    window = f't >= {m.switch_time:g} s'
+    if m.trajectory != PLUG_PATH and m.switch_event:
+        return f'after the {m.switch_event} ({window})'
+    return window
+
+
 def format_table(metrics: Sequence[RunMetrics]) -> str:
     """A text table, one column per run (law); rows without any value are left out.  Under
     it, each run's health events (``<label> health: ...``, or ``<label> health: ok``)."""
@@ -84,7 +95,9 @@ def format_table(metrics: Sequence[RunMetrics]) -> str:
         if all(c == '-' for c in cells):
             continue
         if attr.endswith('_after_switch'):
-            title = title.replace('after switch', f't >= {metrics[0].switch_time:g} s')
+            title = title.replace('after switch', _after(metrics[0]))
+        if attr == 'ee_final' and not all(m.trajectory == PLUG_PATH for m in metrics):
+            title = 'EE error over the final hold [mm]'       # P2 is the plug path's
         rows.append([title] + cells)
     widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
     lines = ['  '.join(h.ljust(w) if i == 0 else h.rjust(w) for i, (h, w) in enumerate(zip(header, widths)))]

@@ -8,9 +8,10 @@ from synthetic_bags import A1, A2, CABLES, DT, JOINTS, MOTORS, ROBOT, T0, T_END,
 
 from cdsm_core import load_robot
 from cdsm_core.io.analysis.metrics import analyze_bag, compute_metrics
-from cdsm_core.io.analysis.run import load_run
+from cdsm_core.io.analysis.run import JOINT_VIA_POINTS, PLUG_PATH, PathInfo, load_run
 from cdsm_core.io.analysis.table import format_table
 from cdsm_core.io.analysis.tracking import plug_pose
+from cdsm_core.io.bag_format import BagError
 from cdsm_core.io.bag_writer import BagWriter
 
 
@@ -121,3 +122,42 @@ def test_metrics_do_not_depend_on_time_from_start(tmp_path):
     old, new = out
     assert old.q_rms == new.q_rms and old.tension_rms == new.tension_rms == pytest.approx(1.0)
     assert old.duration == new.duration and old.samples == new.samples == t.size
+
+
+def test_the_bag_names_the_path_the_metrics_and_the_table_follow(tmp_path):
+    """custom_data names the path (cdsm_core.sim.experiment.write_bag): the "after" window
+    starts at the paper's switch, or at a via-point path's last via point; only the paper's
+    path (also taken for a bag that names none) has P2."""
+    t = np.arange(0, 2.0, DT)
+    q_d, e1 = truth(t)
+    via = PathInfo(JOINT_VIA_POINTS, via_times=(0.0, 0.5, 1.25))
+    plug = PathInfo(PLUG_PATH, switch_time=0.75)
+    assert PathInfo.from_custom_data(via.custom_data()) == via
+    assert PathInfo.from_custom_data(plug.custom_data()) == plug
+    assert PathInfo.from_custom_data({}) == PathInfo(PLUG_PATH, switch_time=5.0)
+    with pytest.raises(BagError, match='unknown path type'):
+        PathInfo.from_custom_data({'cdsm.trajectory': 'spiral'})
+    metrics = {}
+    for name, info in (('via', via), ('plug', plug), ('unnamed', None)):
+        with BagWriter(tmp_path / name, custom_data=info.custom_data() if info else None) as bag:
+            bag.joint_states('/joint_states', T0 + t, JOINTS, q_d - np.column_stack([e1, 0 * t, 0 * t]))
+            bag.joint_trajectories('/joint_reference', T0 + t, JOINTS, q_d)
+            bag.poses('/end_effector', T0 + t, np.zeros((t.size, 3)))
+            bag.poses('/end_effector_reference', T0 + t, np.zeros((t.size, 3)))
+        metrics[name] = analyze_bag(tmp_path / name)
+    for name, start in (('via', 1.25), ('plug', 0.75), ('unnamed', 5.0)):
+        m = metrics[name]
+        assert m.switch_time == start
+        after = t >= start - 1e-9
+        expected = np.sqrt(np.mean(e1[after] ** 2)) if after.any() else math.nan
+        assert m.q_rms_after_switch == pytest.approx(expected, rel=1e-9, nan_ok=True)
+    assert metrics['via'].trajectory == JOINT_VIA_POINTS and metrics['via'].switch_event == 'last via point'
+    via_table = format_table([metrics['via']])
+    assert 'RMS ||q~|| after the last via point (t >= 1.25 s) [rad]' in via_table
+    assert 'EE error over the final hold [mm]' in via_table and 'P2' not in via_table
+    plug_table = format_table([metrics['plug']])
+    assert 'RMS ||q~|| t >= 0.75 s [rad]' in plug_table and 'EE error at P2 (final hold) [mm]' in plug_table
+    # a window given by hand is just a time
+    m = analyze_bag(tmp_path / 'via', switch_time=0.5)
+    assert m.switch_time == 0.5 and m.switch_event == ''
+    assert 'RMS ||q~|| t >= 0.5 s [rad]' in format_table([m])
