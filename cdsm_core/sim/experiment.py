@@ -25,7 +25,8 @@ from cdsm_core.control import registry
 from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
 from cdsm_core.runtime.named_values import flatten_state, state_values
 from cdsm_core.model.robot import load_robot, robot_from_dict
-from cdsm_core.control.trajectory import load_path
+from cdsm_core.control.trajectory import JointViaPointTrajectory, load_path
+from cdsm_core.io.analysis.run import JOINT_VIA_POINTS, PLUG_PATH, PathInfo
 
 LAWS = registry.names(registry.HIGH, comparison_only=True)   # what `cdsm sim --law all` runs
 SAMPLE_TIME = CONTROL_PERIOD  # the paper's 4 ms control cycle (section 6.1)
@@ -80,6 +81,7 @@ class Recording:
     commands_lost: int = 0
     wall_time: float = 0.0
     compute_time: list = field(default_factory=list)  # controller wall time per cycle [s] (0: skipped)
+    trajectory: PathInfo = field(default_factory=PathInfo)  # the path followed (the bag's custom_data)
 
     def drive(self, name: str) -> np.ndarray:
         """One named drive value per sample ('state', 'trips', 'applied_torque.1', ...)."""
@@ -110,6 +112,14 @@ class ExperimentSetup:
         trajectory = load_path(files.experiment, robot)
         return cls(files, robot_data, robot, trajectory, load_yaml(files.plant),
                    load_yaml(files.controllers), trajectory.table(SAMPLE_TIME))
+
+
+def path_info(trajectory) -> PathInfo:
+    """What the analysis needs of the path (:class:`cdsm_core.io.analysis.run.PathInfo`):
+    the paper's path and its arc-to-line switch, or the via points' times."""
+    if isinstance(trajectory, JointViaPointTrajectory):
+        return PathInfo(JOINT_VIA_POINTS, via_times=tuple(float(t) for t in trajectory.spec.times))
+    return PathInfo(PLUG_PATH, switch_time=float(trajectory.spec.arc_duration))
 
 
 def reference_table(files: ExperimentFiles) -> dict:
@@ -159,7 +169,8 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     high.reset(0.0, JointSample(measurement.q, measurement.dq))
     low.reset(0.0, CableSample(measurement.tau0, measurement.motor_velocity))
 
-    rec = Recording(law, list(robot.joint_names), list(robot.cable_names))
+    rec = Recording(law, list(robot.joint_names), list(robot.cable_names),
+                    trajectory=path_info(trajectory))
     rec.drive_state_names = flatten_state(drives.status.values())[0]
     out = tau_m = high_state = low_state = None
     last_ns = -period_ns        # as if the sample before the first one had been controlled
@@ -245,7 +256,9 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
     drives publish /hardware_node/state (the node's named values) and
     /hardware_node/command_receipts: per sample, one entry ``command_<i>`` per command
     that reached the drives since the previous sample, position = its latency (arrival
-    - its sample's stamp) [s], velocity = this sample's stamp - its sample's stamp [s]."""
+    - its sample's stamp) [s], velocity = this sample's stamp - its sample's stamp [s].
+    ``custom_data``: ``cdsm.law``, ``cdsm.source`` = headless and the path the run followed
+    (:meth:`cdsm_core.io.analysis.run.PathInfo.custom_data`)."""
     from cdsm_core.io import topics as T
     from cdsm_core.io.bag_writer import BagWriter
 
@@ -256,7 +269,7 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
     ran = a['controlled'].astype(bool)
     tc = t[ran]
     path = Path(path)
-    with BagWriter(path, custom_data={'cdsm.law': rec.law, 'cdsm.source': 'headless'},
+    with BagWriter(path, custom_data={'cdsm.law': rec.law, 'cdsm.source': 'headless', **rec.trajectory.custom_data()},
                    compress=compress) as bag:
         bag.joint_states(T.JOINT_STATES, t, joints, a['q'], a['dq'])
         bag.joint_states(T.CABLE_TENSIONS, t, cables, effort=a['tau0'])
@@ -318,7 +331,7 @@ def run_summary(rec: Recording) -> str:
 
 def sim_main(args) -> int:
     """`cdsm sim`: run the chosen law(s), write one bag per law, print the metrics table."""
-    from cdsm_core.io.analysis import analyze_bags
+    from cdsm_core.io.analysis.cli import analyze_bags
 
     files = ExperimentFiles(Path(args.robot), Path(args.experiment), Path(args.controllers), Path(args.plant))
     laws = LAWS if args.law == 'all' else (args.law,)
@@ -339,6 +352,6 @@ def sim_main(args) -> int:
             import shutil
             shutil.rmtree(bag_path)
         bags.append(write_bag(rec, bag_path))
-    analyze_bags(bags, robot_path=files.robot, figures_dir=(out / 'figures') if args.figures else None)
+    analyze_bags(bags, robot=setup.robot, figures_dir=(out / 'figures') if args.figures else None)
     print(f'bags: {", ".join(str(b) for b in bags)}')
     return 0
