@@ -266,10 +266,10 @@ def _read(fields: Fields, key: str, spec: Setting, default: Any, sizes: dict[str
         default = ...                                # Fields' "required"
     if default is None and fields.raw(key, None) is None:
         return None                                  # optional, and not given (or null)
-    if spec.kind == 'section':
-        return parse(spec.schema, fields.section(key, {}), sizes)
+    if spec.kind == 'section':                       # a required one must be there; else {} = its defaults
+        return parse(spec.schema, fields.section(key, ... if default is ... else {}), sizes)
     if spec.kind == 'sections':
-        if not fields.has(key):
+        if not fields.has(key) and default is not ...:
             return default
         return tuple(parse(spec.schema, item, sizes) for item in fields.sections(key))
     if spec.kind in ('vector', 'vectors'):

@@ -50,6 +50,12 @@ CASES = {
     'bounds reversed': (lambda d: d['cables']['tension_bounds'].__setitem__('max', 10.0),
                         'cables.tension_bounds.max'),
     'bad axis': (lambda d: d['robot']['links'][0]['joint'].__setitem__('axis', 'w'), 'robot.links[0].joint.axis'),
+    # a misspelt key is refused, not ignored (its value would silently keep the default)
+    'misspelt key': (lambda d: d['robot']['links'][1]['joint'].__setitem__('orign', {'xyz': [0, 0, 0]}),
+                     'robot.links[1].joint.orign'),
+    'misspelt key of a cable point': (lambda d: d['cables']['routing'][0]['points'][0].__setitem__('xzy', [0, 0, 0]),
+                                      'cables.routing[0].points[0].xzy'),
+    'unknown section': (lambda d: d.__setitem__('drives', {}), 'drives'),
 }
 
 

@@ -14,26 +14,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdsm_core.config import Fields
+from cdsm_core.config import Fields, parse, setting
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class BallScrewDrive:
-    lead: np.ndarray             # D_ii [m/rad]
-    motor_inertia: np.ndarray    # J_m,ii [kg m^2]
-    screw_inertia: np.ndarray    # J_s,ii [kg m^2]
-    slider_mass: np.ndarray      # M_T,ii [kg]
-    slider_damping: np.ndarray   # C_T,ii [N s/m]
-    torque_limit: np.ndarray     # |tau_m| bound of the motor [N m]
+    """robot.yaml ``drive``: one ball-screw drive per cable (one value: every drive)."""
+
+    lead: np.ndarray = setting('D_ii of (8): lead / 2 pi', 'm/rad', kind='vector', length='m', positive=True)
+    motor_inertia: np.ndarray = setting('J_m,ii', 'kg m^2', kind='vector', length='m', positive=True)
+    screw_inertia: np.ndarray = setting('J_s,ii', 'kg m^2', kind='vector', length='m', nonnegative=True)
+    slider_mass: np.ndarray = setting('M_T,ii', 'kg', kind='vector', length='m', nonnegative=True)
+    slider_damping: np.ndarray = setting('C_T,ii of (9)', 'N s/m', kind='vector', length='m', nonnegative=True)
+    torque_limit: np.ndarray = setting('|tau_m| bound of the motor', 'N m', kind='vector', length='m',
+                                       positive=True)
 
     @classmethod
     def from_fields(cls, fields: Fields, m: int) -> 'BallScrewDrive':
-        return cls(lead=fields.vector('lead', m, positive=True),
-                   motor_inertia=fields.vector('motor_inertia', m, positive=True),
-                   screw_inertia=fields.vector('screw_inertia', m, nonnegative=True),
-                   slider_mass=fields.vector('slider_mass', m, nonnegative=True),
-                   slider_damping=fields.vector('slider_damping', m, nonnegative=True),
-                   torque_limit=fields.vector('torque_limit', m, positive=True))
+        return parse(cls, fields, {'m': m})
 
     @property
     def D(self) -> np.ndarray:

@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from cdsm_core.model._cable_kernel import cable_terms, chain_arrays, support_matrix
-from cdsm_core.config import Fields
+from cdsm_core.config import Fields, parse, setting
 
 
 @dataclass
@@ -92,34 +92,32 @@ class CableModel:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_fields(cls, fields: Fields, body_names: list[str], n: int) -> 'CableModel':
-        mu = fields.number('friction_coefficient', nonnegative=True)
-        bounds = fields.section('tension_bounds')
-        tension_min = bounds.number('min', positive=True)
-        tension_max = bounds.number('max', positive=True)
-        if tension_max <= tension_min:
-            raise bounds.error('max', f'must exceed min ({tension_min}), got {tension_max}')
-        stiffness = fields.number('stiffness', None, positive=True) if fields.has('stiffness') else None
-        routing = fields.sections('routing', min_len=1)
-        if len(routing) < n + 1:
+        return cls.from_settings(parse(CableSettings, fields), fields, body_names, n)
+
+    @classmethod
+    def from_settings(cls, settings: 'CableSettings', fields: Fields, body_names: list[str],
+                      n: int) -> 'CableModel':
+        """From validated settings; ``fields`` (where they came from) names the field of a
+        rule that needs the links (body names, enough cables)."""
+        routing = fields.sections('routing')
+        if len(settings.routing) < n + 1:
             raise fields.error('routing', f'a fully constrained {n}-DOF CDSM needs at least '
-                               f'n + 1 = {n + 1} cables, has {len(routing)}')
+                               f'n + 1 = {n + 1} cables, has {len(settings.routing)}')
         names, points = [], []
-        for cable in routing:
-            names.append(cable.string('name'))
-            cable_points = cable.sections('points')
-            if len(cable_points) < 2:
-                raise cable.error('points', f'a cable needs at least two attachment points, '
-                                  f'has {len(cable_points)}')
+        for cable, cable_fields in zip(settings.routing, routing):
+            names.append(cable.name)
             parsed = []
-            for point in cable_points:
-                body = point.string('body')
-                if body not in body_names:
-                    raise point.error('body', f'no body named {body!r} (bodies: {", ".join(body_names)})')
-                parsed.append((body_names.index(body), point.vector('xyz', 3)))
+            for point, point_fields in zip(cable.points, cable_fields.sections('points')):
+                if point.body not in body_names:
+                    raise point_fields.error('body', f'no body named {point.body!r} '
+                                                     f'(bodies: {", ".join(body_names)})')
+                parsed.append((body_names.index(point.body), point.xyz))
             points.append(parsed)
         if len(set(names)) != len(names):
             raise fields.error('routing', f'cable names must be unique, got {names}')
-        return cls(names, points, mu, tension_min, tension_max, len(body_names), stiffness)
+        bounds = settings.tension_bounds
+        return cls(names, points, settings.friction_coefficient, bounds.min, bounds.max, len(body_names),
+                   settings.stiffness)
 
     def bind(self, model: pin.Model) -> None:
         """Precompute which joints move each body (body k is carried by joint k)."""
@@ -243,3 +241,40 @@ class CableModel:
                              unit_vectors=unit, contact_angles=contact,
                              cable_lengths=np.add.reduceat(lengths, self.segment_first),
                              L=L, V=V, W=W, J=J)
+
+
+# ---------------------------------------------------------------------- robot.yaml ``cables``
+@dataclass(frozen=True, kw_only=True)
+class AttachmentPoint:
+    body: str = setting("the body the point is fixed to: base or a link's name", kind='string')
+    xyz: np.ndarray = setting("the point in that body's frame", 'm', kind='vector', length=3)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CableRouting:
+    name: str = setting('cable name (unique)', kind='string')
+    points: tuple = setting('attachment points from the drive end to the last link (at least two)',
+                            kind='sections', schema=AttachmentPoint)
+
+    def check(self, fields: Fields) -> None:
+        if len(self.points) < 2:
+            raise fields.error('points', f'a cable needs at least two attachment points, has {len(self.points)}')
+
+
+@dataclass(frozen=True, kw_only=True)
+class TensionBounds:
+    min: float = setting('tau_min: lowest tension the hardware allows', 'N', positive=True)
+    max: float = setting('tau_max: highest tension the hardware allows', 'N', positive=True)
+
+    def check(self, fields: Fields) -> None:
+        if self.max <= self.min:
+            raise fields.error('max', f'must exceed min ({self.min}), got {self.max}')
+
+
+@dataclass(frozen=True, kw_only=True)
+class CableSettings:
+    friction_coefficient: float = setting('capstan coefficient mu of (A4)', nonnegative=True)
+    tension_bounds: TensionBounds = setting('tension bounds', kind='section', schema=TensionBounds)
+    stiffness: float | None = setting('cable stiffness k (the plant and the damping estimate)', 'N/m',
+                                      positive=True, default=None)
+    routing: tuple = setting('one entry per cable', kind='sections', schema=CableRouting)

@@ -18,8 +18,8 @@ import pinocchio as pin
 
 from cdsm_core.model._cable_kernel import chain_arrays, frame_placements
 from cdsm_core.model.ball_screw import BallScrewDrive
-from cdsm_core.model.cables import CableModel
-from cdsm_core.config import ConfigError, Fields, load_yaml
+from cdsm_core.config import ConfigError, Fields, load_yaml, parse, setting
+from cdsm_core.model.cables import CableModel, CableSettings
 
 AXES = {'x': np.array([1.0, 0.0, 0.0]), 'y': np.array([0.0, 1.0, 0.0]),
         'z': np.array([0.0, 0.0, 1.0])}
@@ -53,21 +53,6 @@ class EndEffector:
 
 def _rotation_from_rpy(rpy: np.ndarray) -> np.ndarray:
     return pin.rpy.rpyToMatrix(float(rpy[0]), float(rpy[1]), float(rpy[2]))
-
-
-def _parse_inertia(fields: Fields, key: str) -> np.ndarray:
-    inertia = fields.section(key)
-    ixx = inertia.number('ixx')
-    iyy = inertia.number('iyy')
-    izz = inertia.number('izz')
-    ixy = inertia.number('ixy', 0.0)
-    ixz = inertia.number('ixz', 0.0)
-    iyz = inertia.number('iyz', 0.0)
-    matrix = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    eigenvalues = np.linalg.eigvalsh(matrix)
-    if eigenvalues[0] <= 0.0:
-        raise fields.error(key, f'must be positive definite (eigenvalues {np.round(eigenvalues, 6).tolist()})')
-    return matrix
 
 
 class Robot:
@@ -377,51 +362,129 @@ def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
     return q
 
 
-# ---------------------------------------------------------------------- loading
-def _parse_link(fields: Fields) -> LinkSpec:
-    joint = fields.section('joint')
-    origin = joint.section('origin', {})
-    return LinkSpec(
-        name=fields.string('name'),
-        axis=joint.string('axis', choices=tuple(AXES)),
-        origin_xyz=origin.vector('xyz', 3, [0.0, 0.0, 0.0]),
-        origin_rpy=origin.vector('rpy', 3, [0.0, 0.0, 0.0]),
-        mass=fields.number('mass', positive=True),
-        com=fields.vector('com', 3),
-        inertia=_parse_inertia(fields, 'inertia'),
-    )
+# ---------------------------------------------------------------------- robot.yaml's schema
+@dataclass(frozen=True, kw_only=True)
+class InertiaSettings:
+    """Rotational inertia about the centre of mass, in the link frame (positive definite)."""
+
+    ixx: float = setting('I_xx', 'kg m^2')
+    iyy: float = setting('I_yy', 'kg m^2')
+    izz: float = setting('I_zz', 'kg m^2')
+    ixy: float = setting('I_xy', 'kg m^2', default=0.0)
+    ixz: float = setting('I_xz', 'kg m^2', default=0.0)
+    iyz: float = setting('I_yz', 'kg m^2', default=0.0)
+
+    @property
+    def matrix(self) -> np.ndarray:
+        return np.array([[self.ixx, self.ixy, self.ixz], [self.ixy, self.iyy, self.iyz],
+                         [self.ixz, self.iyz, self.izz]])
+
+    def check(self, fields: Fields) -> None:
+        eigenvalues = np.linalg.eigvalsh(self.matrix)
+        if eigenvalues[0] <= 0.0:
+            raise ConfigError(fields.prefix, f'must be positive definite (eigenvalues '
+                                             f'{np.round(eigenvalues, 6).tolist()})', fields.path)
+
+
+@dataclass(frozen=True, kw_only=True)
+class OriginSettings:
+    xyz: np.ndarray = setting("the joint's position in the parent frame", 'm', kind='vector', length=3,
+                              default=[0.0, 0.0, 0.0])
+    rpy: np.ndarray = setting("the joint frame's roll, pitch, yaw in the parent frame", 'rad', kind='vector',
+                              length=3, default=[0.0, 0.0, 0.0])
+
+
+@dataclass(frozen=True, kw_only=True)
+class JointSettings:
+    axis: str = setting('revolute axis of the joint frame', kind='string', choices=tuple(AXES))
+    origin: OriginSettings = setting('the joint frame', kind='section', schema=OriginSettings,
+                                     default=OriginSettings())
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinkSettings:
+    name: str = setting('link name (unique)', kind='string')
+    joint: JointSettings = setting('the joint that moves this link', kind='section', schema=JointSettings)
+    mass: float = setting('link mass', 'kg', positive=True)
+    com: np.ndarray = setting('centre of mass in the link frame', 'm', kind='vector', length=3)
+    inertia: InertiaSettings = setting('inertia about the centre of mass', kind='section', schema=InertiaSettings)
+
+
+@dataclass(frozen=True, kw_only=True)
+class FrictionSettings:
+    coefficients: np.ndarray = setting('viscous joint friction F_ii of (1)', 'N m s/rad', kind='vector',
+                                       length='n', nonnegative=True)
+    parameters: str = setting('shared: one friction parameter in pi for all joints; per_joint: one each',
+                              kind='string', choices=('shared', 'per_joint'), default='shared')
+
+    def check(self, fields: Fields) -> None:
+        if self.parameters == 'shared' and not np.allclose(self.coefficients, self.coefficients[0]):
+            raise fields.error('coefficients', 'parameters: shared needs one value for every joint')
+
+
+@dataclass(frozen=True, kw_only=True)
+class EndEffectorSettings:
+    link: str = setting('the link that carries the tool (the plug)', kind='string')
+    xyz: np.ndarray = setting('tool point in that link frame', 'm', kind='vector', length=3)
+    approach_axis: np.ndarray = setting("the plug's central axis in the link frame (normalised)",
+                                        kind='vector', length=3, default=[0.0, 0.0, -1.0])
+
+    def check(self, fields: Fields) -> None:
+        if np.linalg.norm(self.approach_axis) < 1e-9:
+            raise fields.error('approach_axis', 'must be a non-zero vector')
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotSettings:
+    """robot.yaml ``robot``: the links, gravity, joint friction and the tool."""
+
+    name: str = setting('robot name', kind='string', default='cdsm')
+    gravity: np.ndarray = setting('gravity in the base frame', 'm/s^2', kind='vector', length=3,
+                                  default=[0.0, 0.0, -9.81])
+    links: tuple = setting('links from the base outwards (at least one)', kind='sections', schema=LinkSettings)
+    viscous_friction: FrictionSettings = setting('joint friction', kind='section', schema=FrictionSettings)
+    end_effector: EndEffectorSettings = setting('the tool', kind='section', schema=EndEffectorSettings)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotFile:
+    """robot.yaml: three sections."""
+
+    robot: RobotSettings = setting('links and tool', kind='section', schema=RobotSettings)
+    cables: CableSettings = setting('cables: cdsm_core/model/cables.py CableSettings', kind='section',
+                           schema=CableSettings)
+    drive: BallScrewDrive = setting('drives: cdsm_core/model/ball_screw.py BallScrewDrive', kind='section',
+                                    schema=BallScrewDrive)
 
 
 def robot_from_dict(data: dict, source: str | Path | None = None) -> Robot:
-    """Build a :class:`Robot` from an already-parsed config mapping (see config/robot.yaml)."""
+    """Build a :class:`Robot` from an already-parsed config mapping (see config/robot.yaml),
+    validated by :class:`RobotFile` (unknown keys refused naming file and field)."""
     root = Fields(data, source)
     robot_fields = root.section('robot')
-    links = [_parse_link(f) for f in robot_fields.sections('links', min_len=1)]
-    names = [link.name for link in links]
+    raw_links = robot_fields.raw('links')
+    n = len(raw_links) if isinstance(raw_links, list) else 0
+    raw_routing = root.section('cables').raw('routing', [])
+    m = len(raw_routing) if isinstance(raw_routing, list) else 0
+    settings = parse(RobotFile, root, {'n': n, 'm': m})
+    robot = settings.robot
+    if not robot.links:
+        raise robot_fields.error('links', 'needs at least 1 entries, has 0')
+    names = [link.name for link in robot.links]
     if len(set(names)) != len(names):
         raise robot_fields.error('links', f'link names must be unique, got {names}')
-    n = len(links)
-    gravity = robot_fields.vector('gravity', 3, [0.0, 0.0, -9.81])
-    friction = robot_fields.section('viscous_friction')
-    coefficients = friction.vector('coefficients', n, nonnegative=True)
-    friction_parameters = friction.string('parameters', 'shared', choices=('shared', 'per_joint'))
-    if friction_parameters == 'shared' and not np.allclose(coefficients, coefficients[0]):
-        raise friction.error('coefficients', 'parameters: shared needs one value for every joint')
-
-    ee = robot_fields.section('end_effector')
-    ee_link_name = ee.string('link')
-    if ee_link_name not in names:
-        raise ee.error('link', f'no link named {ee_link_name!r} (links: {", ".join(names)})')
-    approach = ee.vector('approach_axis', 3, [0.0, 0.0, -1.0])
-    if np.linalg.norm(approach) < 1e-9:
-        raise ee.error('approach_axis', 'must be a non-zero vector')
-    end_effector = EndEffector(names.index(ee_link_name) + 1, ee.vector('xyz', 3),
-                               approach / np.linalg.norm(approach))
-
-    cables = CableModel.from_fields(root.section('cables'), body_names=['base'] + names, n=n)
-    drive = BallScrewDrive.from_fields(root.section('drive'), m=cables.m)
-    return Robot(links, gravity, coefficients, friction_parameters, cables, drive, end_effector,
-                 name=robot_fields.string('name', 'cdsm'), source=str(source) if source else None)
+    links = [LinkSpec(name=link.name, axis=link.joint.axis, origin_xyz=link.joint.origin.xyz,
+                      origin_rpy=link.joint.origin.rpy, mass=link.mass, com=link.com,
+                      inertia=link.inertia.matrix) for link in robot.links]
+    ee = robot.end_effector
+    if ee.link not in names:
+        raise robot_fields.section('end_effector').error('link', f'no link named {ee.link!r} '
+                                                                 f'(links: {", ".join(names)})')
+    end_effector = EndEffector(names.index(ee.link) + 1, ee.xyz,
+                               ee.approach_axis / np.linalg.norm(ee.approach_axis))
+    cables = CableModel.from_settings(settings.cables, root.section('cables'), ['base'] + names, n)
+    return Robot(links, robot.gravity, robot.viscous_friction.coefficients, robot.viscous_friction.parameters,
+                 cables, settings.drive, end_effector, name=robot.name, source=str(source) if source else None)
 
 
 def load_robot(path: str | Path) -> Robot:
