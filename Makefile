@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv install-self run sim test bench soak report reference-bags clean-venv
+.PHONY: venv install-self run sim test bench soak report reference-bags docs clean-venv
 
 venv: $(STAMP)
 
@@ -52,6 +52,10 @@ bench: install-self
 # with two busy loops beside it (~20 min on a 2-core VM); runs in runs/soak (git-ignored).
 soak: install-self
 	$(PY) bench/soak.py --runs 10 --out runs/soak
+
+# config/nodes.yaml, README's parameter table and docs/CONFIG.md, from the schemas in the code
+docs: $(STAMP)
+	$(PY) -m cdsm_core.reference_docs --write
 
 clean-venv:
 	rm -rf $(VENV)

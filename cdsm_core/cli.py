@@ -22,11 +22,12 @@ def config_dir() -> Path:
 
 def closure_box(experiment_path, n: int) -> tuple[float, ...] | None:
     """The experiment file's ``closure.torque_box`` (n half widths [N m]), None when absent."""
-    from cdsm_core.config import Fields, load_yaml
+    from cdsm_core.config import Fields, load_yaml, parse
+    from cdsm_core.model.closure import ClosureSettings
     root = Fields(load_yaml(experiment_path), experiment_path)
     if not root.has('closure'):
         return None
-    return tuple(root.section('closure').vector('torque_box', n, nonnegative=True).tolist())
+    return tuple(parse(ClosureSettings, root.section('closure'), {'n': n}).torque_box.tolist())
 
 
 def _report(args) -> int:

@@ -312,13 +312,14 @@ def _read(fields: Fields, key: str, spec: Setting, default: Any, sizes: dict[str
     return value
 
 
-def describe(schema: type, prefix: str = '') -> list[dict]:
+def describe(schema: type, prefix: str = '', collapse: tuple[type, ...] = ()) -> list[dict]:
     """One row per field (nested sections flattened to dotted names) for the documentation:
-    name, kind, unit, default, description, reason."""
+    name, kind, unit, default, description, reason.  A section whose schema is in
+    ``collapse`` (documented elsewhere) is one row."""
     rows = []
     for f, s in settings(schema):
         name = f'{prefix}{key_of(f, s)}'
-        if s.kind in ('section', 'sections'):
+        if s.kind in ('section', 'sections') and s.schema not in collapse:
             rows += describe(s.schema, name + ('[].' if s.kind == 'sections' else '.'))
             continue
         default = default_of(f)

@@ -1,6 +1,6 @@
 # Parameters of the five cdsm_ros nodes, in the standard ROS 2 form:
 #   <exe> --ros-args --params-file config/nodes.yaml
-# GENERATED from cdsm_core/node_parameters.py (python -m cdsm_core.node_parameters --write);
+# GENERATED from cdsm_core/node_parameters.py (python -m cdsm_core.reference_docs --write);
 # edit the schema there, not this file.  Every parameter is listed with its default.  Floats
 # must be written with a decimal point (ROS parameters are typed: `0.1`, not `1`), and
 # out-of-range values are refused at start, naming the parameter, before anything moves.

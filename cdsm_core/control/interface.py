@@ -87,12 +87,16 @@ class LowLevelOutput:
 
 # ---------------------------------------------------------------------- the interface
 class Controller(ABC):
-    """A control law of either level.  Subclasses set ``level`` and implement the four methods.
+    """A control law of either level.  Subclasses set ``level`` and ``Settings`` and implement
+    the four methods.
 
-    ``from_config(robot, section, path)`` builds one from its section of
-    config/controllers.yaml (cdsm_core/control/registry.py says which section)."""
+    ``Settings`` is the schema of the law's section of config/controllers.yaml (a frozen
+    dataclass of cdsm_core/config.py ``setting`` fields: units, bounds, defaults; the
+    registry says which section); ``from_config(robot, section, path)`` validates the section
+    against it and builds the law."""
 
     level: ClassVar[str] = ''
+    Settings: ClassVar[type]
 
     @classmethod
     @abstractmethod

@@ -114,6 +114,7 @@ class TensionController(Controller):
     ``update(t, dt, CableSample, TensionSetpoint) -> LowLevelOutput``, ``state()``."""
 
     level = LOW
+    Settings = TensionControllerSettings    # the law's section of controllers.yaml
 
     def __init__(self, robot, *, Lambda1, K_s, K_r, form: str = 'scaled', active_damping=0.0,
                  damping_stiffness: float | None = None, friction_feedforward: bool = False,
@@ -141,7 +142,7 @@ class TensionController(Controller):
     def from_config(cls, robot, section: dict, path=None, prefix: str = '') -> 'TensionController':
         """Build from the law's section of controllers.yaml; ``prefix`` (the section's name)
         starts the field names in ConfigError."""
-        return cls.from_settings(robot, parse(TensionControllerSettings, Fields(section, path, prefix),
+        return cls.from_settings(robot, parse(cls.Settings, Fields(section, path, prefix),
                                               sizes(robot)))
 
     @classmethod

@@ -31,6 +31,7 @@ from cdsm_core.config import ConfigError, Fields, load_yaml, parse, setting
 
 TRAJECTORY_TYPES = ('plug_path', 'joint_via_points')
 INTERPOLATIONS = ('smooth', 'rest_to_rest')
+EXPERIMENT_SECTIONS = ('trajectory', 'closure')
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -323,6 +324,9 @@ def load_path(path, robot) -> JointTrajectory | JointViaPointTrajectory:
 
     ``trajectory.type``: ``plug_path`` (default, section 6.2.1) or ``joint_via_points``."""
     fields = Fields(load_yaml(path), path)
+    for key in fields.data:         # the file's sections: this one, and closure (cdsm report)
+        if key not in EXPERIMENT_SECTIONS:
+            raise fields.error(str(key), f'unknown section (expected one of: {", ".join(EXPERIMENT_SECTIONS)})')
     section = fields.section('trajectory')
     kind = section.string('type', 'plug_path', choices=TRAJECTORY_TYPES)
     if kind == 'joint_via_points':

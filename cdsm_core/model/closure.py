@@ -9,9 +9,21 @@ this is an offline design check, not the per-cycle tension distribution.
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linprog
+
+from cdsm_core.config import setting
+
+
+@dataclass(frozen=True, kw_only=True)
+class ClosureSettings:
+    """experiment.yaml ``closure``: what `cdsm report` checks along the path."""
+
+    torque_box: np.ndarray = setting('half widths of the joint-torque box around the nominal torque that '
+                                     'must stay force-closed', 'N m', kind='vector', length='n',
+                                     nonnegative=True)
 
 
 def tension_margin(J: np.ndarray, mu: np.ndarray, tension_min: float, tension_max: float) -> float:

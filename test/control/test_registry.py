@@ -20,9 +20,15 @@ TEXT = {'.py', '.yaml', '.yml', '.xml', '.md', '.txt', '.cfg', '.toml', '.json'}
 
 
 def text_files():
+    """What a developer writes: the files generated from the registry and the schemas
+    (cdsm_core/reference_docs.py: docs/CONFIG.md, config/nodes.yaml, README's table) list
+    every law by themselves."""
+    from cdsm_core.reference_docs import generated_files
+    generated = set(generated_files(ROOT))
     for folder in SCANNED:
         for path in sorted((ROOT / folder).rglob('*')):
-            if path.is_file() and path.suffix in TEXT and '__pycache__' not in path.parts:
+            if (path.is_file() and path.suffix in TEXT and '__pycache__' not in path.parts
+                    and path not in generated):
                 yield path
 
 

@@ -1,5 +1,5 @@
-"""config/nodes.yaml and README's parameter table are generated from the nodes' schemas
-(cdsm_core/node_parameters.py): regenerated here, they must equal what the checkout holds."""
+"""config/nodes.yaml, README's parameter table and docs/CONFIG.md are generated from the
+schemas (cdsm_core/reference_docs.py): regenerated here, they must equal what the checkout holds."""
 import dataclasses
 import shutil
 from pathlib import Path
@@ -8,7 +8,8 @@ import pytest
 import yaml
 
 from cdsm_core.config import CONTROL_PERIOD, default_of, settings
-from cdsm_core.node_parameters import NODES, _yaml_value, generated_files, main
+from cdsm_core.node_parameters import NODES
+from cdsm_core.reference_docs import generated_files, main, yaml_value
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -16,21 +17,21 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_generated_files_equal_the_checkout():
     for path, text in generated_files(ROOT).items():
         assert path.read_text(encoding='utf-8') == text, (
-            f'{path.relative_to(ROOT)} differs from cdsm_core/node_parameters.py: '
-            'run python -m cdsm_core.node_parameters --write')
+            f'{path.relative_to(ROOT)} differs from the schemas: run python -m cdsm_core.reference_docs --write')
     assert main(['--check']) == 0
 
 
 def test_a_hand_edit_is_caught(tmp_path):
-    (tmp_path / 'config').mkdir()
-    shutil.copy(ROOT / 'config' / 'nodes.yaml', tmp_path / 'config' / 'nodes.yaml')
+    for name in ('config/nodes.yaml', 'docs/CONFIG.md'):
+        (tmp_path / name).parent.mkdir(exist_ok=True)
+        shutil.copy(ROOT / name, tmp_path / name)
     readme = (ROOT / 'README.md').read_text(encoding='utf-8')
     (tmp_path / 'README.md').write_text(readme.replace('| `watchdog_timeout` | `0.1` |',
                                                        '| `watchdog_timeout` | `0.2` |'), encoding='utf-8')
     yaml_path = tmp_path / 'config' / 'nodes.yaml'
     yaml_path.write_text(yaml_path.read_text().replace('watchdog_timeout: 0.1 ', 'watchdog_timeout: 0.2 '))
     stale = [p for p, text in generated_files(tmp_path).items() if p.read_text(encoding='utf-8') != text]
-    assert sorted(p.name for p in stale) == ['README.md', 'nodes.yaml']
+    assert sorted(p.name for p in stale) == ['README.md', 'nodes.yaml']      # CONFIG.md untouched
 
 
 def test_nodes_yaml_holds_every_default_with_its_ros_type():
@@ -48,7 +49,7 @@ def test_nodes_yaml_holds_every_default_with_its_ros_type():
 
 @pytest.mark.parametrize('value', [1e-6, 3.5e-4, 0.004, 120.0, 1e5, -2.5e-12])
 def test_floats_render_as_yaml_floats(value):
-    assert yaml.safe_load(f'x: {_yaml_value(value)}')['x'] == value
+    assert yaml.safe_load(f'x: {yaml_value(value)}')['x'] == value
 
 
 def test_the_control_period_is_written_once():
