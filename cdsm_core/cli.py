@@ -15,6 +15,12 @@ from cdsm_core.config import ConfigError, config_file
 from cdsm_core.control import registry
 
 
+#: commands on the running graph (cdsm_ros/ctl.py), over the standard services
+GRAPH_COMMANDS = {'estop': "latch the drives' safe state", 'reset': "leave the drives' safe state",
+                  'status': 'lifecycle states, diagnostics, live rate, last trip',
+                  'param': 'get or set a node parameter', 'lifecycle': "a managed node's lifecycle state"}
+
+
 def config_dir() -> Path:
     """The folder of the default configs (cdsm_core.config.config_file)."""
     return config_file('robot.yaml').parent
@@ -76,6 +82,8 @@ def main(argv=None) -> int:
     if argv and argv[0] == 'run':
         command = [sys.executable, '-m', 'cdsm_ros.bringup', *argv[1:]]
         return subprocess.call(command, env=os.environ.copy())
+    if argv and argv[0] in GRAPH_COMMANDS:       # the running graph, over its services (ROS)
+        return subprocess.call([sys.executable, '-m', 'cdsm_ros.ctl', *argv], env=os.environ.copy())
     parser = argparse.ArgumentParser(prog='cdsm', description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest='command', required=True)
     configs = config_dir()
@@ -98,6 +106,8 @@ def main(argv=None) -> int:
     recover.add_argument('bag')
     sub.add_parser('analyze', help='metrics and figures of bags: cdsm analyze BAG... [--out DIR]')
     sub.add_parser('run', help='run the experiment through the ROS 2 graph (see cdsm run --help)')
+    for name, what in GRAPH_COMMANDS.items():
+        sub.add_parser(name, help=f'{what} (the running graph; see cdsm {name} --help)')
     args = parser.parse_args(argv)
     try:
         return {'report': _report, 'sim': _sim, 'recover': _recover}[args.command](args)

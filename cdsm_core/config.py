@@ -182,6 +182,7 @@ class Fields:
 # the documentation (cdsm_core/node_parameters.py renders config/nodes.yaml and README's
 # parameter table from it; a test keeps them equal).
 
+CHANGES = ('start', 'live', 'inactive')
 KINDS = ('number', 'integer', 'string', 'bool', 'vector', 'vectors', 'strings', 'section', 'sections')
 
 
@@ -203,13 +204,16 @@ class Setting:
     schema: type | None = None            # kind 'section' / 'sections': the nested schema (of each item)
     config_file: str | None = None        # a config-file path parameter: '' = config/<config_file>
     reason: str = ''                      # why the default is what it is (config/nodes.yaml comments)
-    # Whether the value may change while the node runs (a ROS parameter set at run time).
-    # Nothing is live yet: every parameter is read once at start-up.
-    live: bool = False
+    # When the value may change (a ROS parameter set at run time): 'start' read once at
+    # start-up (read-only); 'live' takes effect from the next sample (gains); 'inactive' only
+    # while the managed node is not active (safety settings of the drives).
+    changes: str = 'start'
 
     def __post_init__(self):
         if self.kind not in KINDS:
             raise ValueError(f'kind must be one of {", ".join(KINDS)}, got {self.kind!r}')
+        if self.changes not in CHANGES:
+            raise ValueError(f'changes must be one of {", ".join(CHANGES)}, got {self.changes!r}')
 
 
 def setting(description: str, unit: str = '', *, default: Any = dataclasses.MISSING, **spec):
@@ -218,6 +222,16 @@ def setting(description: str, unit: str = '', *, default: Any = dataclasses.MISS
     if isinstance(default, (list, dict)):
         return dataclasses.field(default_factory=lambda: copy.deepcopy(default), metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
+
+
+def gain(description: str, unit: str = '', **spec):
+    """A controller gain: a :func:`setting` that may change while the law runs (``live``)."""
+    return setting(description, unit, changes='live', **spec)
+
+
+def safety_setting(description: str, unit: str = '', **spec):
+    """A safety setting of the drives: may change only while the node is not active."""
+    return setting(description, unit, changes='inactive', **spec)
 
 
 def settings(schema) -> list[tuple[dataclasses.Field, Setting]]:

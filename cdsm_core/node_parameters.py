@@ -5,8 +5,10 @@ declare_parameters): name, type, default, unit, range and description are writte
 ``config/nodes.yaml`` (the standard ``node: ros__parameters:`` file) and the parameter table
 in README.md ("Parameters") are generated from the same schemas (cdsm_core/reference_docs.py;
 test/test_reference_docs.py regenerates them and finds no difference), so they cannot
-drift.  ``Setting.live`` is where a parameter that may change while the node runs will be
-marked; today every parameter is read once, at start-up (read-only).
+drift.  ``Setting.changes`` says when a parameter may change: ``start`` (read once at
+start-up, read-only), ``inactive`` (the drives' safety settings: only while the hardware node
+is not active).  The active law's gains (``gains.<name>``, ``live``: from the next sample) come
+from the law's own schema (cdsm_core/control/), declared by the controller nodes.
 """
 from __future__ import annotations
 
@@ -47,7 +49,17 @@ class Common(Scheduling):
     diagnostics_period: float = setting('/diagnostics period', 's', lo=0.1, hi=60.0, default=1.0)
 
 
-COMMON = tuple(f.name for f, _ in settings(Common))
+@dataclass(frozen=True, kw_only=True)
+class Managed(Common):
+    """The managed (lifecycle) nodes: hardware and both controllers (cdsm_ros/managed.py)."""
+
+    autostart: bool = setting('configure and activate at start; false: wait for the lifecycle '
+                              'transitions (~/change_state)', kind='bool', default=True,
+                              reason='ros2 run of the nodes one by one runs the arm; the bring-up sets '
+                                     'false and drives the transitions itself')
+
+
+COMMON = tuple(f.name for f, _ in settings(Managed))
 
 
 # ---------------------------------------------------------------------- the nodes
@@ -81,7 +93,7 @@ class TrajectoryPublisherParameters(Common):
 
 
 @dataclass(frozen=True, kw_only=True)
-class HighLevelParameters(Common):
+class HighLevelParameters(Managed):
     law: str = setting('high-level law: a name of cdsm_core/control/registry.py (HIGH)', kind='string',
                        choices=registry.names(registry.HIGH), default=registry.DEFAULTS[registry.HIGH])
     robot_config: str = _config('robot.yaml', 'nominal robot model')
@@ -95,7 +107,7 @@ class HighLevelParameters(Common):
 
 
 @dataclass(frozen=True, kw_only=True)
-class LowLevelParameters(Common):
+class LowLevelParameters(Managed):
     law: str = setting('low-level law: a name of cdsm_core/control/registry.py (LOW)', kind='string',
                        choices=registry.names(registry.LOW), default=registry.DEFAULTS[registry.LOW])
     robot_config: str = _config('robot.yaml', 'nominal robot model')
@@ -109,7 +121,7 @@ class LowLevelParameters(Common):
 
 
 @dataclass(frozen=True, kw_only=True)
-class HardwareParameters(Common, SupervisorSettings):
+class HardwareParameters(Managed, SupervisorSettings):
     hardware_backend: str = setting(
         'the drives: a class implementing cdsm_core.runtime.hardware_interface.HardwareInterface, '
         'as package.module:ClassName', kind='string', default=DEFAULT_BACKEND,
@@ -121,6 +133,9 @@ class HardwareParameters(Common, SupervisorSettings):
     plant_config: str = _config('plant.yaml', 'the simulated plant (the truth), for the plant backend')
     experiment_config: str = _config('experiment.yaml', 'experiment: q(0) = q_d(0) + initial_offset')
     period: float = _period('sample period', reason="the paper's 4 ms")
+    command_source: str = setting('the node whose publisher alone may command the drives on motor_command '
+                                  '(the command-path guard, cdsm_ros/command_guard.py)', kind='string',
+                                  default='low_level_controller')
     seed: int = setting('sensor-noise seed of the plant backend; -1 takes plant.seed of plant_config',
                         kind='integer', lo=-1, hi=2**31 - 1, default=-1)
 

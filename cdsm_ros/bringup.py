@@ -43,6 +43,9 @@ COMPARISON = registry.names(registry.HIGH, comparison_only=True)         # what 
 # robot_markers) is outside the cycle: it goes right after the recorder.
 ORDER = ('recorder', 'robot_state_node', 'trajectory_publisher', 'hardware_node', 'high_level_controller',
          'low_level_controller')
+# Managed (lifecycle) nodes, configured and activated in this order by the bring-up: the
+# drives first (they hold q(0) and publish samples), then the low level, then the high level.
+MANAGED = ('hardware_node', 'low_level_controller', 'high_level_controller')
 # Always their own processes, in either deployment (the composed process holds the four others)
 SEPARATE = ('recorder', 'robot_state_node')
 # Dead after the start, these are noted and the run goes on: the high level holds the
@@ -77,6 +80,7 @@ class Monitor:
         from trajectory_msgs.msg import JointTrajectory
         c.init_rclpy([])
         self.node = rclpy.create_node('cdsm_bringup')
+        self.clients = {}
         self.start_ns = None
         self.hardware = {}
         self.hardware_message = ''
@@ -102,6 +106,38 @@ class Monitor:
             if 'hardware_node' in status.name:
                 self.hardware = {kv.key: kv.value for kv in status.values}
                 self.hardware_message = status.message
+
+    # ------------------------------------------------------------------ lifecycle manager
+    def lifecycle_client(self, node: str):
+        from lifecycle_msgs.srv import ChangeState
+        if node not in self.clients:
+            self.clients[node] = self.node.create_client(ChangeState, f'/{node}/change_state')
+        return self.clients[node]
+
+    def transition(self, nodes, label: str, timeout: float, alive) -> str:
+        """Take every node in ``nodes`` through transition ``label`` (lifecycle_msgs
+        ChangeState), in parallel; '' when all succeeded, else why not.  ``alive()`` is ''
+        while the processes live, else which died."""
+        from lifecycle_msgs.srv import ChangeState
+        deadline = time.monotonic() + timeout
+        pending = list(nodes)
+        while pending:                               # the services must be there first
+            self.spin(0.05)
+            pending = [n for n in pending if not self.lifecycle_client(n).service_is_ready()]
+            if alive() or not c.running() or time.monotonic() > deadline:
+                return alive() or f'{label}: no lifecycle service from {", ".join(pending)}'
+        futures = {}
+        for node in nodes:
+            request = ChangeState.Request()
+            request.transition.label = label
+            futures[node] = self.lifecycle_client(node).call_async(request)
+        while not all(f.done() for f in futures.values()):
+            self.spin(0.05)
+            if alive() or not c.running() or time.monotonic() > deadline:
+                late = [n for n, f in futures.items() if not f.done()]
+                return alive() or f'{label}: no answer from {", ".join(late)} within {timeout:.0f} s'
+        failed = [n for n, f in futures.items() if not f.result().success]
+        return f'{label} failed on {", ".join(failed)} (see its log)' if failed else ''
 
     def spin(self, seconds: float) -> None:
         c.spin_until(self.executor, self.node, time.monotonic_ns() + int(seconds * 1e9))
@@ -147,11 +183,14 @@ def overlay(law: str, args, path: Path) -> Path:
         cpus = args.control_cpus if name in CONTROL else args.other_cpus
         sections[name] = {'realtime_priority': priority if args.realtime else 0, 'cpu_affinity': str(cpus)}
     sections['high_level_controller']['law'] = law
+    for name in MANAGED:                 # the bring-up drives their transitions (run_law)
+        sections[name]['autostart'] = False
     recorded = REFERENCE_TOPICS if args.reference else REFERENCE_TOPICS + (
         T.MOTOR_STATES, T.HIGH_STATE, T.LOW_STATE)
     sections['trajectory_publisher'].update(
-        wait_for_nodes=['hardware_node', 'high_level_controller', 'low_level_controller', 'recorder',
-                        'robot_state_node'],
+        # the managed nodes are active before it starts (their lifecycle, driven here), and
+        # wait_for_inputs has them receive; the others are only in the graph
+        wait_for_nodes=['recorder', 'robot_state_node'],
         min_subscribers=2, wait_for_recorded_topics=[t for t in recorded if t != T.DIAGNOSTICS])
     path.write_text(yaml.safe_dump({name: {'ros__parameters': v} for name, v in sections.items()}))
     return path
@@ -213,6 +252,25 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
                                            stderr=subprocess.STDOUT, start_new_session=True)
         print(f'[{law}] started {", ".join(f"{n} ({p.pid})" for n, p in procs.items())}; logs in {logs}',
               flush=True)
+
+        def dead() -> str:
+            for name, proc in procs.items():
+                if proc.poll() is not None:
+                    return f'{name} died before the start ({exit_reason(proc.returncode)}); log {logs / (name + ".log")}'
+            return ''
+        # the lifecycle manager: configure all (in parallel: each compiles its paths), then
+        # activate one by one, the drives first
+        managed = [n for n in MANAGED]
+        problem = monitor.transition(managed, 'configure', args.ready_timeout, dead)
+        for name in managed:
+            if problem:
+                break
+            problem = monitor.transition([name], 'activate', 30.0, dead)
+        if problem:
+            result.problems.append(problem)
+            print(f'[{law}] {problem}', flush=True)
+            return result
+        print(f'[{law}] {", ".join(managed)}: configured and active', flush=True)
         last_print = 0.0
         while True:
             monitor.spin(0.1)
@@ -308,6 +366,9 @@ def main(argv=None) -> int:
     parser.add_argument('--deployment', choices=('processes', 'composed'), default='processes',
                         help='each node its own process, or the four nodes in one (cdsm_ros.composed); '
                         'the recorder is always its own process')
+    parser.add_argument('--discovery', choices=('LOCALHOST', 'SUBNET', 'SYSTEM_DEFAULT'), default=None,
+                        help='ROS_AUTOMATIC_DISCOVERY_RANGE of the graph (default: the environment\'s, '
+                        'else LOCALHOST: no other machine sees the graph or can publish to it)')
     parser.add_argument('--grace', type=float, default=1.0,
                         help='after a controller dies, keep the graph up this long so the '
                         "hardware's watchdog trip is recorded [s]")
@@ -328,7 +389,10 @@ def main(argv=None) -> int:
         args.duration = load_path(c.config_path('experiment.yaml'), load_robot(c.config_path('robot.yaml'))).duration
     signal.signal(signal.SIGINT, lambda s, f: c._STOP.append(s))
     signal.signal(signal.SIGTERM, lambda s, f: c._STOP.append(s))
-    print(f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}', flush=True)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = (args.discovery or os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+                                                   or 'LOCALHOST')
+    print(f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, discovery range '
+          f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}', flush=True)
     monitor = Monitor()
     results: list[LawRun] = []
     try:

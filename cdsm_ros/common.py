@@ -21,7 +21,7 @@ import numpy as np
 
 from cdsm_core.config import PACKAGE, config_candidates, config_file
 # The ROS-free logic of the nodes, re-exported so node code reads `c.Supervisor` etc.
-from cdsm_core.runtime.drive_supervisor import ESTOP, RUNNING, SAFE, STATE_CODES, WAITING, Supervisor  # noqa: F401
+from cdsm_core.runtime.drive_supervisor import ESTOP, INACTIVE, RUNNING, SAFE, STATE_CODES, WAITING, Supervisor  # noqa: F401
 from cdsm_core.runtime.input_checks import (InputGuard, Rejected, joint_state_fields,  # noqa: F401
                                     parse_joint_state, parse_trajectory_point, stamp_ns)
 from cdsm_core.runtime.loop_stats import LoopStats, numba_kernels  # noqa: F401
@@ -162,7 +162,7 @@ def declare_parameters(node, schema):
     values = {}
     for f, spec in settings(schema):
         value = declare(node, f.name, default_of(f), explain(spec), spec.lo, spec.hi, spec.choices,
-                        read_only=not spec.live)
+                        read_only=spec.changes == 'start')
         values[f.name] = _config_file(node, f.name, value, spec.config_file) if spec.config_file else value
     return schema(**values)
 
@@ -327,9 +327,9 @@ class StatePublisher:
     and the message goes out as pre-serialized CDR (see FixedPublisher); a state with another
     layout rebuilds the template."""
 
-    def __init__(self, node):
+    def __init__(self, node, topic: str = topics.STATE, qos: str = 'stream_pub'):
         from sensor_msgs.msg import JointState
-        self.pub = node.create_publisher(JointState, topics.STATE, qos_profiles()['stream_pub'])
+        self.pub = node.create_publisher(JointState, topic, qos_profiles()[qos])
         self.template = None
         self._layout = None
 
@@ -539,6 +539,8 @@ def run_node(make_node, args=None) -> int:
     code = 0
     try:
         node = make_node()
+        if getattr(node, 'p', None) is not None and getattr(node.p, 'autostart', False):
+            node.start()                 # a managed node: configure + activate now
         executor = EventsExecutor()
         executor.add_node(node)
         prepare_loop(node)

@@ -46,6 +46,8 @@ def main(args=None) -> int:
     try:
         for name, cls in _classes().items():
             nodes[name] = cls()
+            if getattr(getattr(nodes[name], 'p', None), 'autostart', False):
+                nodes[name].start()          # a managed node: configure + activate
 
         def loop(node):
             try:

@@ -32,7 +32,6 @@ import os
 import time
 
 import numpy as np
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -45,44 +44,51 @@ from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected,
                                                   load_backend, motor_names)
 
 from . import common as c
+from .command_guard import CommandGuard
+from .managed import ManagedNode
 
 
 
-class HardwareNode(Node):
+class HardwareNode(ManagedNode):
+    """Managed (cdsm_ros/managed.py): configure loads the models and configures the backend;
+    activate starts the drives' cycle (the first time: the backend's activate, holding q(0))
+    or, after a deactivate, lets commands through again; deactivate puts the drives in the
+    quick-stop hold (supervisor state ``inactive``: asked for, not a trip) while the cycle
+    and its samples go on; cleanup switches the drives off (the backend's deactivate)."""
+
+    Parameters = HardwareParameters
+
     def __init__(self):
         super().__init__('hardware_node')
-        p = c.declare_parameters(self, HardwareParameters)
-        backend_name, hardware_config, robot_path = p.hardware_backend, p.hardware_config, p.robot_config
-        plant_path, experiment_path, seed, self.period = p.plant_config, p.experiment_config, p.seed, p.period
-        if hardware_config and not os.path.isfile(hardware_config):
+        p = self.p
+        self.period = p.period
+        if p.hardware_config and not os.path.isfile(p.hardware_config):
             raise c.ParameterError(f'{self.get_fully_qualified_name()}: parameter \'hardware_config\': '
-                                   f'no such file {hardware_config}')
+                                   f'no such file {p.hardware_config}')
         where = f'{self.get_fully_qualified_name()}: parameter \'hardware_backend\''
         try:
-            backend_class = load_backend(backend_name)
+            self.backend_class = load_backend(p.hardware_backend)
         except BackendError as exc:
             raise c.ParameterError(f'{where}: {exc}') from None
+        self.backend = self.supervisor = None
+        self.ticking = False        # the drives' cycle runs: from the first activate to cleanup
 
-        robot_data = load_yaml(robot_path)
-        self.robot = robot_from_dict(robot_data, robot_path)
-        trajectory = load_path(experiment_path, self.robot)
+    def configure(self) -> None:
+        p = self.p
+        robot_data = load_yaml(p.robot_config)
+        self.robot = robot_from_dict(robot_data, p.robot_config)
+        trajectory = load_path(p.experiment_config, self.robot)
         self.q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
         torque_limits, tension_limit = p.limits(self.robot)
-        self.backend_name = backend_name
-        self.backend = backend_class()
+        self.backend_name = p.hardware_backend
+        self.backend = self.backend_class()
         self.backend.configure(self.robot, self.period, {
-            'robot_config': robot_path, 'hardware_config': hardware_config, 'plant_config': plant_path,
-            'seed': None if seed < 0 else seed, 'torque_limit': torque_limits,
+            'robot_config': p.robot_config, 'hardware_config': p.hardware_config, 'plant_config': p.plant_config,
+            'seed': None if p.seed < 0 else p.seed, 'torque_limit': torque_limits,
             'tension_limit': tension_limit, 'hold_stiffness': p.hold_stiffness, 'hold_damping': p.hold_damping})
         self.joints = list(self.robot.joint_names)
         self.motors = list(motor_names(self.robot))
         self.cables = list(self.robot.cable_names)
-        # the drives come up holding q(0) (the plant backend compiles its kernels here)
-        self.measurement = self.aligned(self.backend.activate(self.q0))
-        meas = self.measurement
-        # the supervisor decides when the drives hold; the backend's hold() does the holding (the
-        # hold torque the supervisor computes then only counts in torque_clipped)
-        self.supervisor = p.supervisor(self.robot, meas.motor_position, meas.cable_tension)
 
         qos = c.qos_profiles()
         n, m_ = self.robot.n, self.robot.m
@@ -93,6 +99,9 @@ class HardwareNode(Node):
                          (T.relative(T.CABLE_TENSIONS), self.cables, (0, 0, m_)))}
         self.state_pub = c.StatePublisher(self)
         self.guard = c.InputGuard('motor_command', self.get_logger())
+        self.command_guard = CommandGuard(self, self.resolve_topic_name(T.relative(T.MOTOR_COMMAND)),
+                                          p.command_source, self.get_namespace())
+        self.guard_reported = ''
         self.stats = c.LoopStats(self.period)
         self.diag = c.Diagnostics(self, self.stats, [self.guard], p.diagnostics_period)
         self.diag.extra = self.diag_values
@@ -117,19 +126,78 @@ class HardwareNode(Node):
         self.receipt_pub = self.create_publisher(JointState, T.private(T.COMMAND_RECEIPTS), qos['stream_pub'])
         self.receipt_names = [f'command_{i + 1}' for i in range(64)]
         self.events = c.EventLog(self.get_logger())
-        self.last_state = (self.supervisor.state, self.supervisor.stale)
         self.backend_errors = 0     # ticks without a sample: the backend's read failed
         self.parts = c.Sections()
         self.loop_parts = c.Sections()
-        self.get_logger().info(f'hardware ready ({backend_name}): q(0) = {np.round(self.q0, 4).tolist()} '
+        self.get_logger().info(f'hardware configured ({self.backend_name}): q(0) = {np.round(self.q0, 4).tolist()} '
                                f'rad, {1 / self.period:.0f} Hz, watchdog {p.watchdog_timeout * 1e3:.0f} ms')
+
+    def activate(self) -> None:
+        if self.supervisor is None:
+            # the drives come up holding q(0) (the plant backend compiles its kernels here)
+            self.measurement = self.aligned(self.backend.activate(self.q0))
+            meas = self.measurement
+            # the supervisor decides when the drives hold; the backend's hold() does the holding
+            # (the hold torque the supervisor computes then only counts in torque_clipped)
+            self.supervisor = self.p.supervisor(self.robot, meas.motor_position, meas.cable_tension)
+            self.last_state = (self.supervisor.state, self.supervisor.stale)
+            self.ticking = True
+            self.get_logger().info('hardware ready: drives holding q(0), waiting for the first motor command')
+        else:
+            self.supervisor.activate()
+            self.state_changed(self.tick_ns)
+
+    def deactivate(self) -> None:
+        if self.supervisor is not None:
+            m = self.measurement
+            self.supervisor.deactivate(m.motor_position, m.cable_tension)
+            self.state_changed(self.tick_ns)
+
+    def guard_changed(self) -> None:
+        """Log the guard's findings when they change, and publish /diagnostics at once."""
+        now = self.command_guard.describe() or ('foreign command sequence' if self.command_guard.holding else '')
+        if now != self.guard_reported:
+            self.guard_reported = now
+            if now:
+                self.get_logger().error(f'command guard: {now}: commands refused, drives holding')
+            else:
+                self.get_logger().warning('command guard: one publisher again; commands accepted')
+            self.diag.publish()
+
+    def safety_changed(self) -> None:
+        """A safety setting changed while inactive: the supervisor takes it now (the backend's
+        own limits at its next configure)."""
+        if self.supervisor is not None:
+            self.p.apply(self.supervisor, self.robot)
+        self.get_logger().info(f'safety settings now: watchdog {self.p.watchdog_timeout * 1e3:.0f} ms, '
+                               f'stale {self.p.stale_timeout * 1e3:.0f} ms, torque limit {self.p.torque_limit} N m, '
+                               f'tension limit {self.p.tension_limit} N')
+
+    def cleanup(self) -> None:
+        """Drives off (the backend's deactivate): the cycle stops."""
+        self.ticking = False
+        backend, self.backend, self.supervisor = self.backend, None, None
+        if backend is not None:
+            try:
+                backend.deactivate()
+            except Exception as exc:     # noqa: BLE001 -- reported; the node still goes
+                self.get_logger().error(f'hardware backend deactivate failed: {exc!r}')
 
     def aligned(self, measurement):
         """A backend's sample with every vector in the robot config's name order."""
         return measurement.aligned(self.joints, self.motors, self.cables)
 
     # ------------------------------------------------------------------ inputs
-    def on_command(self, msg: JointState) -> None:
+    def on_command(self, msg: JointState, info=None) -> None:
+        if not self.active:             # configured, not active: the drives take no command
+            self.guard.reject(c.Rejected('inactive', 'the hardware node is not active'))
+            return
+        refused = self.command_guard.check(info)
+        if refused is not None:         # not from the one expected publisher: never applied
+            self.guard.reject(c.Rejected(refused, f'motor_command refused ({refused}): '
+                                                  f'{self.command_guard.describe() or "not the expected writer"}'))
+            self.guard_changed()
+            return
         stamp, names, fields = c.joint_state_fields(msg)
         parsed = self.guard(c.parse_joint_state, stamp, names, fields, self.motors, ('effort',))
         if parsed is None:
@@ -148,12 +216,18 @@ class HardwareNode(Node):
             self.receipts.append((self.latency, stamp))
 
     def on_estop(self, request, response):
+        if self.supervisor is None:
+            response.success, response.message = False, 'the drives are not active (nothing to stop)'
+            return response
         m = self.measurement
         self.supervisor.trip(c.ESTOP, 'e-stop service', m.motor_position, m.cable_tension)
         response.success, response.message = True, 'e-stop: drives quick-stopped and holding'
         return response
 
     def on_reset(self, request, response):
+        if self.supervisor is None:
+            response.success, response.message = False, 'the drives are not active'
+            return response
         response.success, response.message = self.supervisor.reset()
         if not response.success:
             self.get_logger().warning(response.message)
@@ -167,6 +241,9 @@ class HardwareNode(Node):
         self.tick_ns = stamp
         sup = self.supervisor
         m = self.measurement
+        if sup.guard_hold != self.command_guard.holding:
+            sup.guard_hold = self.command_guard.holding
+            self.guard_changed()
         tau = sup.torque(stamp, m.motor_position, m.motor_velocity, m.cable_tension)
         parts.mark('supervisor')
         if sup.state == c.RUNNING:
@@ -257,31 +334,41 @@ class HardwareNode(Node):
 
     def diag_values(self):
         sup = self.supervisor
+        if sup is None:
+            return {'state': 'configured', 'backend': self.backend_name}, 0, 'configured: drives not started'
         values = {'state': sup.state, 'reason': sup.reason, 'trips': sup.trips,
                   'torque_clipped': sup.torque_clipped, 'samples': self.samples_since_commanded(),
                   'commanded': self.commanded, 'in_time': self.in_time,
                   'stale_events': sup.stale_events, 'stale_ticks': sup.stale_ticks,
                   'backend': self.backend_name, 'backend_errors': self.backend_errors,
+                  'command_source': self.command_guard.expected_name or 'not seen yet',
+                  'command_guard': self.command_guard.describe() or 'one publisher',
+                  'guard_hold_ticks': sup.guard_ticks,
                   'note': 'latency_* = sample stamp -> motor_command received here'}
         if self.publish_delay:
             values['publish_delay_p99_ms'] = 1e3 * float(np.percentile(self.publish_delay, 99))
-        level = {c.RUNNING: 0, c.WAITING: 0, c.SAFE: 2, c.ESTOP: 2}[sup.state]
+        level = {c.RUNNING: 0, c.WAITING: 0, c.INACTIVE: 0, c.SAFE: 2, c.ESTOP: 2}[sup.state]
+        if self.command_guard.holding and level < 2:
+            return values, 2, f'{sup.state}, holding: {self.command_guard.describe() or "foreign command sequence"}'
         return values, level, f'{sup.state}: {sup.reason}'
 
     def run(self, executor) -> None:
-        clock = self.clock
         period_ns = int(self.period * 1e9)
         deadline = time.monotonic_ns()
         while c.running():
+            if not self.ticking:         # unconfigured, or configured and never activated
+                executor.spin_once(timeout_sec=0.05)
+                deadline = time.monotonic_ns()
+                continue
             c.spin_until(executor, self, deadline)
-            if not c.running():
-                break
+            if not c.running() or not self.ticking:
+                continue
             now = time.monotonic_ns()
             if now - deadline > 100 * period_ns:     # stalled > 0.4 s: resynchronise, do not race
                 self.get_logger().warning(f'loop stalled {(now - deadline) * 1e-6:.0f} ms: skipping ahead')
                 deadline = now
             self.stats.tick(now)
-            self.tick(clock.wall(deadline), now - deadline)
+            self.tick(self.clock.wall(deadline), now - deadline)
             deadline += period_ns
             loop = self.loop_parts
             loop.start()
@@ -290,16 +377,6 @@ class HardwareNode(Node):
             slow = loop.done(self.period)
             if slow:
                 self.events('slow_loop', f'between ticks: {slow}')
-
-    def destroy_node(self):
-        """Drives off before the node goes (the backend's deactivate), then the node."""
-        backend, self.backend = getattr(self, 'backend', None), None
-        if backend is not None:
-            try:
-                backend.deactivate()
-            except Exception as exc:     # noqa: BLE001 -- reported; the node still goes
-                self.get_logger().error(f'hardware backend deactivate failed: {exc!r}')
-        return super().destroy_node()
 
 
 def main(args=None) -> int:

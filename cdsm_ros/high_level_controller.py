@@ -22,7 +22,6 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -33,18 +32,30 @@ from cdsm_core.model.robot import load_robot
 from cdsm_core.node_parameters import HighLevelParameters
 
 from . import common as c
+from .managed import ManagedNode
 
 
-class HighLevelController(Node):
+class HighLevelController(ManagedNode):
+    """Managed (cdsm_ros/managed.py): configure builds the model and the law (and compiles
+    its paths); activate starts computing from the next sample (the law reset on it);
+    deactivate stops: samples are counted, no set-point goes out (the hardware's watchdog
+    acts if its drives are still active)."""
+
+    Parameters = HighLevelParameters
+
     def __init__(self):
         super().__init__('high_level_controller')
-        p = c.declare_parameters(self, HighLevelParameters)
+        self.deferred = None
+
+    def configure(self) -> None:
+        p = self.p
         self.law, robot_path, gains_path, period = p.law, p.robot_config, p.controller_config, p.period
         frame_id, diag_period = p.frame_id, p.diagnostics_period
         self.defer_ns = int(p.observer_delay * 1e9)
         self.deferred = None
         self.robot = load_robot(robot_path)
         self.ctrl = registry.make(self.law, self.robot, gains_path, registry.HIGH)
+        self.declare_gains(self.ctrl)      # gains.<name>: live parameters, and ~/gains
         self.joints = list(self.robot.joint_names)
         zero = np.zeros(self.robot.n)     # warm-up: compile the numba/QP paths before the start
         self.ctrl.reset(0.0, JointSample(zero, zero))
@@ -78,7 +89,16 @@ class HighLevelController(Node):
         self.create_subscription(JointTrajectory, T.relative(T.JOINT_TRAJECTORY_TOPIC), self.on_trajectory,
                                  qos['trajectory'])
         self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.on_sample, qos['control_sub'])
+        self.inactive_samples = 0    # samples that came while configured but not active
+        self.get_logger().info(f'high level configured: law {self.law}')
+
+    def activate(self) -> None:
+        self.last_ns = None          # the law starts afresh on the next sample (reset)
         self.get_logger().info(f'high level ready: law {self.law}')
+
+    def deactivate(self) -> None:
+        if self.deferred is not None:
+            self.publish_observers()
 
     def on_trajectory(self, msg: JointTrajectory) -> None:
         parsed = self.trajectory_guard(c.parse_trajectory, c.stamp_ns(msg.header.stamp), msg.joint_names,
@@ -90,6 +110,9 @@ class HighLevelController(Node):
                                    f'{(parsed["stamp"] - time.time_ns()) * 1e-9:+.2f} s')
 
     def on_sample(self, msg: JointState) -> None:
+        if not self.active:
+            self.inactive_samples += 1
+            return
         started = time.perf_counter()
         arrived = time.time_ns()
         stamp, names, fields = c.joint_state_fields(msg)
@@ -164,6 +187,9 @@ class HighLevelController(Node):
         cycle."""
         parts = c.Sections()
         while c.running():
+            if not self.configured:
+                executor.spin_once(timeout_sec=0.05)
+                continue
             if self.deferred is None:
                 timeout = 0.05
             else:

@@ -20,7 +20,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -31,16 +30,27 @@ from cdsm_core.model.robot import load_robot
 from cdsm_core.node_parameters import LowLevelParameters
 
 from . import common as c
+from .managed import ManagedNode
 
 
-class LowLevelController(Node):
+class LowLevelController(ManagedNode):
+    """Managed (cdsm_ros/managed.py): configure builds the model and Theorem 3 (and compiles
+    its paths); activate starts computing from the next sample (the law reset on it);
+    deactivate stops sending motor commands (the hardware's watchdog acts if its drives are
+    still active)."""
+
+    Parameters = LowLevelParameters
+
     def __init__(self):
         super().__init__('low_level_controller')
-        p = c.declare_parameters(self, LowLevelParameters)
+
+    def configure(self) -> None:
+        p = self.p
         self.law, robot_path, gains_path, period = p.law, p.robot_config, p.controller_config, p.period
         diag_period, max_age = p.diagnostics_period, p.setpoint_max_age
         self.robot = load_robot(robot_path)
         self.ctrl = registry.make(self.law, self.robot, gains_path, registry.LOW)
+        self.declare_gains(self.ctrl)      # gains.<name>: live parameters, and ~/gains
         self.pairer = c.SamplePairer(p.setpoint_wait, max_age)
         m, zero = self.robot.m, np.zeros(self.robot.n)   # warm-up: compile the numba paths now
         self.ctrl.reset(0.0, CableSample(np.full(m, 100.0), np.zeros(m)))
@@ -77,6 +87,10 @@ class LowLevelController(Node):
                                      qos['control_sub'])
         self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.on_setpoint, qos['control_sub'])
         self.create_subscription(JointState, T.relative(T.CABLE_TENSIONS), self.on_tensions, qos['control_sub'])
+        self.get_logger().info('low level configured')
+
+    def activate(self) -> None:
+        self.last_ns = self.first_ns = None     # the law starts afresh on the next sample (reset)
         self.get_logger().info('low level ready')
 
     def _aux_callback(self, topic, names, fields):
@@ -96,12 +110,16 @@ class LowLevelController(Node):
             self.compute(self.pairer.add_setpoint(p))
 
     def on_tensions(self, msg: JointState) -> None:
+        if not self.active:          # configured, not active: nothing accepted, nothing sent
+            return
         stamp, names, values = c.joint_state_fields(msg)
         s = self.inputs['cable_tensions'](c.parse_joint_state, stamp, names, values, self.cables, ('effort',))
         if s is not None and None not in self.latest.values():
             self.compute(self.pairer.add_sample(stamp, s['effort'], time.monotonic_ns()))
 
     def compute(self, ready: list) -> None:
+        if not self.active:          # deactivated with samples still paired: none goes out
+            return
         for item in ready:
             self.compute_one(*item)
         if self.pairer.stale != self.stale_reported:      # counted inside the pairer's calls
@@ -149,6 +167,9 @@ class LowLevelController(Node):
     def run(self, executor) -> None:
         parts = c.Sections()
         while c.running():
+            if not self.configured:
+                executor.spin_once(timeout_sec=0.05)
+                continue
             deadline = self.pairer.deadline()
             timeout = 0.05 if deadline is None else max(0.0, (deadline - time.monotonic_ns()) * 1e-9)
             parts.start()

@@ -51,6 +51,10 @@ high_level_controller:
     cpu_affinity: ''               # CPUs this node's threads may run on, e.g. '1' or '0-1'; '' =
                                    # any
     diagnostics_period: 1.0        # /diagnostics period [s]
+    autostart: true                # configure and activate at start; false: wait for the lifecycle
+                                   # transitions (~/change_state); ros2 run of the nodes one by one
+                                   # runs the arm; the bring-up sets false and drives the
+                                   # transitions itself
 
 low_level_controller:
   ros__parameters:
@@ -70,6 +74,10 @@ low_level_controller:
     cpu_affinity: ''               # CPUs this node's threads may run on, e.g. '1' or '0-1'; '' =
                                    # any
     diagnostics_period: 1.0        # /diagnostics period [s]
+    autostart: true                # configure and activate at start; false: wait for the lifecycle
+                                   # transitions (~/change_state); ros2 run of the nodes one by one
+                                   # runs the arm; the bring-up sets false and drives the
+                                   # transitions itself
 
 hardware_node:
   ros__parameters:
@@ -85,6 +93,9 @@ hardware_node:
     experiment_config: ''          # experiment: q(0) = q_d(0) + initial_offset; '' =
                                    # config/experiment.yaml of the package
     period: 0.004                  # sample period [s]; the paper's 4 ms
+    # the node whose publisher alone may command the drives on motor_command (the command-path
+    # guard, cdsm_ros/command_guard.py)
+    command_source: low_level_controller
     seed: -1                       # sensor-noise seed of the plant backend; -1 takes plant.seed of
                                    # plant_config
     watchdog_timeout: 0.1          # no fresh motor command for this long after the first one ->
@@ -113,6 +124,10 @@ hardware_node:
     cpu_affinity: ''               # CPUs this node's threads may run on, e.g. '1' or '0-1'; '' =
                                    # any
     diagnostics_period: 1.0        # /diagnostics period [s]
+    autostart: true                # configure and activate at start; false: wait for the lifecycle
+                                   # transitions (~/change_state); ros2 run of the nodes one by one
+                                   # runs the arm; the bring-up sets false and drives the
+                                   # transitions itself
 
 robot_state_node:
   ros__parameters:

@@ -46,7 +46,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from cdsm_core.config import Fields, parse, setting
+from cdsm_core.config import Fields, gain, parse, setting
 from cdsm_core.control.interface import HIGH, Controller, HighLevelOutput, JointReference, JointSample
 from cdsm_core.control.tension_distribution import (SetpointRate, TensionDistribution, TensionDistributionSettings,
                                                     TensionStatus, sizes)
@@ -161,10 +161,10 @@ class ProjectionSettings:
 
 @dataclass(frozen=True, kw_only=True)
 class SlotineLiSettings(HighLevelSettings):
-    Lambda: np.ndarray = setting('diagonal of Lambda (16)', '1/s', kind='vector', length='n', positive=True)
-    K_D: np.ndarray = setting('diagonal of K_D (15)', 'N m s/rad', kind='vector', length='n',
+    Lambda: np.ndarray = gain('diagonal of Lambda (16)', '1/s', kind='vector', length='n', positive=True)
+    K_D: np.ndarray = gain('diagonal of K_D (15)', 'N m s/rad', kind='vector', length='n',
                               nonnegative=True)
-    K_pi: np.ndarray = setting('diagonal of K_pi (19)/(21), one per inertial parameter',
+    K_pi: np.ndarray = gain('diagonal of K_pi (19)/(21), one per inertial parameter',
                                'parameter units', kind='vector', length='p', positive=True)
     pi_hat0_factor: float = setting('pi_hat(0) = factor x nominal pi (section 6.2.2)', positive=True,
                                     default=0.9)
@@ -174,16 +174,16 @@ class SlotineLiSettings(HighLevelSettings):
 
 @dataclass(frozen=True, kw_only=True)
 class Theorem1Settings(SlotineLiSettings):
-    rho: float = setting('bound rho of the robust term (52)', 'N m', nonnegative=True)
-    epsilon1: float = setting('boundary layer epsilon1 of (52)', 'rad/s', positive=True)
+    rho: float = gain('bound rho of the robust term (52)', 'N m', nonnegative=True)
+    epsilon1: float = gain('boundary layer epsilon1 of (52)', 'rad/s', positive=True)
 
 
 @dataclass(frozen=True, kw_only=True)
 class Theorem2Settings(SlotineLiSettings):
-    beta0: float = setting('sigma-modification of (21)', nonnegative=True)
-    beta: float = setting('leakage beta of (22)', nonnegative=True)
-    lambda_: float = setting('adaptation time scale lambda of (22)', key='lambda', positive=True)
-    epsilon2: float = setting('epsilon2 of (20)', 'N m rad/s', positive=True)
+    beta0: float = gain('sigma-modification of (21)', nonnegative=True)
+    beta: float = gain('leakage beta of (22)', nonnegative=True)
+    lambda_: float = gain('adaptation time scale lambda of (22)', key='lambda', positive=True)
+    epsilon2: float = gain('epsilon2 of (20)', 'N m rad/s', positive=True)
     zeta_min: float = setting('lower bound of Proj for zeta_hat', 'N m', nonnegative=True)
     zeta_max: float = setting('upper bound of Proj for zeta_hat', 'N m', positive=True)
     zeta_hat0: float = setting('zeta_hat(0), in [zeta_min, zeta_max]', 'N m', nonnegative=True)
@@ -203,10 +203,10 @@ class Theorem2Settings(SlotineLiSettings):
 
 @dataclass(frozen=True, kw_only=True)
 class PIDSettings(HighLevelSettings):
-    K_P: np.ndarray = setting('proportional gains', 'N m/rad', kind='vector', length='n', nonnegative=True)
-    K_I: np.ndarray = setting('integral gains', 'N m/(rad s)', kind='vector', length='n', nonnegative=True)
-    K_D: np.ndarray = setting('derivative gains', 'N m s/rad', kind='vector', length='n', nonnegative=True)
-    integral_limit: np.ndarray = setting('clamp of the integral term K_I int q~ dt', 'N m', kind='vector',
+    K_P: np.ndarray = gain('proportional gains', 'N m/rad', kind='vector', length='n', nonnegative=True)
+    K_I: np.ndarray = gain('integral gains', 'N m/(rad s)', kind='vector', length='n', nonnegative=True)
+    K_D: np.ndarray = gain('derivative gains', 'N m s/rad', kind='vector', length='n', nonnegative=True)
+    integral_limit: np.ndarray = gain('clamp of the integral term K_I int q~ dt', 'N m', kind='vector',
                                          length='n', nonnegative=True)
     mu_limit: np.ndarray | None = setting('clip of mu (integration freezes while clipped); null = none',
                                           'N m', kind='vector', length='n', positive=True, default=None)
@@ -253,7 +253,7 @@ class HighLevelController(Controller):
         common = dict(capstan_mu=td_settings.capstan_mu,
                       rate_time_constant=td_settings.rate_filter_time_constant,
                       max_dt=settings.max_dt)
-        return cls(robot, tension, **cls._gains(settings, robot, fields), **common)
+        return cls(robot, tension, **cls._gains(settings, robot, fields), **common).keep_origin(settings, fields)
 
     @classmethod
     def _gains(cls, settings, robot, fields: Fields) -> dict:
@@ -337,6 +337,9 @@ class _SlotineLiController(HighLevelController):
 
     def _reset_law(self) -> None:
         self.pi_hat = self.pi_hat0.copy()
+
+    def _after_retune(self) -> None:
+        self.K_pi_inv = 1.0 / self.K_pi
 
     def _errors(self, q, dq, q_d, dq_d, ddq_d):
         q_tilde = q_d - q                             # paper's sign

@@ -32,7 +32,8 @@ from typing import ClassVar
 import numpy as np
 
 from cdsm_core.control.registry import HIGH, LOW  # noqa: F401 -- the levels, defined with the laws
-from cdsm_core.control.tension_distribution import TensionStatus
+from cdsm_core.config import ConfigError, Fields, key_of, parse, settings as schema_fields
+from cdsm_core.control.tension_distribution import TensionStatus, sizes
 from cdsm_core.runtime.named_values import NamedValues
 
 
@@ -114,3 +115,41 @@ class Controller(ABC):
     @abstractmethod
     def state(self) -> NamedValues:
         """The internals of the last update (RuntimeError before the first update after reset)."""
+
+    # ------------------------------------------------------------------ live gains
+    # ``from_config`` keeps what it was built from (``settings``, the raw section, where it
+    # came from: ``_origin``) so a gain can change while the law runs, validated with the rest.
+    settings: object = None
+    _origin: tuple[dict, object, str] = ({}, None, '')
+
+    def keep_origin(self, settings, fields: Fields) -> 'Controller':
+        self.settings, self._origin = settings, (dict(fields.data), fields.path, fields.prefix)
+        return self
+
+    def live_gains(self) -> dict:
+        """The gains that may change while the law runs (its ``Settings`` fields marked
+        ``live``), by their config key, with their current values."""
+        return {key_of(f, s): getattr(self.settings, f.name) for f, s in schema_fields(self.Settings)
+                if s.changes == 'live'}
+
+    def retune(self, changes: dict) -> None:
+        """Change live gains from the next update on.  The new values are validated with the
+        rest of the law's section by its schema: a ConfigError names the field and says why,
+        and then nothing changes."""
+        live = {key_of(f, s): f for f, s in schema_fields(self.Settings) if s.changes == 'live'}
+        section, path, prefix = self._origin
+        for key in changes:
+            if key not in live:
+                raise ConfigError(f'{prefix}.{key}' if prefix else key,
+                                  f'not a live gain of this law (live: {", ".join(live)})', path)
+        merged = {**section, **{k: np.asarray(v).tolist() for k, v in changes.items()}}
+        new = parse(self.Settings, Fields(merged, path, prefix), sizes(self.robot))
+        for key in changes:
+            name = live[key].name
+            value = getattr(new, name)
+            setattr(self, name, np.array(value, float) if isinstance(value, np.ndarray) else float(value))
+        self.settings, self._origin = new, (merged, path, prefix)
+        self._after_retune()
+
+    def _after_retune(self) -> None:
+        """Recompute what the law derives from its gains (e.g. K_pi^-1)."""

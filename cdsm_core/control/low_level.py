@@ -60,7 +60,7 @@ from dataclasses import dataclass, fields as dataclass_fields
 
 import numpy as np
 
-from cdsm_core.config import Fields, parse, setting
+from cdsm_core.config import Fields, gain, parse, setting
 from cdsm_core.control.interface import LOW, CableSample, Controller, LowLevelOutput, TensionSetpoint
 from cdsm_core.control.tension_distribution import sizes
 from cdsm_core.runtime.input_checks import check_scalar, check_vector
@@ -73,14 +73,14 @@ FORMS = ('scaled', 'printed')
 class TensionControllerSettings:
     """controllers.yaml ``low_level``: Theorem 3's gains, per cable (one value: every cable)."""
 
-    Lambda1: np.ndarray = setting('Lambda1 of (54)/(59)', '1/s', kind='vector', length='m', positive=True)
-    K_s: np.ndarray = setting('K_s of (59)', kind='vector', length='m', nonnegative=True)
-    K_r: np.ndarray = setting('K_r of (59), the sign term', 'N/s', kind='vector', length='m',
+    Lambda1: np.ndarray = gain('Lambda1 of (54)/(59)', '1/s', kind='vector', length='m', positive=True)
+    K_s: np.ndarray = gain('K_s of (59)', kind='vector', length='m', nonnegative=True)
+    K_r: np.ndarray = gain('K_r of (59), the sign term', 'N/s', kind='vector', length='m',
                               nonnegative=True)
     form: str = setting('scaled: (58) with zeta scaled by D and active damping; printed: (58) as '
                         'printed (unstable on the prototype, kept for tests)', kind='string',
                         choices=FORMS, default='scaled')
-    active_damping: np.ndarray = setting('damper c_a across the cable spring (scaled form)', 'N s/m',
+    active_damping: np.ndarray = gain('damper c_a across the cable spring (scaled form)', 'N s/m',
                                          kind='vector', length='m', nonnegative=True, default=0.0)
     damping_stiffness: float | None = setting('cable stiffness estimate: the damper references '
                                               "tau0_d'/k; null = the damper references 0", 'N/m',
@@ -121,6 +121,7 @@ class TensionController(Controller):
                  torque_limit=None, max_dt: float = 0.008):
         if form not in FORMS:
             raise ValueError(f'form must be one of {FORMS}, got {form!r}')
+        self.robot = robot
         self.m = robot.m
         drive = robot.drive
         self.D = np.asarray(drive.lead, float)
@@ -142,8 +143,8 @@ class TensionController(Controller):
     def from_config(cls, robot, section: dict, path=None, prefix: str = '') -> 'TensionController':
         """Build from the law's section of controllers.yaml; ``prefix`` (the section's name)
         starts the field names in ConfigError."""
-        return cls.from_settings(robot, parse(cls.Settings, Fields(section, path, prefix),
-                                              sizes(robot)))
+        fields = Fields(section, path, prefix)
+        return cls.from_settings(robot, parse(cls.Settings, fields, sizes(robot)), fields)
 
     @classmethod
     def from_settings(cls, robot, settings: 'TensionControllerSettings', fields: Fields | None = None):
@@ -151,7 +152,7 @@ class TensionController(Controller):
         for optional in ('damping_stiffness', 'torque_limit'):
             if kwargs[optional] is None:
                 del kwargs[optional]         # the constructor's default (from the robot)
-        return cls(robot, **kwargs)
+        return cls(robot, **kwargs).keep_origin(settings, fields or Fields({}, None, 'low_level'))
 
     # ---------------------------------------------------------------- life cycle
     def reset(self, t0: float, sample: CableSample) -> None:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdsm_core.config import setting
+from cdsm_core.config import gain
 from cdsm_core.control.high_level import HighLevelController, HighLevelSettings, HighLevelState
 
 
@@ -33,8 +33,8 @@ class PDGravityState(HighLevelState):
 
 @dataclass(frozen=True, kw_only=True)
 class PDGravitySettings(HighLevelSettings):
-    K_P: np.ndarray = setting('proportional gains', 'N m/rad', kind='vector', length='n', nonnegative=True)
-    K_D: np.ndarray = setting('derivative gains', 'N m s/rad', kind='vector', length='n', nonnegative=True)
+    K_P: np.ndarray = gain('proportional gains', 'N m/rad', kind='vector', length='n', nonnegative=True)
+    K_D: np.ndarray = gain('derivative gains', 'N m s/rad', kind='vector', length='n', nonnegative=True)
 
 
 class PDGravityController(HighLevelController):

@@ -23,7 +23,7 @@ __all__ = [
     'JOINT_STATE', 'JOINT_TRAJECTORY', 'POSE_STAMPED', 'DIAGNOSTIC_ARRAY', 'MARKER_ARRAY',
     'JOINT_STATES', 'CABLE_TENSIONS', 'MOTOR_STATES', 'END_EFFECTOR', 'JOINT_TRAJECTORY_TOPIC',
     'JOINT_REFERENCE', 'END_EFFECTOR_REFERENCE', 'TENSION_SETPOINT', 'MOTOR_COMMAND',
-    'COMMAND_RECEIPTS', 'ROBOT_MARKERS', 'HARDWARE_STATE', 'HIGH_STATE', 'LOW_STATE',
+    'COMMAND_RECEIPTS', 'ROBOT_MARKERS', 'HARDWARE_STATE', 'HIGH_STATE', 'LOW_STATE', 'HIGH_GAINS', 'LOW_GAINS',
     'TRAJECTORY_STATE', 'DIAGNOSTICS', 'STATE', 'Topic', 'TOPICS', 'relative', 'private',
     'layout_problems',
 ]
@@ -50,11 +50,14 @@ ROBOT_MARKERS = '/robot_markers'
 HARDWARE_STATE = '/hardware_node/state'
 HIGH_STATE = '/high_level_controller/state'
 LOW_STATE = '/low_level_controller/state'
+HIGH_GAINS = '/high_level_controller/gains'   # the law's live gains: at activation and each accepted change
+LOW_GAINS = '/low_level_controller/gains'
 TRAJECTORY_STATE = '/trajectory_publisher/state'
 DIAGNOSTICS = '/diagnostics'
 
 #: The private name of every node's named values (resolves to /<node>/state).
 STATE = '~/state'
+GAINS = '~/gains'
 
 
 @dataclass(frozen=True)
@@ -105,6 +108,8 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic(HIGH_STATE, JOINT_STATE, 'high_level_controller', 'named values', _NAMED),
     Topic(LOW_STATE, JOINT_STATE, 'low_level_controller', 'named values', _NAMED),
     Topic(TRAJECTORY_STATE, JOINT_STATE, 'trajectory_publisher', 'named values', _NAMED),
+    Topic(HIGH_GAINS, JOINT_STATE, 'high_level_controller', 'named values (K_D.1, rho, ...)', _NAMED),
+    Topic(LOW_GAINS, JOINT_STATE, 'low_level_controller', 'named values (K_s.1, ...)', _NAMED),
     Topic(DIAGNOSTICS, DIAGNOSTIC_ARRAY, 'every node'),
 )}
 

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdsm_core.config import CONTROL_PERIOD, setting
+from cdsm_core.config import CONTROL_PERIOD, safety_setting
 
 
-RUNNING, WAITING, SAFE, ESTOP = 'running', 'waiting', 'safe', 'estop'
-STATE_CODES = {WAITING: 0, RUNNING: 1, SAFE: 2, ESTOP: 3}
+RUNNING, WAITING, SAFE, ESTOP, INACTIVE = 'running', 'waiting', 'safe', 'estop', 'inactive'
+STATE_CODES = {WAITING: 0, RUNNING: 1, SAFE: 2, ESTOP: 3, INACTIVE: 4}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -19,29 +19,29 @@ class SupervisorSettings:
     """The supervisor's settings: the hardware node's safety parameters (config/nodes.yaml is
     generated from them, cdsm_core/node_parameters.py) and the headless loop's drives."""
 
-    watchdog_timeout: float = setting(
+    watchdog_timeout: float = safety_setting(
         'no fresh motor command for this long after the first one -> safe state (quick stop and hold)',
         's', lo=0.008, hi=10.0, default=0.1,
         reason='like fieldbus drives: a short VM stall must not trip it')
-    stale_timeout: float = setting(
+    stale_timeout: float = safety_setting(
         'a motor command for a sample older than this at a tick is stale: hold the tension of that '
         'tick until a fresh one arrives, instead of applying it open-loop', 's', lo=CONTROL_PERIOD, hi=10.0,
         default=0.02, reason='above normal jitter (four late commands), below a stall')
-    stale_damping: float = setting(
+    stale_damping: float = safety_setting(
         'stale-command tension hold: damping of motor-speed changes', 'N m s/rad', lo=0.0, hi=1.0,
         default=3.5e-4,
         reason='c = d/D^2 = 860 N s/m, damping ratio ~0.3 of the 5.6 Hz slider-cable mode '
                '(2 sqrt(k m_r) = 2860 N s/m); the headless stall tests measured 0 to 1e-3 alike')
-    torque_limit: float = setting(
+    torque_limit: float = safety_setting(
         "motor torque limit; 0 = the drive's rated torque (robot_config drive.torque_limit)", 'N m',
         lo=0.0, hi=100.0, default=0.0)
-    tension_limit: float = setting(
+    tension_limit: float = safety_setting(
         'cable tension limit: a measured tension above it -> safe state; torques clipped to D x '
         'limit; 0 = 1.25 x cables.tension_bounds.max', 'N', lo=0.0, hi=1e5, default=0.0,
         reason='1.25 x 800 N = 1000 N on the prototype')
-    hold_stiffness: float = setting('quick-stop hold: motor angle stiffness', 'N m/rad', lo=0.0, hi=10.0,
+    hold_stiffness: float = safety_setting('quick-stop hold: motor angle stiffness', 'N m/rad', lo=0.0, hi=10.0,
                                     default=0.05)
-    hold_damping: float = setting('quick-stop hold: motor damping', 'N m s/rad', lo=0.0, hi=1.0,
+    hold_damping: float = safety_setting('quick-stop hold: motor damping', 'N m s/rad', lo=0.0, hi=1.0,
                                   default=0.005, reason='B dt / J_rotor = 1.2 < 2: a stable explicit step')
 
     def limits(self, robot) -> tuple[np.ndarray, float]:
@@ -50,6 +50,17 @@ class SupervisorSettings:
         torque = (np.asarray(drive.torque_limit, float) if self.torque_limit == 0.0
                   else np.full(robot.m, self.torque_limit))
         return torque, self.tension_limit or TENSION_LIMIT_FACTOR * robot.cables.tension_max
+
+    def apply(self, supervisor: 'Supervisor', robot) -> None:
+        """These settings on a running supervisor (its state and hold stay)."""
+        torque, tension_limit = self.limits(robot)
+        supervisor.watchdog_ns = int(self.watchdog_timeout * 1e9)
+        supervisor.stale_ns = int(self.stale_timeout * 1e9)
+        supervisor.stale_damping = float(self.stale_damping)
+        supervisor.torque_limit = np.asarray(torque, float)
+        supervisor.tension_limit = float(tension_limit)
+        supervisor.upper = np.minimum(supervisor.torque_limit, supervisor.lead * supervisor.tension_limit)
+        supervisor.hold_stiffness, supervisor.hold_damping = self.hold_stiffness, self.hold_damping
 
     def supervisor(self, robot, motor_position, tension) -> 'Supervisor':
         """The supervisor of ``robot``'s drives, holding ``motor_position`` at ``tension`` until
@@ -72,6 +83,9 @@ class Supervisor:
     that also stops the drive loop is not taken for a lost controller) or a measured
     tension exceeds ``tension_limit``; any state -> ``estop`` on the e-stop service.
     ``safe`` and ``estop`` latch until the reset service; commands are ignored meanwhile.
+    ``inactive`` is the managed node's deactivate (cdsm_ros/managed.py): the same quick-stop
+    hold, asked for, not a trip (no trip counted, nothing latched); activate goes back to
+    ``waiting``.
 
     Outside ``running`` the drives *quick-stop and hold* (``hold_torque``): each motor holds
     its angle where the hold began, with the static torque of the tension it had then, so
@@ -119,11 +133,15 @@ class Supervisor:
         self.hold = (np.array(motor_position, float), np.array(tension, float))
         self.trips = 0
         self.torque_clipped = 0
+        # the command-path guard's hold (a second publisher on the command topic): the tension
+        # hold while it lasts, the watchdog paused, nothing latched (cdsm_ros/command_guard.py)
+        self.guard_hold = False
+        self.guard_ticks = 0
 
     def command_received(self, tau_m: np.ndarray, tick_ns: int, stamp_ns: int | None = None) -> bool:
         """A validated command for the sample stamped ``stamp_ns`` (None: the current tick's);
-        False if ignored (safe or e-stop latched)."""
-        if self.state in (SAFE, ESTOP):
+        False if ignored (safe or e-stop latched, or inactive)."""
+        if self.state in (SAFE, ESTOP, INACTIVE):
             return False
         self.command = tau_m
         self.command_tick_ns = tick_ns
@@ -139,6 +157,20 @@ class Supervisor:
             self.hold = (np.array(motor_position, float), np.array(tension, float))
         self.trips += 1
         self.state, self.reason = state, reason
+
+    def deactivate(self, motor_position, tension) -> None:
+        """The quick-stop hold, asked for (not a trip): where the drives are now."""
+        if self.state in (SAFE, ESTOP, INACTIVE):
+            return                        # already holding (a latched trip stays latched)
+        self.hold = (np.array(motor_position, float), np.array(tension, float))
+        self.state, self.reason = INACTIVE, 'deactivated: quick stop and hold'
+        self.stale = False
+
+    def activate(self) -> None:
+        """From ``inactive`` back to ``waiting`` (holding until a fresh command)."""
+        if self.state == INACTIVE:
+            self.state, self.reason = WAITING, 'activated: holding, waiting for a fresh motor command'
+            self.command = self.command_tick_ns = self.command_stamp_ns = None
 
     def reset(self) -> tuple[bool, str]:
         if self.state not in (SAFE, ESTOP):
@@ -159,7 +191,14 @@ class Supervisor:
                 self.trip(SAFE, f'watchdog: no motor command for '
                                 f'{(tick_ns - self.command_tick_ns) * 1e-6:.0f} ms',
                           motor_position, tension)
-        if self.state == RUNNING:
+        if self.state == RUNNING and self.guard_hold:
+            if not self.stale:               # hold the tensions of this moment, as a stale hold
+                self.stale = True
+                self.stale_hold = (np.array(motor_velocity, float), np.array(tension, float))
+            self.guard_ticks += 1
+            self.command_tick_ns = tick_ns   # the watchdog waits for the guard
+            raw = self.tension_hold_torque(motor_velocity)
+        elif self.state == RUNNING:
             if tick_ns - self.command_stamp_ns > self.stale_ns:
                 if not self.stale:           # hold from here, where the stall found the arm
                     self.stale, self.stale_events = True, self.stale_events + 1

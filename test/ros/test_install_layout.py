@@ -86,13 +86,32 @@ def test_ament_index_finds_the_package(prefix):
 def test_each_executable_is_in_lib_and_starts_the_node(prefix, name, ros_domain):
     exe = prefix / 'lib' / 'cdsm_ros' / name
     assert exe.is_file() and os.access(exe, os.X_OK), exe
-    assert exe.read_text().startswith('#!/usr/bin/env python3')
-    # what `ros2 run` does with the venv active: exec the script; here with the venv's python
+    assert exe.read_text().startswith('#!/bin/sh')
+    # what `ros2 run` does with the environment active: exec the file (a --prefix install
+    # has no bin/python3 of its own, so the script takes the python3 on PATH: this venv's)
     env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix), PYTHONPATH=str(site_packages(prefix)),
+               PATH=f'{Path(sys.executable).parent}:{os.environ.get("PATH", "/usr/bin:/bin")}',
                ROS_DOMAIN_ID=str(ros_domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    proc = subprocess.run([sys.executable, str(exe), '--ros-args', '-p', 'diagnostics_period:=1000.0'],
+    proc = subprocess.run([str(exe), '--ros-args', '-p', 'diagnostics_period:=1000.0'],
                           env=env, capture_output=True, text=True, timeout=60, cwd=prefix)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert 'diagnostics_period' in proc.stderr and 'out of range' in proc.stderr
     # the installed package, not the checkout, was imported
     assert str(ROOT / 'cdsm_ros') not in proc.stderr
+
+
+def test_the_installed_executable_runs_without_the_venv_activated(ros_domain):
+    """`ros2 run cdsm_ros hardware_node` from a shell where the venv is not activated: the
+    file in <venv>/lib/cdsm_ros runs the venv's own Python (no VIRTUAL_ENV, no PYTHONPATH,
+    a PATH without the venv).  `make test` installs the package into this venv first."""
+    exe = Path(sys.prefix) / 'lib' / 'cdsm_ros' / 'hardware_node'
+    assert exe.is_file(), f'{exe}: not installed in this environment (make install-self)'
+    assert exe.read_text() == (ROOT / 'scripts' / 'hardware_node').read_text(), (
+        f'{exe} is an older install than scripts/hardware_node: make install-self')
+    env = {'PATH': '/usr/bin:/bin', 'HOME': os.environ.get('HOME', '/tmp'), 'ROS_DOMAIN_ID': str(ros_domain),
+           'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    proc = subprocess.run([str(exe), '--ros-args', '-p', 'watchdog_timeout:=1000.0'], env=env,
+                          capture_output=True, text=True, timeout=60, cwd='/')
+    assert 'ModuleNotFoundError' not in proc.stderr, proc.stderr
+    assert proc.returncode == 2, proc.stdout + proc.stderr       # started, and refused the parameter
+    assert 'watchdog_timeout' in proc.stderr and 'out of range' in proc.stderr

@@ -1,0 +1,221 @@
+"""`cdsm estop | reset | status | param | lifecycle`: the running graph from a shell, for
+users without the `ros2` CLI (pip-only installs), over the standard services only:
+
+* ``cdsm estop`` / ``cdsm reset``: std_srvs/Trigger ``/hardware_node/estop`` / ``~/reset``;
+* ``cdsm status``: each node's lifecycle state (lifecycle_msgs GetState), its /diagnostics
+  (level, message, the drives' state and last trip reason) and the live sample rate of
+  joint_states, measured here over ``--seconds``;
+* ``cdsm param get NODE NAME`` / ``cdsm param set NODE NAME VALUE``: rcl_interfaces
+  GetParameters / SetParameters (VALUE in YAML, as ``ros2 param set`` reads it: ``0.2``,
+  ``[20.0, 4.0, 0.3]``, ``true``); a refused value prints the node's reason and exits 1;
+* ``cdsm lifecycle NODE [get|configure|activate|deactivate|cleanup|shutdown]``: lifecycle_msgs
+  ChangeState by transition label; a transition the node's state does not allow is refused
+  (exit 1).
+
+Each runs in the ROS domain and discovery range of its environment (ROS_DOMAIN_ID,
+ROS_AUTOMATIC_DISCOVERY_RANGE; unset range: LOCALHOST, as ``cdsm run`` uses).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+from . import common as c
+
+MANAGED = ('hardware_node', 'low_level_controller', 'high_level_controller')
+NODES = ('trajectory_publisher', *MANAGED, 'robot_state_node', 'recorder')
+TRANSITIONS = ('configure', 'activate', 'deactivate', 'cleanup', 'shutdown')
+
+
+class Ctl:
+    """One short-lived client node (its name unique per process)."""
+
+    def __init__(self):
+        import rclpy
+        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        c.init_rclpy()
+        self.rclpy = rclpy
+        self.node = rclpy.create_node(f'cdsm_ctl_{os.getpid()}')
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        if self.rclpy.ok():
+            self.rclpy.shutdown()
+
+    def call(self, srv_type, name: str, request, timeout: float, quiet: bool = False):
+        """The service's response, or None (with a message on stderr unless ``quiet``) when
+        it is not there or does not answer in ``timeout`` seconds."""
+        client = self.node.create_client(srv_type, name)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                if not quiet:
+                    print(f'cdsm: service {name} not available (is the node running, in this '
+                          f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}?)', file=sys.stderr)
+                return None
+            future = client.call_async(request)
+            self.rclpy.spin_until_future_complete(self.node, future, timeout_sec=timeout)
+            if not future.done():
+                print(f'cdsm: {name}: no answer within {timeout:.0f} s', file=sys.stderr)
+                return None
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    # ------------------------------------------------------------------ lifecycle
+    def lifecycle_state(self, node: str, timeout: float = 10.0, quiet: bool = False) -> str | None:
+        from lifecycle_msgs.srv import GetState
+        response = self.call(GetState, f'/{node}/get_state', GetState.Request(), timeout, quiet)
+        return None if response is None else response.current_state.label
+
+    def change_state(self, node: str, transition: str, timeout: float = 30.0) -> bool:
+        from lifecycle_msgs.srv import ChangeState
+        request = ChangeState.Request()
+        request.transition.label = transition
+        response = self.call(ChangeState, f'/{node}/change_state', request, timeout)
+        return bool(response is not None and response.success)
+
+    # ------------------------------------------------------------------ parameters
+    def get_parameter(self, node: str, name: str, timeout: float = 5.0):
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+        response = self.call(GetParameters, f'/{node}/get_parameters', GetParameters.Request(names=[name]),
+                             timeout)
+        if response is None or not response.values or response.values[0].type == 0:
+            return None, response is not None
+        return parameter_value_to_python(response.values[0]), True
+
+    def set_parameter(self, node: str, name: str, value, timeout: float = 5.0) -> tuple[bool, str]:
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+        current, reachable = self.get_parameter(node, name, timeout)
+        if not reachable:
+            return False, f'node /{node} not reachable'
+        if current is None:
+            return False, f'/{node} has no parameter {name!r}'
+        value = _like(value, current)
+        request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        response = self.call(SetParameters, f'/{node}/set_parameters', request, timeout)
+        if response is None:
+            return False, f'/{node}: no answer'
+        result = response.results[0]
+        return bool(result.successful), result.reason
+
+    # ------------------------------------------------------------------ status
+    def status(self, seconds: float) -> list[dict]:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from sensor_msgs.msg import JointState
+        qos = c.qos_profiles()
+        statuses: dict[str, object] = {}
+        samples: list[int] = []
+        self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                      lambda msg: statuses.update({s.name: s for s in msg.status}),
+                                      qos['status_sub'])
+        self.node.create_subscription(JointState, '/joint_states', lambda msg: samples.append(time.monotonic_ns()),
+                                      qos['control_sub'])
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+        rows = []
+        for node in NODES:
+            status = next((s for name, s in statuses.items() if name.rstrip('/').split('/')[-1] == node
+                           or name.split(':')[0].strip('/') == node), None)
+            state = self.lifecycle_state(node, 3.0, quiet=True) if node in MANAGED else '-'
+            row = {'node': node, 'lifecycle': state or 'not running'}
+            if status is not None:
+                values = {kv.key: kv.value for kv in status.values}
+                row.update(level=int.from_bytes(status.level, 'little') if isinstance(status.level, bytes)
+                           else int(status.level), message=status.message, values=values)
+            rows.append(row)
+        rate = (len(samples) - 1) / ((samples[-1] - samples[0]) * 1e-9) if len(samples) > 2 else 0.0
+        rows.append({'node': 'joint_states', 'rate_hz': rate, 'samples': len(samples)})
+        return rows
+
+
+def _like(value, current):
+    """``value`` as the current parameter's type where YAML read it as another: 1 -> 1.0 for
+    a double, [20, 4, 0.3] -> floats for a double array."""
+    if isinstance(current, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(current, (list, tuple)) and current and isinstance(current[0], float) and isinstance(value, list):
+        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
+    return value
+
+
+def _parse_value(text: str):
+    import yaml
+    from cdsm_core.config import _Loader
+    return yaml.load(text, Loader=_Loader)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog='cdsm', description='the running graph, over the standard services')
+    sub = parser.add_subparsers(dest='command', required=True)
+    sub.add_parser('estop', help='latch the drives in the safe state (hardware_node ~/estop)')
+    sub.add_parser('reset', help='leave the safe state (hardware_node ~/reset)')
+    status = sub.add_parser('status', help='lifecycle states, diagnostics, live rate, last trip')
+    status.add_argument('--seconds', type=float, default=2.5, help='how long to listen [s]')
+    param = sub.add_parser('param', help='get or set a node parameter')
+    param.add_argument('action', choices=('get', 'set'))
+    param.add_argument('node')
+    param.add_argument('name')
+    param.add_argument('value', nargs='?', help='YAML, e.g. 0.2 or [20.0, 4.0, 0.3]')
+    life = sub.add_parser('lifecycle', help='get or change a managed node\'s lifecycle state')
+    life.add_argument('node', choices=MANAGED)
+    life.add_argument('transition', nargs='?', default='get', choices=('get',) + TRANSITIONS)
+    args = parser.parse_args(argv)
+    if args.command == 'param' and args.action == 'set' and args.value is None:
+        parser.error('param set needs a VALUE')
+    ctl = Ctl()
+    try:
+        return _run(ctl, args)
+    finally:
+        ctl.close()
+
+
+def _run(ctl: Ctl, args) -> int:
+    from std_srvs.srv import Trigger
+    if args.command in ('estop', 'reset'):
+        response = ctl.call(Trigger, f'/hardware_node/{args.command}', Trigger.Request(), 5.0)
+        if response is None:
+            return 1
+        print(f'{args.command}: {response.message}')
+        return 0 if response.success else 1
+    if args.command == 'lifecycle':
+        if args.transition == 'get':
+            state = ctl.lifecycle_state(args.node)
+            print(state or 'not reachable')
+            return 0 if state else 1
+        ok = ctl.change_state(args.node, args.transition)
+        state = ctl.lifecycle_state(args.node)
+        print(f'{args.node}: {args.transition} {"done" if ok else "refused"}; now {state}')
+        return 0 if ok else 1
+    if args.command == 'param':
+        if args.action == 'get':
+            value, reachable = ctl.get_parameter(args.node, args.name)
+            if value is None:
+                print(f'cdsm: /{args.node}: ' + (f'no parameter {args.name!r}' if reachable else 'not reachable'),
+                      file=sys.stderr)
+                return 1
+            print(value)
+            return 0
+        ok, reason = ctl.set_parameter(args.node, args.name, _parse_value(args.value))
+        print(f'{args.node} {args.name}: ' + ('set' if ok else f'refused: {reason}'))
+        return 0 if ok else 1
+    rows = ctl.status(args.seconds)
+    for row in rows:
+        if row['node'] == 'joint_states':
+            print(f"joint_states: {row['rate_hz']:.1f} Hz ({row['samples']} samples in {args.seconds:.1f} s)")
+            continue
+        level = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}.get(row.get('level'), '-')
+        line = f"{row['node']:22s} {row['lifecycle']:12s} {level:5s} {row.get('message', 'no /diagnostics')}"
+        values = row.get('values', {})
+        if row['node'] == 'hardware_node' and values:
+            line += f" | drives {values.get('state', '?')}: {values.get('reason', '')}, trips {values.get('trips', '?')}"
+        print(line)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
