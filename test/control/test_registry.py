@@ -105,5 +105,5 @@ def test_nodes_declare_the_registered_laws():
         law = next((f, s) for f, s in settings(NODES[node]) if f.name == 'law')
         assert law[0].default == registry.DEFAULTS[level] and law[1].choices == registry.names(level), node
         source = (ROOT / 'cdsm_ros' / f'{node}.py').read_text()
-        assert 'c.declare_parameters(self, ' in source and 'p.law' in source, node
+        assert f'Parameters = {NODES[node].__name__}' in source and 'p.law' in source, node
         assert f'registry.make(self.law, self.robot, gains_path, registry.{level.upper()})' in source

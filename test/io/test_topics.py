@@ -34,8 +34,8 @@ def test_readme_table_and_the_contract_name_the_same_topics_and_types():
     assert rows, 'no Topics table found in README.md'
     covered = set()
     for name, readme_type in rows.items():
-        if name == T.STATE:              # one row for every node's ~/state
-            matches = [t for t in T.TOPICS.values() if t.name.endswith('/state')]
+        if name in (T.STATE, T.GAINS):   # one row for every node's ~/state (~/gains)
+            matches = [t for t in T.TOPICS.values() if t.name.endswith(name[1:])]
         else:
             matches = [T.TOPICS.get(name if name.startswith('/') else '/' + name)]
         assert matches and None not in matches, f'README topic {name} is not in cdsm_core/io/topics.py'

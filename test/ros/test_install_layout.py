@@ -115,3 +115,24 @@ def test_the_installed_executable_runs_without_the_venv_activated(ros_domain):
     assert 'ModuleNotFoundError' not in proc.stderr, proc.stderr
     assert proc.returncode == 2, proc.stdout + proc.stderr       # started, and refused the parameter
     assert 'watchdog_timeout' in proc.stderr and 'out of range' in proc.stderr
+
+
+def test_the_launch_file_is_installed_and_names_what_exists(prefix):
+    """launch/cdsm.launch.py for colcon users (no `launch` package here to run it): it is
+    installed, compiles, starts only executables of lib/cdsm_ros, and sets only parameters
+    the nodes declare."""
+    import ast
+    import re
+    from cdsm_core.config import settings
+    from cdsm_core.node_parameters import NODES
+    launch = prefix / 'share' / 'cdsm_ros' / 'launch' / 'cdsm.launch.py'
+    assert launch.is_file(), launch
+    source = launch.read_text()
+    compile(source, str(launch), 'exec')
+    tree = ast.parse(source)
+    names = {node.value for node in ast.walk(tree) if isinstance(node, ast.Constant) and isinstance(node.value, str)}
+    executables = set(re.findall(r"executable='(\w+)'", source)) | {n for n in names if n in NODES}
+    installed = {p.name for p in (prefix / 'lib' / 'cdsm_ros').iterdir()}
+    assert executables and executables <= installed, executables - installed
+    for key in ('autostart', 'law'):
+        assert any(key in {f.name for f, _ in settings(schema)} for schema in NODES.values()), key

@@ -61,7 +61,7 @@ def test_load_backend_names_what_is_wrong():
         with pytest.raises(BackendError, match=words):
             load_backend(spec)
     with pytest.raises(BackendError, match='no configure, activate, read, write, hold, deactivate'):
-        load_backend('cdsm_core.runtime.drive_supervisor:Supervisor')
+        load_backend('cdsm_core.runtime.loop_stats:LoopStats')
 
 
 def test_check_command_refuses_bad_vectors_with_the_reason():
