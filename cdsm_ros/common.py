@@ -408,12 +408,21 @@ def declare_realtime(node) -> tuple[int, set[int]]:
                              f'{cpus!r} is not a CPU list like 1 or 0,1 or 0-1') from None
 
 
+def mark_warm(node) -> None:
+    """What is compiled now is the warm-up: a kernel compiled after this is reported
+    (compiled_in_loop); the objects built so far are frozen out of the collector."""
+    import gc
+    node._kernels = {name: (kernel, len(kernel.signatures)) for name, kernel in numba_kernels().items()}
+    gc.collect()
+    gc.freeze()
+
+
 def prepare_loop(node, this_thread_only: bool = False) -> None:
     """Right before a node's loop: scheduling (its parameters), then ``gc.freeze()`` so the
     objects built at start (models, compiled kernels, messages) never get scanned again by
     a full garbage collection in the middle of a cycle."""
     import gc
-    node._kernels = {name: (kernel, len(kernel.signatures)) for name, kernel in numba_kernels().items()}
+    mark_warm(node)
     priority, cpus = declare_realtime(node)
     summary = apply_realtime(priority, cpus, node.get_logger(), this_thread_only=this_thread_only)
     gc.collect()

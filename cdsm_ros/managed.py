@@ -61,7 +61,7 @@ class ManagedNode(LifecycleNode):
         self.configured = False
         self.transition_error: Exception | None = None   # why the last transition failed
         self._made: list = []
-        self.law = None                   # a controller node's law (its gains are parameters)
+        self.gains_law = None             # a controller node's law (its gains are parameters)
         self.gains_pub = None
         self._declaring = False
         self._inactive_only = {f.name for f, s in settings(self.Parameters) if s.changes == 'inactive'}
@@ -71,7 +71,7 @@ class ManagedNode(LifecycleNode):
     def declare_gains(self, law) -> None:
         """The law's live gains as parameters ``gains.<key>`` (at configure), and ~/gains."""
         from rcl_interfaces.msg import ParameterDescriptor
-        self.law = law
+        self.gains_law = law
         specs = {key: s for key, s in ((s.key or f.name, s) for f, s in settings(law.Settings))}
         self.gains_pub = c.StatePublisher(self, topics.GAINS, 'trajectory')
         self._declaring = True
@@ -91,8 +91,8 @@ class ManagedNode(LifecycleNode):
         self.publish_gains()
 
     def publish_gains(self) -> None:
-        if self.gains_pub is not None and self.law is not None:
-            self.gains_pub.publish(time.time_ns(), self.law.live_gains())
+        if self.gains_pub is not None and self.gains_law is not None:
+            self.gains_pub.publish(time.time_ns(), self.gains_law.live_gains())
 
     def _on_set_parameters(self, parameters):
         from rcl_interfaces.msg import SetParametersResult
@@ -103,10 +103,10 @@ class ManagedNode(LifecycleNode):
                 f'{", ".join(safety)}: a safety setting changes only while the node is inactive '
                 f'(cdsm lifecycle {self.get_name()} deactivate)'))
         if gains and not self._declaring:
-            if self.law is None:
+            if self.gains_law is None:
                 return SetParametersResult(successful=False, reason='no law configured yet')
             try:
-                self.law.retune(gains)
+                self.gains_law.retune(gains)
             except ConfigError as exc:
                 return SetParametersResult(successful=False, reason=f'{exc.field}: {exc.message}')
             self.get_logger().info(f'gains changed: {", ".join(f"{k} = {v}" for k, v in gains.items())} '
@@ -153,6 +153,7 @@ class ManagedNode(LifecycleNode):
         self._made = [e for e in self._entities() if e not in before]
         self.configured = True
         self.transition_error = None
+        c.mark_warm(self)               # the kernels configure compiled are the warm-up
         self.get_logger().info('configured (inactive)')
         return TransitionCallbackReturn.SUCCESS
 

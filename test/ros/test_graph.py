@@ -321,7 +321,8 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_pat
         probe.diagnostics.get('/low_level_controller: loop'))
     probe.rx.clear()
     probe.spin(0.5)
-    assert all(code == 1.0 for _, code in probe.hardware_state())
+    states = [code for _, code in probe.hardware_state()]
+    assert all(code == 1.0 for code in states), (states, {k: v for k, v in probe.diagnostics.get('/hardware_node: loop', {}).items() if k in ('reason', 'command_guard', 'command_source', 'guard_hold_ticks')})
     tension = np.array([m.effort for _, _, m in probe.rx['cable_tensions']])
     assert tension.min() > 0.0 and tension.max() < 1000.0              # bumpless restart
 
@@ -329,7 +330,8 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_pat
 def test_bad_motor_commands_are_rejected_counted_and_never_applied(ros_domain):
     from sensor_msgs.msg import JointState
     domain = ros_domain
-    hardware = start('hardware_node', domain, '-p', 'diagnostics_period:=0.2')
+    # the probe commands the drives here: it is the command-path guard's expected source
+    hardware = start('hardware_node', domain, '-p', 'diagnostics_period:=0.2', '-p', 'command_source:=test_probe')
     probe = Probe(domain)
     try:
         pub = probe.node.create_publisher(JointState, 'motor_command', 10)
