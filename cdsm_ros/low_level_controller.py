@@ -76,7 +76,8 @@ class LowLevelController(ManagedNode):
         self.diag = c.Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
         self.events = c.EventLog(self.get_logger())
         self.diag.extra = lambda: ({'setpoint_late': self.pairer.late, 'setpoint_stale': self.pairer.stale,
-                                    'aux_stale': self.aux_stale, 'aux_too_old': self.aux_dropped},
+                                    'aux_stale': self.aux_stale, 'aux_too_old': self.aux_dropped,
+                                    'drive_holds_bridged': self.holds_bridged},
                                    1 if self.pairer.stale or self.aux_dropped else 0,
                                    'samples left without a command (stale inputs)'
                                    if self.pairer.stale or self.aux_dropped else '')
@@ -87,6 +88,13 @@ class LowLevelController(ManagedNode):
                                      qos['control_sub'])
         self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.on_setpoint, qos['control_sub'])
         self.create_subscription(JointState, T.relative(T.CABLE_TENSIONS), self.on_tensions, qos['control_sub'])
+        # The drives' own state: while they hold (a stale or guard hold, safe, e-stop,
+        # inactive) they do not apply what this law sends, so its integrators must not wind
+        # up against a tension they do not control: the law restarts, bumpless, on every
+        # sample until the drives apply commands again.
+        self.drives_holding = False
+        self.holds_bridged = 0
+        self.create_subscription(JointState, T.relative(T.HARDWARE_STATE), self.on_drives, qos['control_sub'])
         self.get_logger().info('low level configured')
 
     def activate(self) -> None:
@@ -100,6 +108,22 @@ class LowLevelController(ManagedNode):
             if parsed is not None:
                 self.latest[topic] = parsed
         return callback
+
+    def on_drives(self, msg: JointState) -> None:
+        names = list(msg.name)
+        try:
+            state = msg.position[names.index('state')]
+            stale = msg.position[names.index('stale')]
+        except (ValueError, IndexError):
+            return
+        # waiting (before the first command, after a reset) is not a hold to bridge: the law
+        # starts with the first command as the headless loop's does
+        codes = c.STATE_CODES
+        holding = state in (codes[c.SAFE], codes[c.ESTOP], codes[c.INACTIVE]) or (
+            state == codes[c.RUNNING] and stale != 0.0)
+        if holding and not self.drives_holding and self.last_ns is not None:
+            self.holds_bridged += 1
+        self.drives_holding = holding
 
     def on_setpoint(self, msg: JointTrajectory) -> None:
         p = self.inputs['tension_setpoint'](c.parse_trajectory_point, c.stamp_ns(msg.header.stamp),
@@ -146,7 +170,7 @@ class LowLevelController(ManagedNode):
         try:
             rate = self.robot.cable_rate(joints['position'], joints['velocity'])
             measured = CableSample(tau0, motors['velocity'], rate)
-            if self.last_ns is None:
+            if self.last_ns is None or self.drives_holding:    # bumpless from the held tension
                 self.ctrl.reset(t, measured)
             dt = self.stats.nominal if self.last_ns is None else (stamp - self.last_ns) * 1e-9
             tau_m = self.ctrl.update(t, dt, measured,
