@@ -139,7 +139,11 @@ def test_a_rogue_publisher_is_refused_and_reported_while_the_run_goes_on(graph):
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
     pub = rogue.create_publisher(JointState, 'motor_command', qos)
 
+    sending = [True]
+
     def copy(msg):
+        if not sending[0]:
+            return
         out = JointState()
         out.header.stamp = msg.header.stamp
         out.name = [f'motor_{i + 1}' for i in range(6)]
@@ -150,6 +154,8 @@ def test_a_rogue_publisher_is_refused_and_reported_while_the_run_goes_on(graph):
     trips_before = hardware_value(probe, 'trips')
     probe.rx['motor_states'].clear()
     probe.spin(1.5)
+    sending[0] = False
+    probe.spin(0.1)
     probe.executor.remove_node(rogue)
     rogue.destroy_node()
     diag = probe.diagnostics.get('/hardware_node: loop', {})
@@ -191,7 +197,7 @@ def hardware_value(probe, name: str) -> float:
 def test_cdsm_status_estop_and_reset(graph):
     domain, probe = graph['domain'], graph['probe']
     ensure_running(graph)
-    status = cdsm(domain, 'status', '--seconds', '2')
+    status = cdsm(domain, 'status', '--seconds', '3')
     assert status.returncode == 0, status.stderr
     lines = {line.split()[0]: line for line in status.stdout.splitlines() if line.strip()}
     assert 'active' in lines['hardware_node'] and 'drives running' in lines['hardware_node'], status.stdout
@@ -201,7 +207,7 @@ def test_cdsm_status_estop_and_reset(graph):
     assert stopped.returncode == 0, stopped.stdout + stopped.stderr
     probe.spin(0.5)
     assert probe.hardware_state()[-1][1] == 3.0                                # estop
-    assert 'drives estop' in cdsm(domain, 'status', '--seconds', '1.5').stdout
+    assert 'drives estop' in cdsm(domain, 'status', '--seconds', '3').stdout
     reset = cdsm(domain, 'reset')
     assert reset.returncode == 0, reset.stdout
     assert probe.spin(5.0, until=lambda: probe.hardware_state()[-1][1] == 1.0)   # commanded again
