@@ -22,18 +22,24 @@ template, so a message costs a few microseconds (byte-identical to ``serialize_c
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from io import BytesIO
 from pathlib import Path
 
 import numpy as np
 from rosbags.interfaces import Qos
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
-from cdsm_core.io.bag_format import DEFAULT_QOS, BagError, ns_to_stamp, stamp_to_ns, typestore
+from cdsm_core.io.bag_format import DEFAULT_QOS, BagError, ns_to_stamp, qos_profile, stamp_to_ns, typestore
 from cdsm_core.io.cdr import joint_state_template, pose_template, trajectory_template
-from cdsm_core.io.topics import DIAGNOSTIC_ARRAY, DIAGNOSTICS, JOINT_STATE, JOINT_TRAJECTORY, POSE_STAMPED
+from cdsm_core.io.topics import (DIAGNOSTIC_ARRAY, DIAGNOSTICS, JOINT_STATE, JOINT_TRAJECTORY, POSE_STAMPED,
+                                  ROBOT_DESCRIPTION, STRING, TF, TF_MESSAGE, TF_STATIC)
 from cdsm_core.runtime.named_values import flatten_state
 
-__all__ = ['BagWriter', 'flush_writer']
+__all__ = ['BagWriter', 'flush_writer', 'write_type_hashes', 'LATCHED_QOS']
+
+#: /robot_description and /tf_static: reliable, keep last 1, transient local (as
+#: robot_state_publisher offers them)
+LATCHED_QOS = qos_profile('reliable', 1, 'transient_local')
 
 
 def _ns_array(t) -> np.ndarray:
@@ -79,6 +85,35 @@ def flush_writer(writer: Writer) -> None:
     storage.bio.flush()
 
 
+def write_type_hashes(writer: Writer) -> None:
+    """Make an open rosbags ``Writer`` store each channel's ``topic_type_hash`` in the MCAP
+    channel metadata, beside ``offered_qos_profiles``, as rosbag2 Jazzy's MCAP storage does.
+
+    rosbags 0.11 writes the hash (the connection's ``digest``, RIHS01) into metadata.yaml
+    (``type_description_hash``) but only the QoS into the channel record; this replaces the
+    storage's ``add_connection`` by one that writes both.  (Uses the rosbags 0.11 MCAP
+    writer's ``channels``/``channel_stats``/``chunk`` and its record helpers; checked on use.)"""
+    from rosbags.rosbag2 import storage_mcap as sm
+
+    storage = writer.storage
+    needed = ('channels', 'channel_stats', 'chunk', 'schemas')
+    if storage is None or not all(hasattr(storage, a) for a in needed) or not hasattr(sm, 'Channel'):
+        raise BagError(f'write_type_hashes needs the rosbags MCAP storage writer, got {type(storage).__name__}')
+
+    def add_connection(connection, offered_qos_profiles: str) -> None:
+        metadata = BytesIO()
+        for key, value in (('offered_qos_profiles', offered_qos_profiles),
+                           ('topic_type_hash', str(connection.digest))):
+            sm.write_string(metadata, key)
+            sm.write_string(metadata, value)
+        storage.channels.append(sm.Channel(connection.id, connection.msgtype, connection.topic,
+                                           connection.ext.serialization_format, metadata.getvalue()))
+        storage.channel_stats[connection.id] = 0
+        sm.write_channel(storage.chunk.bio, storage.channels[-1], storage.schemas)
+
+    storage.add_connection = add_connection
+
+
 class BagWriter:
     """Context manager writing a rosbag2 bag directory (metadata.yaml + MCAP, version 9).
 
@@ -104,6 +139,7 @@ class BagWriter:
     # -- life cycle
     def open(self) -> 'BagWriter':
         self._writer.open()
+        write_type_hashes(self._writer)
         for key, value in self._custom.items():
             self._writer.set_custom_data(str(key), str(value))
         self._open = True
@@ -288,3 +324,44 @@ class BagWriter:
         msg = Array(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=''), status=items)
         self.write_raw(topic, DIAGNOSTIC_ARRAY, ns if log_time is None else log_time,
                        ts.serialize_cdr(msg, DIAGNOSTIC_ARRAY))
+
+    # -- tf2_msgs/TFMessage, std_msgs/String
+    def transforms(self, t, pairs: Sequence[tuple[str, str]], rows, *, topic: str = TF, log_time=None) -> None:
+        """One tf2_msgs/TFMessage per stamp ``t`` (N,), each with one TransformStamped per
+        (parent, child) of ``pairs``; ``rows`` (N, len(pairs), 7): x, y, z, qx, qy, qz, qw
+        (cdsm_core.model.urdf.transforms)."""
+        ts = typestore()
+        Msg = ts.types[TF_MESSAGE]
+        Stamped = ts.types['geometry_msgs/msg/TransformStamped']
+        Transform = ts.types['geometry_msgs/msg/Transform']
+        Vector3 = ts.types['geometry_msgs/msg/Vector3']
+        Quaternion = ts.types['geometry_msgs/msg/Quaternion']
+        Header = ts.types['std_msgs/msg/Header']
+        Time = ts.types['builtin_interfaces/msg/Time']
+        ns = _ns_array(t)
+        rows = np.asarray(rows, dtype=np.float64)
+        if rows.shape != (ns.size, len(pairs), 7):
+            raise ValueError(f'rows must have shape ({ns.size}, {len(pairs)}, 7), got {rows.shape}')
+        logs = ns if log_time is None else np.asarray(log_time, dtype=np.int64)
+        for stamp, log, block in zip(ns.tolist(), logs.tolist(), rows):
+            sec, nsec = ns_to_stamp(stamp)
+            items = [Stamped(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=parent), child_frame_id=child,
+                             transform=Transform(translation=Vector3(x=r[0], y=r[1], z=r[2]),
+                                                 rotation=Quaternion(x=r[3], y=r[4], z=r[5], w=r[6])))
+                     for (parent, child), r in zip(pairs, block.tolist())]
+            self.write_raw(topic, TF_MESSAGE, int(log), ts.serialize_cdr(Msg(transforms=items), TF_MESSAGE))
+
+    def static_transforms(self, t: float, items: Sequence[tuple[str, str, object]]) -> None:
+        """/tf_static (transient local): one TFMessage of the fixed frames, (parent, child, row 7)."""
+        if not items:
+            return
+        self.add_topic(TF_STATIC, TF_MESSAGE, LATCHED_QOS)
+        self.transforms([t], [(p, c) for p, c, _ in items], np.asarray([[r for _, _, r in items]]),
+                        topic=TF_STATIC)
+
+    def robot_description(self, t: float, text: str) -> None:
+        """/robot_description (std_msgs/String, transient local): the URDF, once."""
+        ts = typestore()
+        self.add_topic(ROBOT_DESCRIPTION, STRING, LATCHED_QOS)
+        self.write_raw(ROBOT_DESCRIPTION, STRING, stamp_to_ns(t),
+                       ts.serialize_cdr(ts.types[STRING](data=str(text)), STRING))

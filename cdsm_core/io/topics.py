@@ -24,7 +24,8 @@ __all__ = [
     'JOINT_STATES', 'CABLE_TENSIONS', 'MOTOR_STATES', 'END_EFFECTOR', 'JOINT_TRAJECTORY_TOPIC',
     'JOINT_REFERENCE', 'END_EFFECTOR_REFERENCE', 'TENSION_SETPOINT', 'MOTOR_COMMAND',
     'COMMAND_RECEIPTS', 'ROBOT_MARKERS', 'HARDWARE_STATE', 'HIGH_STATE', 'LOW_STATE',
-    'TRAJECTORY_STATE', 'DIAGNOSTICS', 'STATE', 'Topic', 'TOPICS', 'relative', 'private',
+    'TRAJECTORY_STATE', 'DIAGNOSTICS', 'TF_MESSAGE', 'STRING', 'LOG', 'TF', 'TF_STATIC', 'ROBOT_DESCRIPTION',
+    'ROSOUT', 'STATE', 'Topic', 'TOPICS', 'relative', 'private',
     'layout_problems',
 ]
 
@@ -34,6 +35,9 @@ JOINT_TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
 POSE_STAMPED = 'geometry_msgs/msg/PoseStamped'
 DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 MARKER_ARRAY = 'visualization_msgs/msg/MarkerArray'
+TF_MESSAGE = 'tf2_msgs/msg/TFMessage'
+STRING = 'std_msgs/msg/String'
+LOG = 'rcl_interfaces/msg/Log'
 
 # ----------------------------------------------------------------------------- topic names
 JOINT_STATES = '/joint_states'
@@ -52,6 +56,10 @@ HIGH_STATE = '/high_level_controller/state'
 LOW_STATE = '/low_level_controller/state'
 TRAJECTORY_STATE = '/trajectory_publisher/state'
 DIAGNOSTICS = '/diagnostics'
+TF = '/tf'
+TF_STATIC = '/tf_static'
+ROBOT_DESCRIPTION = '/robot_description'
+ROSOUT = '/rosout'
 
 #: The private name of every node's named values (resolves to /<node>/state).
 STATE = '~/state'
@@ -80,11 +88,13 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic(JOINT_STATES, JOINT_STATE, 'hardware_node', 'joint_1..n',
           {'position': 'q [rad]', 'velocity': "q' [rad/s]"}),
     Topic(CABLE_TENSIONS, JOINT_STATE, 'hardware_node', 'cable_1..m',
-          {'effort': 'measured input tension tau0 [N]'}),
+          {'position': 'cable length l(q) from the measured joints (nominal kinematics) [m]',
+           'velocity': "its rate l' = (dl/dq) q' [m/s]",
+           'effort': 'measured input tension tau0 [N]'}),
     Topic(MOTOR_STATES, JOINT_STATE, 'hardware_node', 'motor_1..m',
           {'position': 'motor angle [rad]', 'velocity': 'motor speed [rad/s]',
            'effort': 'applied torque [N m]'}),
-    Topic(END_EFFECTOR, POSE_STAMPED, 'hardware_node', '',
+    Topic(END_EFFECTOR, POSE_STAMPED, 'robot_state_node', '',
           {'position': 'plug position from the measured joints [m]',
            'orientation': 'quaternion x, y, z, w'}),
     Topic(JOINT_TRAJECTORY_TOPIC, JOINT_TRAJECTORY, 'trajectory_publisher', 'joint_1..n',
@@ -100,7 +110,11 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic(COMMAND_RECEIPTS, JOINT_STATE, 'hardware_node', 'command_1..k (k varies, may be 0)',
           {'position': 'latency: arrival - its sample stamp [s]',
            'velocity': "age: this tick's stamp - its sample stamp [s]"}),
-    Topic(ROBOT_MARKERS, MARKER_ARRAY, 'hardware_node'),
+    Topic(ROBOT_MARKERS, MARKER_ARRAY, 'robot_state_node'),
+    Topic(TF, TF_MESSAGE, 'robot_state_node', 'frames base, link_1..n, plug (cdsm_core/model/urdf.py)'),
+    Topic(TF_STATIC, TF_MESSAGE, 'robot_state_node', 'the cable attachment frames <cable>_point_<j>'),
+    Topic(ROBOT_DESCRIPTION, STRING, 'robot_state_node', 'the URDF (cdsm_core/model/urdf.py)'),
+    Topic(ROSOUT, LOG, 'every node'),
     Topic(HARDWARE_STATE, JOINT_STATE, 'hardware_node', 'named values', _NAMED),
     Topic(HIGH_STATE, JOINT_STATE, 'high_level_controller', 'named values', _NAMED),
     Topic(LOW_STATE, JOINT_STATE, 'low_level_controller', 'named values', _NAMED),

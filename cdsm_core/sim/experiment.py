@@ -82,6 +82,8 @@ class Recording:
     wall_time: float = 0.0
     compute_time: list = field(default_factory=list)  # controller wall time per cycle [s] (0: skipped)
     trajectory: PathInfo = field(default_factory=PathInfo)  # the path followed (the bag's custom_data)
+    robot: object = None        # the nominal model: the bag's /robot_description, /tf, cable lengths
+    config_files: tuple = ()    # the run's config files (the bag's cdsm.config_sha256)
 
     def drive(self, name: str) -> np.ndarray:
         """One named drive value per sample ('state', 'trips', 'applied_torque.1', ...)."""
@@ -170,7 +172,8 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     low.reset(0.0, CableSample(measurement.tau0, measurement.motor_velocity))
 
     rec = Recording(law, list(robot.joint_names), list(robot.cable_names),
-                    trajectory=path_info(trajectory))
+                    trajectory=path_info(trajectory), robot=robot,
+                    config_files=(files.robot, files.experiment, files.controllers, files.plant))
     rec.drive_state_names = flatten_state(drives.status.values())[0]
     out = tau_m = high_state = low_state = None
     last_ns = -period_ns        # as if the sample before the first one had been controlled
@@ -269,10 +272,13 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
     ran = a['controlled'].astype(bool)
     tc = t[ran]
     path = Path(path)
-    with BagWriter(path, custom_data={'cdsm.law': rec.law, 'cdsm.source': 'headless', **rec.trajectory.custom_data()},
-                   compress=compress) as bag:
+    from cdsm_core.io.provenance import run_custom_data, write_robot_frames
+
+    custom = {'cdsm.source': 'headless', **run_custom_data(rec.law, rec.config_files), **rec.trajectory.custom_data()}
+    with BagWriter(path, custom_data=custom, compress=compress) as bag:
         bag.joint_states(T.JOINT_STATES, t, joints, a['q'], a['dq'])
-        bag.joint_states(T.CABLE_TENSIONS, t, cables, effort=a['tau0'])
+        length, rate = write_robot_frames(bag, rec.robot, t, a['q'], a['dq'])   # /tf, /tf_static, URDF
+        bag.joint_states(T.CABLE_TENSIONS, t, cables, length, rate, a['tau0'])
         bag.joint_states(T.MOTOR_STATES, t, motors, a['motor_position'], a['motor_velocity'],
                          a['motor_effort'])
         bag.joint_trajectories(T.JOINT_REFERENCE, t, joints, a['q_d'], a['dq_d'], a['ddq_d'],

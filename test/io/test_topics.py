@@ -88,7 +88,7 @@ def test_layout_problems_name_what_breaks_the_contract(tmp_path):
     assert sorted(problems) == sorted([
         '/joint_states: velocity is empty, the contract fills it (q\' [rad/s])',
         '/joint_states: effort is filled, the contract leaves it empty',
-        '/cable_tensions: position is filled, the contract leaves it empty',
+        "/cable_tensions: velocity is empty, the contract fills it (its rate l' = (dl/dq) q' [m/s])",
         '/cable_tensions: effort is empty, the contract fills it (measured input tension tau0 [N])',
         f'/motor_command: type {T.POSE_STAMPED}, the contract says {T.JOINT_STATE}',
     ])
