@@ -33,10 +33,11 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 
 from cdsm_core.io import topics as T
 from cdsm_core.io.bag_format import typestore
-from cdsm_core.io.bag_writer import flush_writer
+from cdsm_core.io.bag_writer import flush_writer, write_type_hashes
+from cdsm_core.io.provenance import commit
 from cdsm_ros.common import ParameterError, close_node, declare, init_with_stop_flag, prepare_loop
 
-DEFAULT_EXCLUDE = ['/rosout', '/parameter_events']
+DEFAULT_EXCLUDE = ['/parameter_events']     # /rosout is recorded, as rosbag2 does
 
 
 def message_class(msgtype: str):
@@ -96,6 +97,10 @@ class Recorder(Node):
         if compress:
             self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
+        write_type_hashes(self.writer)     # topic_type_hash per MCAP channel, as rosbag2 Jazzy
+        self.writer.set_custom_data('cdsm.source', 'graph')
+        self.writer.set_custom_data('cdsm.commit', commit())
+        self._params_asked = False
         self.clock = self.get_clock()
         self.counts: dict[str, int] = {}
         self._subs: dict[str, object] = {}
@@ -130,7 +135,8 @@ class Recorder(Node):
                 self._warned.add(topic)
                 self.get_logger().warning(f'{topic} is {msgtype}, the topic contract (cdsm_core/io/topics.py) '
                                           f'says {contract.msgtype}: recorded, but not analysed as such')
-            offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+            infos = self.get_publishers_info_by_topic(topic)
+            offers = [info.qos_profile for info in infos]
             if not offers:
                 continue                      # only subscribers so far: wait for a publisher
             if msgtype not in typestore().fielddefs:
@@ -141,7 +147,13 @@ class Recorder(Node):
             except (ImportError, AttributeError, ValueError) as err:
                 self._skip(topic, f'cannot import {msgtype}: {err}')
                 continue
-            conn = self.writer.add_connection(topic, msgtype, typestore=typestore(),
+            # the type hash rclpy reports for the publisher (what rosbag2 stores); rosbags'
+            # own (the same for the Jazzy types, test/ros/test_type_hashes.py) if none
+            hashes = {str(info.topic_type_hash) for info in infos
+                      if str(getattr(info, 'topic_type_hash', '')).startswith('RIHS01_')}
+            rihs01 = hashes.pop() if len(hashes) == 1 else typestore().hash_rihs01(msgtype)
+            msgdef = typestore().generate_msgdef(msgtype, ros_version=2)[0]
+            conn = self.writer.add_connection(topic, msgtype, msgdef=msgdef, rihs01=rihs01,
                                               offered_qos_profiles=[offered_qos(o) for o in offers])
             self.counts[topic] = 0
             self._subs[topic] = self.create_subscription(
