@@ -179,6 +179,7 @@ class Diagnostics:
         self.next_ns = time.monotonic_ns() + self.period_ns
         self.pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos_profiles()['status'])
         self.extra = lambda: ({}, 0, '')  # () -> (values, level, message) from the node
+        self.devices = lambda: []         # () -> per-device statuses (cdsm_core/runtime/device_status.py)
         self.parts = Sections()
 
     def maybe_publish(self, now_ns: int | None = None) -> None:
@@ -211,10 +212,13 @@ class Diagnostics:
         if level == 0 and rejected:
             level, message = 1, f'{rejected} input messages rejected'
         status = DiagnosticStatus(level=bytes([level]), name=f'{self.node.get_fully_qualified_name()}: loop',
-                                  message=message or 'ok', hardware_id='cdsm')
+                                  message=message or 'ok', hardware_id=self.node.get_fully_qualified_name())
         status.values = [KeyValue(key=k, value=(f'{v:.4g}' if isinstance(v, float) else str(v)))
                          for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
+        devices = [DiagnosticStatus(level=bytes([d.level]), name=d.name, message=d.message, hardware_id=d.hardware_id,
+                                    values=[KeyValue(key=k, value=str(v)) for k, v in d.values.items()])
+                   for d in self.devices()]
+        array = DiagnosticArray(status=[status] + devices)
         array.header.stamp = self.node.get_clock().now().to_msg()
         parts.mark('message')
         self.pub.publish(array)

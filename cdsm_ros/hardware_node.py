@@ -41,6 +41,7 @@ from cdsm_core.io import topics as T
 from cdsm_core.control.trajectory import load_path
 from cdsm_core.model.robot import robot_from_dict
 from cdsm_core.node_parameters import HardwareParameters
+from cdsm_core.runtime.device_status import DeviceMonitor
 from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected, HardwareError,
                                                   load_backend, motor_names)
 
@@ -90,12 +91,14 @@ class HardwareNode(Node):
                      for name, names, lengths in (
                          (T.relative(T.JOINT_STATES), self.joints, (n, n, 0)),
                          (T.relative(T.MOTOR_STATES), self.motors, (m_, m_, m_)),
-                         (T.relative(T.CABLE_TENSIONS), self.cables, (0, 0, m_)))}
+                         (T.relative(T.CABLE_TENSIONS), self.cables, (m_, m_, m_)))}
         self.state_pub = c.StatePublisher(self)
         self.guard = c.InputGuard('motor_command', self.get_logger())
         self.stats = c.LoopStats(self.period)
         self.diag = c.Diagnostics(self, self.stats, [self.guard], p.diagnostics_period)
         self.diag.extra = self.diag_values
+        self.device_monitor = DeviceMonitor(self.robot, self.robot.name, self.period, torque_limits)
+        self.diag.devices = lambda: self.device_monitor.statuses(self.clock.wall(time.monotonic_ns()))
         self.create_subscription(JointState, T.relative(T.MOTOR_COMMAND), self.on_command, qos['control_sub'])
         self.create_service(Trigger, '~/estop', self.on_estop)
         self.create_service(Trigger, '~/reset', self.on_reset)
@@ -192,14 +195,17 @@ class HardwareNode(Node):
                 self.state_changed(stamp)
             return
         parts.mark('read')
+        self.device_monitor.sample(stamp, m.joint_position, m.joint_velocity, m.cable_tension, m.motor_torque)
         self.sample_ns = stamp
         self.pending[stamp] = self.published
         self.published += 1
         if len(self.pending) > 64:
             del self.pending[next(iter(self.pending))]
+        # cable length l(q) and its rate (dl/dq) q' from this sample's joints (nominal kinematics)
+        length, dl_dq, _ = self.robot.cable_terms(m.joint_position)
         for name, arrays in (('joint_states', (m.joint_position, m.joint_velocity)),
                              ('motor_states', (m.motor_position, m.motor_velocity, m.motor_torque)),
-                             ('cable_tensions', ((), (), m.cable_tension))):   # last: the low level computes on it
+                             ('cable_tensions', (length, dl_dq @ m.joint_velocity, m.cable_tension))):   # last: the low level computes on it
             self.pubs[name].publish(stamp, *arrays)
             parts.mark(name)
         self.publish_delay.append((self.clock.wall(time.monotonic_ns()) - stamp) * 1e-9)

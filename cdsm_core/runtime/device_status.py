@@ -4,8 +4,10 @@ ROS-free; the hardware node feeds it every sample and publishes :meth:`DeviceMon
 as DiagnosticStatus entries beside its loop status (cdsm_ros/common.py ``Diagnostics``).
 After diagnostic_updater's conventions:
 
-* one status per device, named ``<node>: <kind> <device>`` (``hardware_node: drive motor_1``),
-  with its own ``hardware_id`` (``drive:motor_1``, ``load_cell:cable_1``, ``encoder:joint_1``);
+* one status per device, named ``<prefix>: <kind> <device>`` (the hardware node's prefix is the
+  robot's name: ``cdsm_3dof_ev_charger: drive motor_1``; not the node's, whose own status the
+  bring-up and the analysis find by ``hardware_node`` in its name), with its own
+  ``hardware_id`` (``drive:motor_1``, ``load_cell:cable_1``, ``encoder:joint_1``);
 * levels judge the *current window* only (the samples since the previous ``statuses`` call):
   WARN while a fault occurs in it, back to OK in the first window without one; never latched
   (the counts since start stay in the values);
