@@ -15,6 +15,14 @@ Nothing in the 4 ms cycle reads these topics (the analysis computes the plug pos
 joint_states itself, cdsm_core/io/analysis/tracking.py), so this node runs on the normal scheduler
 (the bring-up starts it so): a starved viewer cannot stall the control loop or spoil a
 metric.
+
+``/robot_description`` (std_msgs/String, reliable, transient local, depth 1, as
+robot_state_publisher offers it): the URDF generated from ``robot_config``
+(cdsm_core/model/urdf.py), published once at start.  ``/tf`` (base -> link_1 .. link_n ->
+plug, one TFMessage per joint_states sample with its stamp) and ``/tf_static`` (the cable
+attachment frames, transient local) go out only where ``tf2_msgs`` imports: the PyPI wheels
+have no tf2_msgs (docs/INTERFACES.md says why it is not built here); the bags carry /tf in
+any case (the recorder records it when published, cdsm sim writes it).
 """
 from __future__ import annotations
 
@@ -26,6 +34,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
+from cdsm_core.model import urdf as U
 from cdsm_core.model.robot import load_robot
 from cdsm_core.runtime.hardware_interface import name_order
 from cdsm_core.node_parameters import RobotStateParameters
@@ -77,6 +86,7 @@ class RobotStateNode(Node):
                        for topic in ('joint_states', 'cable_tensions')}
         self.stats = c.LoopStats(period)
         self.diag = c.Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
+        self.publish_description(qos)
         self.create_subscription(JointState, 'joint_states', self.on_joints, qos['control_sub'])
         self.create_subscription(JointState, 'cable_tensions', self.on_tensions, qos['control_sub'])
         self.get_logger().info(f'robot state ready: end_effector per joint_states sample, markers '
@@ -92,7 +102,48 @@ class RobotStateNode(Node):
         self.q, self.q_ns = parsed['position'], stamp
         c.fill_pose(self.pose_msg, stamp, self.robot.end_effector_placement(self.q))
         self.pose_pub.publish(self.pose_msg)
+        if self.tf_pub is not None:
+            self.publish_tf(stamp, self.q)
         self.stats.compute(time.perf_counter() - started)
+
+    def publish_description(self, qos) -> None:
+        """/robot_description once (latched); /tf_static once and the /tf publisher if tf2_msgs imports."""
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
+
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.description_pub = self.create_publisher(String, 'robot_description', latched)
+        self.description_pub.publish(String(data=U.urdf(self.robot)))
+        self.tf_pub = None
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError:
+            self.get_logger().info('tf2_msgs is not installed: no live /tf (the bags carry it)')
+            return
+        from geometry_msgs.msg import TransformStamped
+        self._tf_msg_class, self._transform_class = TFMessage, TransformStamped
+        self.tf_frames = U.tf_frames(self.robot)
+        self.tf_pub = self.create_publisher(TFMessage, 'tf', qos['stream_pub'])
+        static_pub = self.create_publisher(TFMessage, 'tf_static', latched)
+        self._static_pub = static_pub
+        items = U.static_transforms(self.robot)
+        static_pub.publish(self._tf_message(time.time_ns(), [(p, ch) for p, ch, _ in items],
+                                            [row for _, _, row in items]))
+
+    def _tf_message(self, stamp: int, pairs, rows):
+        msg = self._tf_msg_class()
+        for (parent, child), row in zip(pairs, rows):
+            t = self._transform_class()
+            c.set_stamp(t.header.stamp, stamp)
+            t.header.frame_id, t.child_frame_id = parent, child
+            tr, rot = t.transform.translation, t.transform.rotation
+            tr.x, tr.y, tr.z, rot.x, rot.y, rot.z, rot.w = (float(v) for v in row)
+            msg.transforms.append(t)
+        return msg
+
+    def publish_tf(self, stamp: int, q) -> None:
+        self.tf_pub.publish(self._tf_message(stamp, self.tf_frames, U.transforms(self.robot, q)[0]))
 
     def on_tensions(self, msg: JointState) -> None:
         stamp, names, fields = c.joint_state_fields(msg)
