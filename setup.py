@@ -24,6 +24,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', sorted(glob.glob('config/*.yaml') + glob.glob('config/*.xml'))),
         ('lib/' + package_name, node_scripts),
+        ('share/' + package_name, sorted(glob.glob('share/cdsm_ros/*.json') + glob.glob('share/cdsm_ros/*.rviz'))),
     ],
     install_requires=['numpy', 'scipy', 'pyyaml', 'matplotlib', 'rosbags', 'mcap', 'numba', 'daqp'],
     zip_safe=False,
