@@ -16,6 +16,13 @@ SIGKILL or a crash the pending chunk is written and flushed every ``flush_period
 ``cdsm recover PATH`` (cdsm_core.io.bag_recovery.recover_bag) rebuilds a complete bag from the
 chunks on disk, so at most ``flush_period`` of the run is lost.  A topic of the run's contract
 (cdsm_core/io/topics.py) advertised with another type is recorded with a warning.
+
+As rosbag2 Jazzy does, each MCAP channel carries ``topic_type_hash`` (the hash rclpy reports
+for the topic's publishers) and ``/rosout`` is recorded.  ``custom_data``: ``cdsm.source`` =
+graph, ``cdsm.commit``; once the high level and the hardware node are up, their parameters
+give ``cdsm.law`` and the config files (robot, experiment, controllers, plant; '' resolved as
+the nodes resolve it, cdsm_ros.common.config_path) for ``cdsm.config_sha256``
+(cdsm_core/io/provenance.py, the same keys as a headless bag).
 """
 from __future__ import annotations
 
@@ -34,8 +41,8 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 from cdsm_core.io import topics as T
 from cdsm_core.io.bag_format import typestore
 from cdsm_core.io.bag_writer import flush_writer, write_type_hashes
-from cdsm_core.io.provenance import commit
-from cdsm_ros.common import ParameterError, close_node, declare, init_with_stop_flag, prepare_loop
+from cdsm_core.io.provenance import commit, run_custom_data
+from cdsm_ros.common import ParameterError, close_node, config_path, declare, init_with_stop_flag, prepare_loop
 
 DEFAULT_EXCLUDE = ['/parameter_events']     # /rosout is recorded, as rosbag2 does
 
@@ -100,7 +107,7 @@ class Recorder(Node):
         write_type_hashes(self.writer)     # topic_type_hash per MCAP channel, as rosbag2 Jazzy
         self.writer.set_custom_data('cdsm.source', 'graph')
         self.writer.set_custom_data('cdsm.commit', commit())
-        self._params_asked = False
+        self._run_params: dict[str, object] = {}    # node -> future of its parameters
         self.clock = self.get_clock()
         self.counts: dict[str, int] = {}
         self._subs: dict[str, object] = {}
@@ -117,8 +124,52 @@ class Recorder(Node):
             self._skipped.add(topic)
             self.get_logger().warning(f'not recording {topic}: {why}')
 
+    # the nodes' parameters that name the run: node -> ((parameter, config file name or ''), ...)
+    RUN_PARAMETERS = {'high_level_controller': (('law', ''), ('robot_config', 'robot.yaml'),
+                                                ('controller_config', 'controllers.yaml')),
+                      'hardware_node': (('experiment_config', 'experiment.yaml'), ('plant_config', 'plant.yaml'))}
+
+    def ask_run_parameters(self) -> None:
+        """Ask the high level and the hardware node (once each, when they appear) for the
+        parameters that name the run; :meth:`name_run` writes them as custom data."""
+        from rclpy.parameter_client import AsyncParameterClient
+
+        for name, namespace in self.get_node_names_and_namespaces():
+            if name in self.RUN_PARAMETERS and name not in self._run_params:
+                full = namespace.rstrip('/') + '/' + name
+                client = AsyncParameterClient(self, full)
+                self._run_params[name] = client.get_parameters(
+                    [p for p, _ in self.RUN_PARAMETERS[name]], callback=lambda _future: self.name_run())
+
+    def name_run(self) -> None:
+        futures = self._run_params
+        if getattr(self, '_named', False):
+            return
+        if set(futures) != set(self.RUN_PARAMETERS) or not all(f.done() for f in futures.values()):
+            return
+        values = {}
+        for name, future in futures.items():
+            result = future.result()
+            if result is None:
+                return
+            for (param, filename), value in zip(self.RUN_PARAMETERS[name], result.values):
+                values[param] = value.string_value or (config_path(filename) if filename else '')
+        files = [values['robot_config'], values['experiment_config'], values['controller_config'],
+                 values['plant_config']]
+        try:
+            data = run_custom_data(values['law'], files)
+        except OSError as err:
+            self.get_logger().warning(f'run not named in the bag: {err}')
+            return
+        for key, value in data.items():
+            self.writer.set_custom_data(key, value)
+        self._named = True
+        self.get_logger().info(f'custom data: law {values["law"]}, configs {data.get("cdsm.config_sha256", "")[:12]}')
+
     def discover(self) -> None:
         """Subscribe to every wanted topic that has a publisher and is not recorded yet."""
+        if len(self._run_params) < len(self.RUN_PARAMETERS):
+            self.ask_run_parameters()
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs or topic in self._skipped:
                 continue

@@ -100,3 +100,28 @@ def test_recorded_and_headless_bags_carry_the_hashes_rclpy_reports(tmp_path, ros
             checked += 1
     assert checked >= len(headless) - 2        # all but /tf and /tf_static (tf2_msgs: no wheel)
     assert {T.TF, T.TF_STATIC, T.ROBOT_DESCRIPTION} <= set(headless)
+
+
+def test_recorder_names_the_run_from_the_nodes_parameters(tmp_path, ros_domain):
+    """cdsm.law and cdsm.config_sha256 from the high level's and the hardware node's parameters:
+    the same digest as a headless run of the same config files."""
+    from cdsm_core.control import registry
+    from cdsm_core.io.provenance import config_digest
+
+    procs = Procs(ros_domain, tmp_path)
+    out = tmp_path / 'named'
+    try:
+        procs.start('hardware_node', ['-m', 'cdsm_ros.hardware_node'])
+        procs.start('high_level_controller', ['-m', 'cdsm_ros.high_level_controller', '--ros-args',
+                                              '-p', 'law:=theorem2'])
+        rec = procs.start('recorder', recorder_argv(out, 'discovery_period:=0.1', "topics:=['/joint_states']"))
+        wait_for_log(rec.log_path, 'custom data: law theorem2', timeout=90)
+        rec.send_signal(signal.SIGINT)
+        assert rec.wait(timeout=20) == 0, rec.log_path.read_text()
+    finally:
+        procs.stop_all()
+    custom = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']['custom_data']
+    assert custom['cdsm.law'] == 'theorem2' != registry.DEFAULTS[registry.HIGH]
+    files = [CONFIG / 'robot.yaml', CONFIG / 'experiment.yaml', CONFIG / 'controllers.yaml', CONFIG / 'plant.yaml']
+    assert custom['cdsm.config_sha256'] == config_digest(files)
+    assert custom['cdsm.source'] == 'graph' and custom['cdsm.commit']
