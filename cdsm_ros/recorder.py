@@ -23,6 +23,13 @@ graph, ``cdsm.commit``; once the high level and the hardware node are up, their 
 give ``cdsm.law`` and the config files (robot, experiment, controllers, plant; '' resolved as
 the nodes resolve it, cdsm_ros.common.config_path) for ``cdsm.config_sha256``
 (cdsm_core/io/provenance.py, the same keys as a headless bag).
+
+Frames for a 3D viewer with no graph running: when no node publishes ``/tf`` (tf2_msgs has no
+wheel, so the robot-state node publishes none here), the recorder writes it itself once the
+high level's ``robot_config`` is known: one TFMessage per recorded ``/joint_states`` sample
+(its stamp, its receive time; base -> link_1 .. link_n -> plug, cdsm_core/model/urdf.py),
+serialized with rosbags' definition of the type.  At close it adds ``/robot_description``
+and ``/tf_static`` (the attachment frames) if no publisher's were recorded.
 """
 from __future__ import annotations
 
@@ -40,7 +47,11 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 
 from cdsm_core.io import topics as T
 from cdsm_core.io.bag_format import typestore
-from cdsm_core.io.bag_writer import flush_writer, write_type_hashes
+from cdsm_core.config import ConfigError
+from cdsm_core.io.bag_writer import LATCHED_QOS, TF_QOS, flush_writer, write_type_hashes
+from cdsm_core.io.cdr import tf_template
+from cdsm_core.model import urdf as U
+from cdsm_core.model.robot import load_robot
 from cdsm_core.io.provenance import commit, run_custom_data
 from cdsm_ros.common import ParameterError, close_node, config_path, declare, init_with_stop_flag, prepare_loop
 
@@ -108,6 +119,9 @@ class Recorder(Node):
         self.writer.set_custom_data('cdsm.source', 'graph')
         self.writer.set_custom_data('cdsm.commit', commit())
         self._run_params: dict[str, object] = {}    # node -> future of its parameters
+        self.robot = None           # the nominal robot, once the high level names it: /tf from /joint_states
+        self._tf_conn = None
+        self._first_log = None
         self.clock = self.get_clock()
         self.counts: dict[str, int] = {}
         self._subs: dict[str, object] = {}
@@ -164,7 +178,58 @@ class Recorder(Node):
         for key, value in data.items():
             self.writer.set_custom_data(key, value)
         self._named = True
+        try:
+            self.frames_from(load_robot(values['robot_config']))
+        except ConfigError as err:
+            self.get_logger().warning(f'no /tf in the bag: {err}')
         self.get_logger().info(f'custom data: law {values["law"]}, configs {data.get("cdsm.config_sha256", "")[:12]}')
+
+    def frames_from(self, robot) -> None:
+        """Write /tf from /joint_states from now on (unless a node publishes /tf)."""
+        self.robot = robot
+        self.chain = U.FrameChain(robot)
+        self.tf_template = tf_template(self.chain.pairs)
+        self.joint_names = list(robot.joint_names)
+
+    def write_tf(self, data: bytes, log_ns: int) -> None:
+        """One /tf message from a raw /joint_states sample (skipped if its names are not the robot's)."""
+        if T.TF in self._subs:
+            return
+        msg = typestore().deserialize_cdr(data, T.JOINT_STATE)
+        names = list(msg.name)
+        if len(msg.position) != len(self.joint_names):
+            return
+        q = msg.position
+        if names and names != self.joint_names:
+            if sorted(names) != sorted(self.joint_names):
+                return
+            q = [msg.position[names.index(j)] for j in self.joint_names]
+        if self._tf_conn is None:
+            self._tf_conn = self.writer.add_connection(T.TF, T.TF_MESSAGE, typestore=typestore(),
+                                                       offered_qos_profiles=[TF_QOS])
+            self.counts[T.TF] = 0
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.writer.write(self._tf_conn, log_ns, self.tf_template.one(stamp, self.chain.one(q)))
+        self.counts[T.TF] += 1
+        if self._first_log is None:
+            self._first_log = log_ns
+
+    def write_description(self) -> None:
+        """/robot_description and /tf_static at close, if no publisher's were recorded."""
+        if self.robot is None:
+            return
+        ts = typestore()
+        log = self._first_log if self._first_log is not None else self.clock.now().nanoseconds
+        if T.ROBOT_DESCRIPTION not in self._subs:
+            conn = self.writer.add_connection(T.ROBOT_DESCRIPTION, T.STRING, typestore=ts,
+                                              offered_qos_profiles=[LATCHED_QOS])
+            self.writer.write(conn, log, ts.serialize_cdr(ts.types[T.STRING](data=U.urdf(self.robot)), T.STRING))
+        static = U.static_transforms(self.robot)
+        if T.TF_STATIC not in self._subs and static:
+            conn = self.writer.add_connection(T.TF_STATIC, T.TF_MESSAGE, typestore=ts,
+                                              offered_qos_profiles=[LATCHED_QOS])
+            tpl = tf_template([(p, c) for p, c, _ in static])
+            self.writer.write(conn, log, tpl.one(log, [row.tolist() for _, _, row in static]))
 
     def discover(self) -> None:
         """Subscribe to every wanted topic that has a publisher and is not recorded yet."""
@@ -212,8 +277,11 @@ class Recorder(Node):
             self.get_logger().info(f'recording {topic} [{msgtype}]')
 
     def _on_message(self, conn, topic: str, data: bytes) -> None:
-        self.writer.write(conn, self.clock.now().nanoseconds, data)
+        now = self.clock.now().nanoseconds
+        self.writer.write(conn, now, data)
         self.counts[topic] += 1
+        if topic == T.JOINT_STATES and self.robot is not None:
+            self.write_tf(data, now)
 
     def flush(self) -> None:
         """Write the pending chunk to disk (what survives a SIGKILL)."""
@@ -222,6 +290,7 @@ class Recorder(Node):
     def close(self) -> None:
         """Close the bag: MCAP summary and metadata.yaml."""
         if self.writer.storage is not None:
+            self.write_description()
             self.writer.close()
             total = sum(self.counts.values())
             self.get_logger().info(f'closed {self.output}: {total} messages on {len(self.counts)} topics')

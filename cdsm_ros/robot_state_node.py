@@ -123,7 +123,7 @@ class RobotStateNode(Node):
             return
         from geometry_msgs.msg import TransformStamped
         self._tf_msg_class, self._transform_class = TFMessage, TransformStamped
-        self.tf_frames = U.tf_frames(self.robot)
+        self.chain = U.FrameChain(self.robot)
         self.tf_pub = self.create_publisher(TFMessage, 'tf', qos['stream_pub'])
         static_pub = self.create_publisher(TFMessage, 'tf_static', latched)
         self._static_pub = static_pub
@@ -143,7 +143,7 @@ class RobotStateNode(Node):
         return msg
 
     def publish_tf(self, stamp: int, q) -> None:
-        self.tf_pub.publish(self._tf_message(stamp, self.tf_frames, U.transforms(self.robot, q)[0]))
+        self.tf_pub.publish(self._tf_message(stamp, self.chain.pairs, self.chain.one(q)))
 
     def on_tensions(self, msg: JointState) -> None:
         stamp, names, fields = c.joint_state_fields(msg)

@@ -30,16 +30,18 @@ from rosbags.interfaces import Qos
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
 from cdsm_core.io.bag_format import DEFAULT_QOS, BagError, ns_to_stamp, qos_profile, stamp_to_ns, typestore
-from cdsm_core.io.cdr import joint_state_template, pose_template, trajectory_template
+from cdsm_core.io.cdr import joint_state_template, pose_template, tf_template, trajectory_template
 from cdsm_core.io.topics import (DIAGNOSTIC_ARRAY, DIAGNOSTICS, JOINT_STATE, JOINT_TRAJECTORY, POSE_STAMPED,
                                   ROBOT_DESCRIPTION, STRING, TF, TF_MESSAGE, TF_STATIC)
 from cdsm_core.runtime.named_values import flatten_state
 
-__all__ = ['BagWriter', 'flush_writer', 'write_type_hashes', 'LATCHED_QOS']
+__all__ = ['BagWriter', 'flush_writer', 'write_type_hashes', 'LATCHED_QOS', 'TF_QOS']
 
 #: /robot_description and /tf_static: reliable, keep last 1, transient local (as
 #: robot_state_publisher offers them)
 LATCHED_QOS = qos_profile('reliable', 1, 'transient_local')
+#: /tf: reliable, keep last 100 (as tf2_ros's TransformBroadcaster offers it)
+TF_QOS = qos_profile('reliable', 100)
 
 
 def _ns_array(t) -> np.ndarray:
@@ -330,26 +332,16 @@ class BagWriter:
         """One tf2_msgs/TFMessage per stamp ``t`` (N,), each with one TransformStamped per
         (parent, child) of ``pairs``; ``rows`` (N, len(pairs), 7): x, y, z, qx, qy, qz, qw
         (cdsm_core.model.urdf.transforms)."""
-        ts = typestore()
-        Msg = ts.types[TF_MESSAGE]
-        Stamped = ts.types['geometry_msgs/msg/TransformStamped']
-        Transform = ts.types['geometry_msgs/msg/Transform']
-        Vector3 = ts.types['geometry_msgs/msg/Vector3']
-        Quaternion = ts.types['geometry_msgs/msg/Quaternion']
-        Header = ts.types['std_msgs/msg/Header']
-        Time = ts.types['builtin_interfaces/msg/Time']
         ns = _ns_array(t)
         rows = np.asarray(rows, dtype=np.float64)
         if rows.shape != (ns.size, len(pairs), 7):
             raise ValueError(f'rows must have shape ({ns.size}, {len(pairs)}, 7), got {rows.shape}')
         logs = ns if log_time is None else np.asarray(log_time, dtype=np.int64)
-        for stamp, log, block in zip(ns.tolist(), logs.tolist(), rows):
-            sec, nsec = ns_to_stamp(stamp)
-            items = [Stamped(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=parent), child_frame_id=child,
-                             transform=Transform(translation=Vector3(x=r[0], y=r[1], z=r[2]),
-                                                 rotation=Quaternion(x=r[3], y=r[4], z=r[5], w=r[6])))
-                     for (parent, child), r in zip(pairs, block.tolist())]
-            self.write_raw(topic, TF_MESSAGE, int(log), ts.serialize_cdr(Msg(transforms=items), TF_MESSAGE))
+        tpl = tf_template(pairs)
+        if topic == TF:
+            self.add_topic(TF, TF_MESSAGE, TF_QOS)
+        for stamp, log, block in zip(ns.tolist(), logs.tolist(), rows.tolist()):
+            self.write_raw(topic, TF_MESSAGE, int(log), tpl.one(stamp, block))
 
     def static_transforms(self, t: float, items: Sequence[tuple[str, str, object]]) -> None:
         """/tf_static (transient local): one TFMessage of the fixed frames, (parent, child, row 7)."""

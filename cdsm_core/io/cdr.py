@@ -21,10 +21,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from cdsm_core.io.bag_format import BagError, ns_to_stamp, typestore
-from cdsm_core.io.topics import JOINT_STATE, JOINT_TRAJECTORY, POSE_STAMPED
+from cdsm_core.io.topics import JOINT_STATE, JOINT_TRAJECTORY, POSE_STAMPED, TF_MESSAGE
 
 __all__ = ['CdrTemplate', 'cdr_serializer', 'joint_state_template', 'trajectory_template',
-           'pose_template']
+           'pose_template', 'TfTemplate', 'tf_template']
 
 _STAMP = struct.Struct('<iI')
 _STAMP_OFFSET = 4            # CDR encapsulation header, then Header.stamp (first field)
@@ -163,3 +163,53 @@ def cdr_serializer(msgtype: str, names: Sequence[str], lengths: Sequence[int], f
     if msgtype == JOINT_TRAJECTORY:
         return trajectory_template(tuple(names), tuple(lengths), frame_id, 0)
     raise ValueError(f'no CDR serializer for {msgtype}')
+
+
+class TfTemplate:
+    """Fixed-layout CDR of a tf2_msgs/TFMessage with a fixed list of (parent, child) frames:
+    one stamp per transform (all the same here) and a 7-slot block each (translation x y z,
+    rotation x y z w, consecutive float64 fields).  Byte-identical to rosbags' serializer
+    (test/io/test_bag_frames.py)."""
+
+    def __init__(self, pairs: Sequence[tuple[str, str]]):
+        types, Header, Time = _types()
+        self.pairs = tuple((str(p), str(c)) for p, c in pairs)
+        k = len(self.pairs)
+        stamps = [(1_000_000 + 7 * i, 123_456_789 - 11 * i) for i in range(k)]
+        blocks = np.random.default_rng(77).uniform(1.0, 2.0, (k, 7)) + 10.0 * np.arange(1, k + 1)[:, None]
+        items = [types['geometry_msgs/msg/TransformStamped'](
+            header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=parent), child_frame_id=child,
+            transform=types['geometry_msgs/msg/Transform'](
+                translation=types['geometry_msgs/msg/Vector3'](x=b[0], y=b[1], z=b[2]),
+                rotation=types['geometry_msgs/msg/Quaternion'](x=b[3], y=b[4], z=b[5], w=b[6])))
+            for (parent, child), (sec, nsec), b in zip(self.pairs, stamps, blocks)]
+        data = bytes(typestore().serialize_cdr(types[TF_MESSAGE](transforms=items), TF_MESSAGE))
+        self.stamp_offsets, self.block_offsets = [], []
+        for (sec, nsec), b in zip(stamps, blocks):
+            for raw, into in ((_STAMP.pack(sec, nsec), self.stamp_offsets), (b.astype('<f8').tobytes(), self.block_offsets)):
+                offset = data.find(raw)
+                if offset < 0 or data.find(raw, offset + 1) >= 0:     # pragma: no cover (markers unique)
+                    raise BagError('cannot build a CDR template for tf2_msgs/msg/TFMessage')
+                into.append(offset)
+        self.proto = data
+        self._block = struct.Struct('<7d')
+
+    def one(self, ns: int, rows) -> bytes:
+        """One message stamped ``ns``; ``rows``: one (x, y, z, qx, qy, qz, qw) per pair."""
+        buf = bytearray(self.proto)
+        stamp = ns_to_stamp(ns)
+        for s_off, b_off, row in zip(self.stamp_offsets, self.block_offsets, rows):
+            _STAMP.pack_into(buf, s_off, *stamp)
+            self._block.pack_into(buf, b_off, *row)
+        return bytes(buf)
+
+
+_TF_TEMPLATES: dict[tuple, TfTemplate] = {}
+
+
+def tf_template(pairs: Sequence[tuple[str, str]]) -> TfTemplate:
+    key = tuple((str(p), str(c)) for p, c in pairs)
+    tpl = _TF_TEMPLATES.get(key)
+    if tpl is None:
+        tpl = _TF_TEMPLATES[key] = TfTemplate(key)
+    return tpl

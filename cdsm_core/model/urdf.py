@@ -30,7 +30,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 import pinocchio as pin
 
-__all__ = ['BASE', 'PLUG', 'urdf', 'tf_frames', 'transforms', 'static_transforms', 'attachment_frames']
+__all__ = ['BASE', 'PLUG', 'urdf', 'tf_frames', 'FrameChain', 'transforms', 'static_transforms', 'attachment_frames']
 
 BASE = 'base'
 PLUG = 'plug'
@@ -141,9 +141,63 @@ def tf_frames(robot) -> list[tuple[str, str]]:
     return pairs + [(robot.link_names[robot.end_effector.link - 1], PLUG)]
 
 
-def _quaternion(R: np.ndarray) -> np.ndarray:
-    from cdsm_core.model.robot import rotation_to_quaternion
-    return rotation_to_quaternion(np.asarray(R, float).reshape(-1, 3, 3))
+class FrameChain:
+    """The /tf transforms of one robot, precomputed: each joint's fixed origin as a translation
+    and a quaternion, its axis; :meth:`transforms` composes them with the joint rotations in
+    closed form (quaternion products, ~20 us a configuration instead of matrix conversions)."""
+
+    def __init__(self, robot):
+        from cdsm_core.model.robot import rotation_to_quaternion
+
+        self.pairs = tf_frames(robot)
+        self.n = robot.n
+        self.origin_xyz = np.array([np.asarray(link.origin_xyz, float) for link in robot.links]).reshape(self.n, 3)
+        R0 = np.array([pin.rpy.rpyToMatrix(*[float(a) for a in link.origin_rpy]) for link in robot.links])
+        self.origin_quat = rotation_to_quaternion(R0.reshape(self.n, 3, 3))        # (n, 4) x y z w
+        self.axis = np.zeros((self.n, 3))
+        for k, link in enumerate(robot.links):
+            self.axis[k, {'x': 0, 'y': 1, 'z': 2}[link.axis]] = 1.0
+        self.tool = np.concatenate([np.asarray(robot.end_effector.xyz, float), [0.0, 0.0, 0.0, 1.0]])
+        self._links = [(tuple(self.origin_xyz[k].tolist()), tuple(self.origin_quat[k].tolist()),
+                        int(np.argmax(self.axis[k]))) for k in range(self.n)]
+        self._tool = tuple(self.tool.tolist())
+
+    def one(self, q) -> list[tuple[float, ...]]:
+        """:meth:`transforms` of one configuration as plain tuples (the live path: no numpy)."""
+        out = []
+        for (xyz, (x0, y0, z0, w0), a), angle in zip(self._links, q):
+            s, wa = math.sin(0.5 * float(angle)), math.cos(0.5 * float(angle))
+            va = [0.0, 0.0, 0.0]
+            va[a] = s
+            ax, ay, az = va
+            w = w0 * wa - (x0 * ax + y0 * ay + z0 * az)
+            x = w0 * ax + wa * x0 + (y0 * az - z0 * ay)
+            y = w0 * ay + wa * y0 + (z0 * ax - x0 * az)
+            z = w0 * az + wa * z0 + (x0 * ay - y0 * ax)
+            if w < 0.0:
+                x, y, z, w = -x, -y, -z, -w
+            out.append(xyz + (x, y, z, w))
+        out.append(self._tool)
+        return out
+
+    def transforms(self, Q) -> np.ndarray:
+        """(N, n + 1, 7): (x, y, z, qx, qy, qz, qw) of each pair of :func:`tf_frames`, child in parent."""
+        Q = np.atleast_2d(np.asarray(Q, float))
+        N, n = Q.shape[0], self.n
+        out = np.empty((N, n + 1, 7))
+        half = 0.5 * Q                                    # (N, n)
+        va = np.sin(half)[:, :, None] * self.axis[None]   # (N, n, 3): rotation q about the axis
+        wa = np.cos(half)[:, :, None]
+        v0 = np.broadcast_to(self.origin_quat[None, :, :3], va.shape)
+        w0 = self.origin_quat[None, :, 3:4]
+        w = w0 * wa - np.sum(v0 * va, axis=2, keepdims=True)
+        v = w0 * va + wa * v0 + np.cross(v0, va)
+        quat = np.concatenate([v, w], axis=2)
+        quat[quat[:, :, 3] < 0.0] *= -1.0
+        out[:, :n, :3] = self.origin_xyz[None]
+        out[:, :n, 3:] = quat
+        out[:, n] = self.tool
+        return out
 
 
 def transforms(robot, Q) -> np.ndarray:
@@ -151,26 +205,7 @@ def transforms(robot, Q) -> np.ndarray:
     (x, y, z, qx, qy, qz, qw), child in parent, in the order of :func:`tf_frames`.
 
     Joint k's transform is its fixed origin (robot.yaml) times the rotation q_k about its axis."""
-    Q = np.atleast_2d(np.asarray(Q, float))
-    N, n = Q.shape[0], robot.n
-    out = np.empty((N, n + 1, 7))
-    axes = {'x': 0, 'y': 1, 'z': 2}
-    for k, link in enumerate(robot.links):
-        R0 = pin.rpy.rpyToMatrix(*[float(a) for a in link.origin_rpy])
-        c, s = np.cos(Q[:, k]), np.sin(Q[:, k])
-        Rq = np.zeros((N, 3, 3))
-        a = axes[link.axis]
-        b, d = (a + 1) % 3, (a + 2) % 3
-        Rq[:, a, a] = 1.0
-        Rq[:, b, b] = c
-        Rq[:, d, d] = c
-        Rq[:, b, d] = -s
-        Rq[:, d, b] = s
-        out[:, k, :3] = np.asarray(link.origin_xyz, float)
-        out[:, k, 3:] = _quaternion(R0[None] @ Rq)
-    out[:, n, :3] = np.asarray(robot.end_effector.xyz, float)
-    out[:, n, 3:] = (0.0, 0.0, 0.0, 1.0)
-    return out
+    return FrameChain(robot).transforms(Q)
 
 
 def static_transforms(robot) -> list[tuple[str, str, np.ndarray]]:

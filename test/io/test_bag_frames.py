@@ -104,3 +104,25 @@ def test_custom_data_names_law_commit_and_configs(bag):
     assert len(custom['cdsm.commit'].split('-')[0]) in (40, len('unknown'))
     assert custom['cdsm.config_sha256'] == config_digest([files.robot, files.experiment, files.controllers,
                                                           files.plant])
+
+
+def test_tf_template_is_byte_identical_to_rosbags():
+    from cdsm_core.io.bag_format import typestore
+    from cdsm_core.io.cdr import tf_template
+
+    ts = typestore()
+    types = ts.types
+    pairs = [('base', 'link_1'), ('link_1', 'a_much_longer_frame_name'), ('x', 'plug')]
+    rng = np.random.default_rng(2)
+    for ns in (0, 1_700_000_000_123_456_789, 4_000_001):
+        rows = rng.normal(size=(3, 7))
+        sec, nsec = divmod(ns, 1_000_000_000)
+        msg = types[T.TF_MESSAGE](transforms=[types['geometry_msgs/msg/TransformStamped'](
+            header=types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec),
+                                                frame_id=p),
+            child_frame_id=c,
+            transform=types['geometry_msgs/msg/Transform'](
+                translation=types['geometry_msgs/msg/Vector3'](x=r[0], y=r[1], z=r[2]),
+                rotation=types['geometry_msgs/msg/Quaternion'](x=r[3], y=r[4], z=r[5], w=r[6])))
+            for (p, c), r in zip(pairs, rows)])
+        assert tf_template(pairs).one(ns, rows.tolist()) == bytes(ts.serialize_cdr(msg, T.TF_MESSAGE))

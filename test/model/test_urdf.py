@@ -85,3 +85,13 @@ def test_tf_chain_places_the_plug_where_the_robot_does(name):
         expected = robot.end_effector_placement(q)
         assert np.max(np.abs(placement.translation - expected.translation)) < 1e-9
         np.testing.assert_allclose(placement.rotation, expected.rotation, atol=1e-9)
+
+
+@pytest.mark.parametrize('name', sorted(ROBOTS))
+def test_the_live_path_gives_the_batch_transforms(name):
+    robot = ROBOTS[name]()
+    chain = U.FrameChain(robot)
+    Q = np.random.default_rng(5).uniform(-np.pi, np.pi, (20, robot.n))
+    batch = chain.transforms(Q)
+    for q, rows in zip(Q, batch):
+        np.testing.assert_allclose(np.array(chain.one(q)), rows, atol=1e-14)

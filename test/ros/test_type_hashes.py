@@ -125,3 +125,57 @@ def test_recorder_names_the_run_from_the_nodes_parameters(tmp_path, ros_domain):
     files = [CONFIG / 'robot.yaml', CONFIG / 'experiment.yaml', CONFIG / 'controllers.yaml', CONFIG / 'plant.yaml']
     assert custom['cdsm.config_sha256'] == config_digest(files)
     assert custom['cdsm.source'] == 'graph' and custom['cdsm.commit']
+
+
+def test_a_recorded_run_carries_tf_and_the_robot_description(tmp_path, ros_domain):
+    """No node publishes /tf here (no tf2_msgs wheel): the recorder writes it from /joint_states,
+    and its plug is where the robot-state node's /end_effector says, to 1e-9 m, stamp by stamp."""
+    import numpy as np
+    import pinocchio as pin
+    from rosbags.highlevel import AnyReader
+
+    from cdsm_core import load_robot
+    from cdsm_core.model import urdf as U
+
+    procs = Procs(ros_domain, tmp_path)
+    out = tmp_path / 'frames'
+    try:
+        procs.start('hardware_node', ['-m', 'cdsm_ros.hardware_node'])
+        procs.start('robot_state_node', ['-m', 'cdsm_ros.robot_state_node'])
+        procs.start('high_level_controller', ['-m', 'cdsm_ros.high_level_controller'])
+        rec = procs.start('recorder', recorder_argv(
+            out, 'discovery_period:=0.1', "topics:=['/joint_states','/end_effector','/robot_description']"))
+        wait_for_log(rec.log_path, 'custom data: law', timeout=90)
+        wait_for_log(rec.log_path, 'recording /end_effector', timeout=60)
+        time.sleep(2.0)
+        rec.send_signal(signal.SIGINT)
+        assert rec.wait(timeout=20) == 0, rec.log_path.read_text()
+    finally:
+        procs.stop_all()
+    robot = load_robot(CONFIG / 'robot.yaml')
+    with AnyReader([out]) as reader:
+        by_topic = {}
+        for conn, _, raw in reader.messages():
+            by_topic.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    assert [m.data for m in by_topic[T.ROBOT_DESCRIPTION]] == [U.urdf(robot)]   # the node's, recorded
+    assert len(by_topic[T.TF_STATIC]) == 1
+    poses = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m.pose.position for m in by_topic[T.END_EFFECTOR]}
+    compared, worst = 0, 0.0
+    for msg in by_topic[T.TF]:
+        stamp = msg.transforms[0].header.stamp.sec * 10**9 + msg.transforms[0].header.stamp.nanosec
+        if stamp not in poses:
+            continue
+        by_child = {t.child_frame_id: t for t in msg.transforms}
+        frame, chain = U.PLUG, []
+        while frame != U.BASE:
+            chain.append(by_child[frame])
+            frame = by_child[frame].header.frame_id
+        placement = pin.SE3.Identity()
+        for t in reversed(chain):
+            tr, r = t.transform.translation, t.transform.rotation
+            placement = placement * pin.SE3(pin.Quaternion(r.w, r.x, r.y, r.z).matrix(), np.array([tr.x, tr.y, tr.z]))
+        p = poses[stamp]
+        worst = max(worst, float(np.max(np.abs(placement.translation - [p.x, p.y, p.z]))))
+        compared += 1
+    assert compared > 100, compared
+    assert worst < 1e-9, worst
