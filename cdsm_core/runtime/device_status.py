@@ -28,6 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cdsm_core.config import CONTROL_PERIOD
+
 __all__ = ['OK', 'WARN', 'ERROR', 'STALE', 'DeviceStatus', 'DeviceMonitor']
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
@@ -63,7 +65,7 @@ class DeviceMonitor:
     ``torque_limit``: the drives' limit [N m] (scalar or one per motor; default the drive's
     rated torque); ``tension_bounds``: (low, high) [N] (default the robot's tension bounds)."""
 
-    def __init__(self, robot, node: str = 'hardware_node', period: float = 0.004,
+    def __init__(self, robot, node: str = 'cdsm', period: float = CONTROL_PERIOD,
                  torque_limit=None, tension_bounds=None, tolerance: float = 0.1,
                  stale_after: float = 0.5, min_window: float = 0.25):
         self.node = node

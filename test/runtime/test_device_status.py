@@ -40,7 +40,7 @@ def test_one_status_per_device_with_its_own_hardware_id():
     assert len(statuses) == 2 * ROBOT.m + ROBOT.n == len(set(ids))
     assert {'drive:motor_1', 'load_cell:cable_6', 'encoder:joint_3'} <= set(ids)
     assert all(s.level == OK and s.message == 'ok' for s in statuses), [(s.name, s.message) for s in statuses]
-    assert statuses[0].name == 'hardware_node: drive motor_1'
+    assert statuses[0].name == 'cdsm: drive motor_1'
     assert float(statuses[0].values['frequency_hz']) == pytest.approx(250.0, rel=0.01)
 
 
