@@ -15,7 +15,9 @@ REFERENCE = ROOT / 'bags' / 'reference'
 CONFIG = ROOT / 'config'
 # The reference bags keep the topics the metrics read (`bringup --reference`: compressed,
 # with the hardware's state, command receipts and diagnostics, without motor_states, the
-# controllers' ~/state and markers, to stay under 5 MB); each is published once per 4 ms sample.
+# controllers' ~/state and markers, to stay under 6 MB: /tf, written by the recorder from
+# /joint_states, and cable length and rate in /cable_tensions added ~0.4 MB per law-run to the
+# 1.5 MB each had); each is published once per 4 ms sample.
 PERIODIC = ('/joint_states', '/cable_tensions', '/end_effector', '/end_effector_reference',
             '/joint_reference', '/tension_setpoint', '/motor_command')
 
@@ -35,7 +37,7 @@ def headless():
 def test_reference_bags_are_small():
     sizes = [f.stat().st_size for f in REFERENCE.rglob('*') if f.is_file()]
     assert sizes, f'no reference bags in {REFERENCE}: run `make reference-bags`'
-    assert sum(sizes) < 5 * 1024 * 1024
+    assert sum(sizes) < 6 * 1024 * 1024
 
 
 @pytest.mark.parametrize('law', experiment.LAWS)

@@ -1,58 +1,35 @@
 rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
-  custom_data: null
+  custom_data:
+    cdsm.commit: a4c4d898a820205beacfbd53d67a7f7d02a709c5-dirty
+    cdsm.config_sha256: 
+      ff190d4d973f75fa1f38b8d44bbec50dc1734ea88508c0d0d5f418fe4ea86d6e
+    cdsm.configs: 
+      /work/wt-viewer/config/robot.yaml,/work/wt-viewer/config/experiment.yaml,/work/wt-viewer/config/controllers.yaml,/work/wt-viewer/config/plant.yaml
+    cdsm.law: pid
+    cdsm.source: graph
   duration:
-    nanoseconds: 10642268736
+    nanoseconds: 12414912996
   files:
   - duration:
-      nanoseconds: 10642268736
-    message_count: 23440
+      nanoseconds: 12414912996
+    message_count: 26138
     path: pid.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797313301536464346
-  message_count: 23440
+      nanoseconds_since_epoch: 1797453178723226723
+  message_count: 26138
   relative_file_paths:
   - pid.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797313301536464346
+    nanoseconds_since_epoch: 1797453178723226723
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 44
+  - message_count: 57
     topic_metadata:
       name: /diagnostics
       offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
@@ -72,7 +49,30 @@ rosbag2_bagfile_information:
       type: diagnostic_msgs/msg/DiagnosticArray
       type_description_hash: 
         RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-  - message_count: 2520
+  - message_count: 2721
+    topic_metadata:
+      name: /end_effector
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: best_effort
+      serialization_format: cdr
+      type: geometry_msgs/msg/PoseStamped
+      type_description_hash: 
+        RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
+  - message_count: 2510
     topic_metadata:
       name: /end_effector_reference
       offered_qos_profiles:
@@ -95,7 +95,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 2520
+  - message_count: 2510
     topic_metadata:
       name: /joint_reference
       offered_qos_profiles:
@@ -118,7 +118,7 @@ rosbag2_bagfile_information:
       type: trajectory_msgs/msg/JointTrajectory
       type_description_hash: 
         RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-  - message_count: 2520
+  - message_count: 2510
     topic_metadata:
       name: /motor_command
       offered_qos_profiles:
@@ -141,7 +141,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 2520
+  - message_count: 2510
     topic_metadata:
       name: /tension_setpoint
       offered_qos_profiles:
@@ -164,7 +164,7 @@ rosbag2_bagfile_information:
       type: trajectory_msgs/msg/JointTrajectory
       type_description_hash: 
         RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-  - message_count: 2666
+  - message_count: 2665
     topic_metadata:
       name: /cable_tensions
       offered_qos_profiles:
@@ -189,29 +189,6 @@ rosbag2_bagfile_information:
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
   - message_count: 2664
     topic_metadata:
-      name: /end_effector
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: best_effort
-      serialization_format: cdr
-      type: geometry_msgs/msg/PoseStamped
-      type_description_hash: 
-        RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 2663
-    topic_metadata:
       name: /hardware_node/command_receipts
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
@@ -233,7 +210,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 2662
+  - message_count: 2663
     topic_metadata:
       name: /hardware_node/state
       offered_qos_profiles:
@@ -256,7 +233,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 2661
+  - message_count: 2663
     topic_metadata:
       name: /joint_states
       offered_qos_profiles:
@@ -279,4 +256,73 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+  - message_count: 2663
+    topic_metadata:
+      name: /tf
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 100
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: tf2_msgs/msg/TFMessage
+      type_description_hash: 
+        RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087
+  - message_count: 1
+    topic_metadata:
+      name: /robot_description
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 1
+        durability: transient_local
+        history: keep_last
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: std_msgs/msg/String
+      type_description_hash: 
+        RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
+  - message_count: 1
+    topic_metadata:
+      name: /tf_static
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 1
+        durability: transient_local
+        history: keep_last
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: tf2_msgs/msg/TFMessage
+      type_description_hash: 
+        RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087
   version: 9
