@@ -98,6 +98,7 @@ class HardwareNode(Node):
         self.diag = c.Diagnostics(self, self.stats, [self.guard], p.diagnostics_period)
         self.diag.extra = self.diag_values
         self.device_monitor = DeviceMonitor(self.robot, self.robot.name, self.period, torque_limits)
+        self.robot.cable_terms(self.q0)     # cable_tensions' length and rate: compiled now, not in the loop
         self.diag.devices = lambda: self.device_monitor.statuses(self.clock.wall(time.monotonic_ns()))
         self.create_subscription(JointState, T.relative(T.MOTOR_COMMAND), self.on_command, qos['control_sub'])
         self.create_service(Trigger, '~/estop', self.on_estop)

@@ -46,17 +46,38 @@ class DeviceStatus:
     values: dict = field(default_factory=dict)
 
 
-@dataclass
-class _Device:
-    kind: str
-    name: str
-    count: int = 0              # samples in the window
-    faults: dict = field(default_factory=dict)     # fault -> count in the window
-    total_samples: int = 0
-    total_faults: int = 0
-    last_ns: int | None = None  # stamp of the newest sample
-    low: float = np.inf
-    high: float = -np.inf
+class _Kind:
+    """The devices of one kind, as arrays (one entry per device): a sample costs a few vector ops."""
+
+    def __init__(self, kind: str, names, faults: tuple[str, ...]):
+        self.kind, self.names, self.fault_names = kind, list(names), faults
+        k = len(self.names)
+        self.total_samples = np.zeros(k, dtype=np.int64)
+        self.total_faults = np.zeros(k, dtype=np.int64)
+        self.last_ns = np.full(k, -1, dtype=np.int64)        # -1: never
+        self.reset_window()
+
+    def reset_window(self) -> None:
+        k = len(self.names)
+        self.count = np.zeros(k, dtype=np.int64)
+        self.faults = np.zeros((len(self.fault_names), k), dtype=np.int64)
+        self.low = np.full(k, np.inf)
+        self.high = np.full(k, -np.inf)
+
+    def record(self, stamps: np.ndarray, values: np.ndarray, flags: np.ndarray) -> None:
+        """N samples: ``stamps`` (N,), ``values`` (N, devices), ``flags`` (N, faults, devices) bool."""
+        if not len(stamps):
+            return
+        n = len(stamps)
+        self.count += n
+        self.total_samples += n
+        self.last_ns[:] = int(stamps.max())
+        self.low = np.fmin(self.low, np.nanmin(np.where(np.isfinite(values), values, np.nan), axis=0, initial=np.inf))
+        self.high = np.fmax(self.high, np.nanmax(np.where(np.isfinite(values), values, np.nan), axis=0,
+                                                 initial=-np.inf))
+        per_fault = flags.sum(axis=0)
+        self.faults += per_fault
+        self.total_faults += per_fault.sum(axis=0)
 
 
 class DeviceMonitor:
@@ -80,100 +101,99 @@ class DeviceMonitor:
                      else tension_bounds)
         self.tension_low, self.tension_high = float(low), float(high)
         motors = [f'motor_{i + 1}' for i in range(m)]
-        self.encoders = [_Device('encoder', name) for name in robot.joint_names]
-        self.load_cells = [_Device('load_cell', name) for name in robot.cable_names]
-        self.drives = [_Device('drive', name) for name in motors]
+        self.drives = _Kind('drive', motors, ('non-finite torque', 'torque at its limit'))
+        self.load_cells = _Kind('load_cell', robot.cable_names,
+                                ('non-finite reading', f'tension below {self.tension_low:g} N',
+                                 f'tension above {self.tension_high:g} N'))
+        self.encoders = _Kind('encoder', robot.joint_names, ('non-finite reading',))
+        self.kinds = (self.drives, self.load_cells, self.encoders)
         self.window_start_ns: int | None = None
-
-    @property
-    def devices(self) -> list[_Device]:
-        return self.drives + self.load_cells + self.encoders
+        self._pending: list[tuple] = []
 
     # ------------------------------------------------------------------ per sample
-    @staticmethod
-    def _record(device: _Device, stamp_ns: int, value: float, faults: list[str]) -> None:
-        device.count += 1
-        device.total_samples += 1
-        device.last_ns = stamp_ns
-        if np.isfinite(value):
-            device.low = min(device.low, value)
-            device.high = max(device.high, value)
-        for fault in faults:
-            device.faults[fault] = device.faults.get(fault, 0) + 1
-            device.total_faults += 1
-
     def sample(self, stamp_ns: int, joint_position=None, joint_velocity=None, tension=None,
                motor_torque=None) -> None:
-        """One sample at ``stamp_ns``; a source given as None sent nothing this time."""
+        """One sample at ``stamp_ns``; a source given as None sent nothing this time.  Only
+        copied here (~5 us); judged in bulk when the statuses are asked for (or every
+        ``BATCH`` samples, if nobody asks)."""
         if self.window_start_ns is None:
             self.window_start_ns = int(stamp_ns)
-        if joint_position is not None:
-            q = np.asarray(joint_position, float)
-            dq = np.asarray(joint_velocity if joint_velocity is not None else np.zeros_like(q), float)
-            for device, a, b in zip(self.encoders, q, dq):
-                faults = [] if np.isfinite(a) and np.isfinite(b) else ['non-finite reading']
-                self._record(device, stamp_ns, float(a), faults)
-        if tension is not None:
-            for device, t in zip(self.load_cells, np.asarray(tension, float)):
-                if not np.isfinite(t):
-                    faults = ['non-finite reading']
-                elif t < self.tension_low:
-                    faults = [f'tension below {self.tension_low:g} N']
-                elif t > self.tension_high:
-                    faults = [f'tension above {self.tension_high:g} N']
-                else:
-                    faults = []
-                self._record(device, stamp_ns, float(t), faults)
-        if motor_torque is not None:
-            for device, tau, limit in zip(self.drives, np.asarray(motor_torque, float), self.torque_limit):
-                if not np.isfinite(tau):
-                    faults = ['non-finite torque']
-                elif abs(tau) >= limit:
-                    faults = [f'torque at its limit {limit:g} N m']
-                else:
-                    faults = []
-                self._record(device, stamp_ns, float(tau), faults)
+        copy = lambda a: None if a is None else np.array(a, dtype=float)   # noqa: E731
+        q = copy(joint_position)
+        dq = copy(joint_velocity) if joint_velocity is not None else (None if q is None else np.zeros_like(q))
+        self._pending.append((int(stamp_ns), q, dq, copy(tension), copy(motor_torque)))
+        if len(self._pending) >= self.BATCH:
+            self._flush()
+
+    BATCH = 5000     # a memory bound only: statuses() (1 Hz) judges the window long before
+
+    def _flush(self) -> None:
+        pending, self._pending = self._pending, []
+        if not pending:
+            return
+        for kind, columns in ((self.encoders, (1, 2)), (self.load_cells, (3,)), (self.drives, (4,))):
+            rows = [p for p in pending if p[columns[0]] is not None]
+            if not rows:
+                continue
+            stamps = np.array([p[0] for p in rows], dtype=np.int64)
+            values = np.array([p[columns[0]] for p in rows])
+            finite = np.isfinite(values)
+            if kind is self.encoders:
+                rates = np.array([p[2] for p in rows])
+                flags = (~(finite & np.isfinite(rates)))[:, None]
+            elif kind is self.load_cells:
+                flags = np.stack([~finite, finite & (values < self.tension_low),
+                                  finite & (values > self.tension_high)], axis=1)
+            else:
+                flags = np.stack([~finite, finite & (np.abs(values) >= self.torque_limit)], axis=1)
+            kind.record(stamps, values, flags)
 
     # ------------------------------------------------------------------ per diagnostics message
     def statuses(self, now_ns: int) -> list[DeviceStatus]:
         """Every device's status for the window ending at ``now_ns``; starts the next window
         (unless the window is shorter than ``min_window``: it goes on)."""
+        self._flush()
         start = self.window_start_ns if self.window_start_ns is not None else now_ns
         duration_ns = max(int(now_ns) - start, 0)
         judged = duration_ns >= self.min_window_ns
         nominal = 1.0 / self.period
         out = []
         units = {'encoder': 'rad', 'load_cell': 'N', 'drive': 'N m'}
-        for d in self.devices:
-            values = {'samples_in_window': d.count, 'window_s': f'{duration_ns * 1e-9:.3f}',
-                      'samples_total': d.total_samples, 'faults_total': d.total_faults,
-                      'nominal_frequency_hz': f'{nominal:g}'}
-            if d.count:
-                values[f'min_{units[d.kind]}'] = f'{d.low:.6g}'
-                values[f'max_{units[d.kind]}'] = f'{d.high:.6g}'
-            for fault, count in d.faults.items():
-                values[f'fault: {fault}'] = count
-            level, messages = OK, []
-            if d.faults:
-                level = WARN
-                messages += [f'{fault} ({count} samples)' for fault, count in d.faults.items()]
-            if judged:
-                frequency = d.count / (duration_ns * 1e-9)
-                values['frequency_hz'] = f'{frequency:.1f}'
-                if frequency < nominal * (1.0 - self.tolerance):
-                    level = max(level, WARN)
-                    messages.append(f'frequency too low ({frequency:.1f} Hz, nominal {nominal:g})')
-                elif frequency > nominal * (1.0 + self.tolerance):
-                    level = max(level, WARN)
-                    messages.append(f'frequency too high ({frequency:.1f} Hz, nominal {nominal:g})')
-            if d.last_ns is None or now_ns - d.last_ns > self.stale_after_ns:
-                level = STALE
-                quiet = 'never' if d.last_ns is None else f'{(now_ns - d.last_ns) * 1e-9:.2f} s ago'
-                messages = [f'no data (last sample {quiet})']
-            out.append(DeviceStatus(f'{self.node}: {d.kind.replace("_", " ")} {d.name}', f'{d.kind}:{d.name}',
-                                    level, '; '.join(messages) or 'ok', values))
+        for kind in self.kinds:
+            for i, name in enumerate(kind.names):
+                count = int(kind.count[i])
+                values = {'samples_in_window': count, 'window_s': f'{duration_ns * 1e-9:.3f}',
+                          'samples_total': int(kind.total_samples[i]), 'faults_total': int(kind.total_faults[i]),
+                          'nominal_frequency_hz': f'{nominal:g}'}
+                if count and np.isfinite(kind.low[i]):
+                    values[f'min_{units[kind.kind]}'] = f'{kind.low[i]:.6g}'
+                    values[f'max_{units[kind.kind]}'] = f'{kind.high[i]:.6g}'
+                level, messages = OK, []
+                for fault, counts in zip(kind.fault_names, kind.faults):
+                    if counts[i]:
+                        label = fault if kind.kind != 'drive' or 'limit' not in fault else \
+                            f'{fault} {self.torque_limit[i]:g} N m'
+                        values[f'fault: {label}'] = int(counts[i])
+                        level = WARN
+                        messages.append(f'{label} ({int(counts[i])} samples)')
+                if judged:
+                    frequency = count / (duration_ns * 1e-9)
+                    values['frequency_hz'] = f'{frequency:.1f}'
+                    if frequency < nominal * (1.0 - self.tolerance):
+                        level = max(level, WARN)
+                        messages.append(f'frequency too low ({frequency:.1f} Hz, nominal {nominal:g})')
+                    elif frequency > nominal * (1.0 + self.tolerance):
+                        level = max(level, WARN)
+                        messages.append(f'frequency too high ({frequency:.1f} Hz, nominal {nominal:g})')
+                last = int(kind.last_ns[i])
+                if last < 0 or now_ns - last > self.stale_after_ns:
+                    level = STALE
+                    quiet = 'never' if last < 0 else f'{(now_ns - last) * 1e-9:.2f} s ago'
+                    messages = [f'no data (last sample {quiet})']
+                out.append(DeviceStatus(f'{self.node}: {kind.kind.replace("_", " ")} {name}',
+                                        f'{kind.kind}:{name}', level, '; '.join(messages) or 'ok', values))
         if judged:
             self.window_start_ns = int(now_ns)
-            for d in self.devices:
-                d.count, d.faults, d.low, d.high = 0, {}, np.inf, -np.inf
+            for kind in self.kinds:
+                kind.reset_window()
         return out
