@@ -135,3 +135,87 @@ def test_viewer_files_name_only_topics_the_graph_publishes(tmp_path, ros_domain)
         np.testing.assert_allclose(length, lengths, atol=1e-12)
         np.testing.assert_allclose(rate, dl_dq @ np.asarray(dq), atol=1e-12)
         assert len(effort) == robot.m
+
+
+LIVE_TF = r'''
+import json, time
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from geometry_msgs.msg import PoseStamped
+from tf2_msgs.msg import TFMessage
+rclpy.init()
+node = rclpy.create_node('tf_probe')
+tfs, poses = {}, {}
+def stamp(h):
+    return h.stamp.sec * 10**9 + h.stamp.nanosec
+def on_tf(msg):
+    tfs[stamp(msg.transforms[0].header)] = [[t.header.frame_id, t.child_frame_id,
+        [t.transform.translation.x, t.transform.translation.y, t.transform.translation.z,
+         t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w]]
+        for t in msg.transforms]
+def on_pose(msg):
+    p = msg.pose.position
+    poses[stamp(msg.header)] = [p.x, p.y, p.z]
+be = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+node.create_subscription(TFMessage, '/tf', on_tf, be)
+node.create_subscription(PoseStamped, '/end_effector', on_pose, be)
+deadline = time.monotonic() + 60
+while time.monotonic() < deadline and len(set(tfs) & set(poses)) < 50:
+    rclpy.spin_once(node, timeout_sec=0.05)
+common = sorted(set(tfs) & set(poses))
+print('result ' + json.dumps({'tf': [tfs[s] for s in common], 'pose': [poses[s] for s in common]}), flush=True)
+'''
+
+
+def test_live_tf_places_the_plug_where_end_effector_says(tmp_path, ros_domain):
+    """Only where tf2_msgs imports (not with the PyPI wheels: docs/INTERFACES.md)."""
+    import pytest
+    pytest.importorskip('tf2_msgs', reason='no tf2_msgs here: the robot-state node publishes no live /tf')
+    import pinocchio as pin
+
+    procs = Procs(ros_domain, tmp_path)
+    try:
+        procs.start('hardware_node', ['-m', 'cdsm_ros.hardware_node'])
+        procs.start('robot_state_node', ['-m', 'cdsm_ros.robot_state_node'])
+        probe = procs.start('probe', ['-c', LIVE_TF], pipe=True)
+        got = json.loads(wait_for_line(probe, 'result ', timeout=90).split(' ', 1)[1])
+    finally:
+        procs.stop_all()
+    assert len(got['tf']) >= 50
+    for transforms, position in zip(got['tf'], got['pose']):
+        by_child = {child: (parent, row) for parent, child, row in transforms}
+        frame, chain = U.PLUG, []
+        while frame != U.BASE:
+            parent, row = by_child[frame]
+            chain.append(row)
+            frame = parent
+        placement = pin.SE3.Identity()
+        for x, y, z, qx, qy, qz, qw in reversed(chain):
+            placement = placement * pin.SE3(pin.Quaternion(qw, qx, qy, qz).matrix(), np.array([x, y, z]))
+        assert np.max(np.abs(placement.translation - position)) < 1e-9
+
+
+def test_the_live_tf_message_is_filled_from_the_frame_chain():
+    """The robot-state node's /tf message, built without tf2_msgs (a stand-in with its one
+    field): frames, stamp and values are the FrameChain's."""
+    from types import SimpleNamespace
+
+    from geometry_msgs.msg import TransformStamped
+
+    from cdsm_ros.robot_state_node import RobotStateNode
+
+    class TFMessage:                      # tf2_msgs/TFMessage: transforms[] only
+        def __init__(self):
+            self.transforms = []
+
+    robot = load_robot(ROOT / 'config' / 'robot.yaml')
+    chain = U.FrameChain(robot)
+    fake = SimpleNamespace(_tf_msg_class=TFMessage, _transform_class=TransformStamped)
+    q = np.array([0.4, -1.1, 0.7])
+    msg = RobotStateNode._tf_message(fake, 1_234_567_890_123, chain.pairs, chain.one(q))
+    assert [(t.header.frame_id, t.child_frame_id) for t in msg.transforms] == chain.pairs
+    assert all((t.header.stamp.sec, t.header.stamp.nanosec) == (1234, 567_890_123) for t in msg.transforms)
+    rows = [[t.transform.translation.x, t.transform.translation.y, t.transform.translation.z,
+             t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w]
+            for t in msg.transforms]
+    np.testing.assert_allclose(rows, chain.transforms(q)[0], atol=1e-15)
