@@ -124,7 +124,8 @@ class RobotStateNode(Node):
         from geometry_msgs.msg import TransformStamped
         self._tf_msg_class, self._transform_class = TFMessage, TransformStamped
         self.chain = U.FrameChain(self.robot)
-        self.tf_pub = self.create_publisher(TFMessage, 'tf', qos['stream_pub'])
+        # reliable, keep last 100: what tf2_ros's TransformBroadcaster offers and its listeners ask for
+        self.tf_pub = self.create_publisher(TFMessage, 'tf', QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         static_pub = self.create_publisher(TFMessage, 'tf_static', latched)
         self._static_pub = static_pub
         items = U.static_transforms(self.robot)
