@@ -16,6 +16,20 @@ SIGKILL or a crash the pending chunk is written and flushed every ``flush_period
 ``cdsm recover PATH`` (cdsm_core.io.bag_recovery.recover_bag) rebuilds a complete bag from the
 chunks on disk, so at most ``flush_period`` of the run is lost.  A topic of the run's contract
 (cdsm_core/io/topics.py) advertised with another type is recorded with a warning.
+
+As rosbag2 Jazzy does, each MCAP channel carries ``topic_type_hash`` (the hash rclpy reports
+for the topic's publishers) and ``/rosout`` is recorded.  ``custom_data``: ``cdsm.source`` =
+graph, ``cdsm.commit``; once the high level and the hardware node are up, their parameters
+give ``cdsm.law`` and the config files (robot, experiment, controllers, plant; '' resolved as
+the nodes resolve it, cdsm_ros.common.config_path) for ``cdsm.config_sha256``
+(cdsm_core/io/provenance.py, the same keys as a headless bag).
+
+Frames for a 3D viewer with no graph running: when no node publishes ``/tf`` (tf2_msgs has no
+wheel, so the robot-state node publishes none here), the recorder writes it itself once the
+high level's ``robot_config`` is known: one TFMessage per recorded ``/joint_states`` sample
+(its stamp, its receive time; base -> link_1 .. link_n -> plug, cdsm_core/model/urdf.py),
+serialized with rosbags' definition of the type.  At close it adds ``/robot_description``
+and ``/tf_static`` (the attachment frames) if no publisher's were recorded.
 """
 from __future__ import annotations
 
@@ -33,10 +47,15 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 
 from cdsm_core.io import topics as T
 from cdsm_core.io.bag_format import typestore
-from cdsm_core.io.bag_writer import flush_writer
-from cdsm_ros.common import ParameterError, close_node, declare, init_with_stop_flag, prepare_loop
+from cdsm_core.config import ConfigError
+from cdsm_core.io.bag_writer import LATCHED_QOS, TF_QOS, flush_writer, write_type_hashes
+from cdsm_core.io.cdr import tf_template
+from cdsm_core.model import urdf as U
+from cdsm_core.model.robot import load_robot
+from cdsm_core.io.provenance import commit, run_custom_data
+from cdsm_ros.common import ParameterError, close_node, config_path, declare, init_with_stop_flag, prepare_loop
 
-DEFAULT_EXCLUDE = ['/rosout', '/parameter_events']
+DEFAULT_EXCLUDE = ['/parameter_events']     # /rosout is recorded, as rosbag2 does
 
 
 def message_class(msgtype: str):
@@ -96,6 +115,13 @@ class Recorder(Node):
         if compress:
             self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
+        write_type_hashes(self.writer)     # topic_type_hash per MCAP channel, as rosbag2 Jazzy
+        self.writer.set_custom_data('cdsm.source', 'graph')
+        self.writer.set_custom_data('cdsm.commit', commit())
+        self._run_params: dict[str, object] = {}    # node -> future of its parameters
+        self.robot = None           # the nominal robot, once the high level names it: /tf from /joint_states
+        self._tf_conn = None
+        self._first_log = None
         self.clock = self.get_clock()
         self.counts: dict[str, int] = {}
         self._subs: dict[str, object] = {}
@@ -112,8 +138,103 @@ class Recorder(Node):
             self._skipped.add(topic)
             self.get_logger().warning(f'not recording {topic}: {why}')
 
+    # the nodes' parameters that name the run: node -> ((parameter, config file name or ''), ...)
+    RUN_PARAMETERS = {'high_level_controller': (('law', ''), ('robot_config', 'robot.yaml'),
+                                                ('controller_config', 'controllers.yaml')),
+                      'hardware_node': (('experiment_config', 'experiment.yaml'), ('plant_config', 'plant.yaml'))}
+
+    def ask_run_parameters(self) -> None:
+        """Ask the high level and the hardware node (once each, when they appear) for the
+        parameters that name the run; :meth:`name_run` writes them as custom data."""
+        from rclpy.parameter_client import AsyncParameterClient
+
+        for name, namespace in self.get_node_names_and_namespaces():
+            if name in self.RUN_PARAMETERS and name not in self._run_params:
+                full = namespace.rstrip('/') + '/' + name
+                client = AsyncParameterClient(self, full)
+                self._run_params[name] = client.get_parameters(
+                    [p for p, _ in self.RUN_PARAMETERS[name]], callback=lambda _future: self.name_run())
+
+    def name_run(self) -> None:
+        futures = self._run_params
+        if getattr(self, '_named', False):
+            return
+        if set(futures) != set(self.RUN_PARAMETERS) or not all(f.done() for f in futures.values()):
+            return
+        values = {}
+        for name, future in futures.items():
+            result = future.result()
+            if result is None:
+                return
+            for (param, filename), value in zip(self.RUN_PARAMETERS[name], result.values):
+                values[param] = value.string_value or (config_path(filename) if filename else '')
+        files = [values['robot_config'], values['experiment_config'], values['controller_config'],
+                 values['plant_config']]
+        try:
+            data = run_custom_data(values['law'], files)
+        except OSError as err:
+            self.get_logger().warning(f'run not named in the bag: {err}')
+            return
+        for key, value in data.items():
+            self.writer.set_custom_data(key, value)
+        self._named = True
+        try:
+            self.frames_from(load_robot(values['robot_config']))
+        except ConfigError as err:
+            self.get_logger().warning(f'no /tf in the bag: {err}')
+        self.get_logger().info(f'custom data: law {values["law"]}, configs {data.get("cdsm.config_sha256", "")[:12]}')
+
+    def frames_from(self, robot) -> None:
+        """Write /tf from /joint_states from now on (unless a node publishes /tf)."""
+        self.robot = robot
+        self.chain = U.FrameChain(robot)
+        self.tf_template = tf_template(self.chain.pairs)
+        self.joint_names = list(robot.joint_names)
+
+    def write_tf(self, data: bytes, log_ns: int) -> None:
+        """One /tf message from a raw /joint_states sample (skipped if its names are not the robot's)."""
+        if T.TF in self._subs:
+            return
+        msg = typestore().deserialize_cdr(data, T.JOINT_STATE)
+        names = list(msg.name)
+        if len(msg.position) != len(self.joint_names):
+            return
+        q = msg.position
+        if names and names != self.joint_names:
+            if sorted(names) != sorted(self.joint_names):
+                return
+            q = [msg.position[names.index(j)] for j in self.joint_names]
+        if self._tf_conn is None:
+            self._tf_conn = self.writer.add_connection(T.TF, T.TF_MESSAGE, typestore=typestore(),
+                                                       offered_qos_profiles=[TF_QOS])
+            self.counts[T.TF] = 0
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.writer.write(self._tf_conn, log_ns, self.tf_template.one(stamp, self.chain.one(q)))
+        self.counts[T.TF] += 1
+        if self._first_log is None:
+            self._first_log = log_ns
+
+    def write_description(self) -> None:
+        """/robot_description and /tf_static at close, if no publisher's were recorded."""
+        if self.robot is None:
+            return
+        ts = typestore()
+        log = self._first_log if self._first_log is not None else self.clock.now().nanoseconds
+        if T.ROBOT_DESCRIPTION not in self._subs:
+            conn = self.writer.add_connection(T.ROBOT_DESCRIPTION, T.STRING, typestore=ts,
+                                              offered_qos_profiles=[LATCHED_QOS])
+            self.writer.write(conn, log, ts.serialize_cdr(ts.types[T.STRING](data=U.urdf(self.robot)), T.STRING))
+        static = U.static_transforms(self.robot)
+        if T.TF_STATIC not in self._subs and static:
+            conn = self.writer.add_connection(T.TF_STATIC, T.TF_MESSAGE, typestore=ts,
+                                              offered_qos_profiles=[LATCHED_QOS])
+            tpl = tf_template([(p, c) for p, c, _ in static])
+            self.writer.write(conn, log, tpl.one(log, [row.tolist() for _, _, row in static]))
+
     def discover(self) -> None:
         """Subscribe to every wanted topic that has a publisher and is not recorded yet."""
+        if len(self._run_params) < len(self.RUN_PARAMETERS):
+            self.ask_run_parameters()
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs or topic in self._skipped:
                 continue
@@ -130,7 +251,8 @@ class Recorder(Node):
                 self._warned.add(topic)
                 self.get_logger().warning(f'{topic} is {msgtype}, the topic contract (cdsm_core/io/topics.py) '
                                           f'says {contract.msgtype}: recorded, but not analysed as such')
-            offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+            infos = self.get_publishers_info_by_topic(topic)
+            offers = [info.qos_profile for info in infos]
             if not offers:
                 continue                      # only subscribers so far: wait for a publisher
             if msgtype not in typestore().fielddefs:
@@ -141,7 +263,13 @@ class Recorder(Node):
             except (ImportError, AttributeError, ValueError) as err:
                 self._skip(topic, f'cannot import {msgtype}: {err}')
                 continue
-            conn = self.writer.add_connection(topic, msgtype, typestore=typestore(),
+            # the type hash rclpy reports for the publisher (what rosbag2 stores); rosbags'
+            # own (the same for the Jazzy types, test/ros/test_type_hashes.py) if none
+            hashes = {str(info.topic_type_hash) for info in infos
+                      if str(getattr(info, 'topic_type_hash', '')).startswith('RIHS01_')}
+            rihs01 = hashes.pop() if len(hashes) == 1 else typestore().hash_rihs01(msgtype)
+            msgdef = typestore().generate_msgdef(msgtype, ros_version=2)[0]
+            conn = self.writer.add_connection(topic, msgtype, msgdef=msgdef, rihs01=rihs01,
                                               offered_qos_profiles=[offered_qos(o) for o in offers])
             self.counts[topic] = 0
             self._subs[topic] = self.create_subscription(
@@ -149,8 +277,11 @@ class Recorder(Node):
             self.get_logger().info(f'recording {topic} [{msgtype}]')
 
     def _on_message(self, conn, topic: str, data: bytes) -> None:
-        self.writer.write(conn, self.clock.now().nanoseconds, data)
+        now = self.clock.now().nanoseconds
+        self.writer.write(conn, now, data)
         self.counts[topic] += 1
+        if topic == T.JOINT_STATES and self.robot is not None:
+            self.write_tf(data, now)
 
     def flush(self) -> None:
         """Write the pending chunk to disk (what survives a SIGKILL)."""
@@ -159,6 +290,7 @@ class Recorder(Node):
     def close(self) -> None:
         """Close the bag: MCAP summary and metadata.yaml."""
         if self.writer.storage is not None:
+            self.write_description()
             self.writer.close()
             total = sum(self.counts.values())
             self.get_logger().info(f'closed {self.output}: {total} messages on {len(self.counts)} topics')

@@ -9,7 +9,6 @@ active), let a rogue node publish motor commands (refused, reported, the run goe
 e-stop and reset with ``cdsm estop`` / ``cdsm reset``, read ``cdsm status``, and deactivate
 the drives (the arm holds, no trip).  What happened is read from the nodes' own topics and
 counters, and the gain change from the bag the recorder wrote."""
-import os
 import subprocess
 import sys
 import time
