@@ -39,8 +39,8 @@ def prefix(tmp_path_factory):
 
 def _install(tmp_path_factory):
     src = tmp_path_factory.mktemp('src')
-    for item in ('setup.py', 'setup.cfg', 'package.xml', 'resource', 'scripts', 'config', 'cdsm_core',
-                 'cdsm_ros'):
+    for item in ('setup.py', 'setup.cfg', 'package.xml', 'resource', 'scripts', 'config', 'launch', 'share',
+                 'cdsm_core', 'cdsm_ros'):
         source = ROOT / item
         if source.is_dir():
             shutil.copytree(source, src / item, ignore=shutil.ignore_patterns('__pycache__', '*.nbi', '*.nbc'))

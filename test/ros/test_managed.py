@@ -16,6 +16,7 @@ import time
 import numpy as np
 import pytest
 
+from cdsm_ros.bringup import PRIORITIES
 from test_graph import Probe, ROOT, ros_env, start, stop
 
 MANAGED = ('hardware_node', 'low_level_controller', 'high_level_controller')
@@ -31,7 +32,10 @@ def graph(module_ros_domain, tmp_path_factory):
     domain = module_ros_domain
     logs = tmp_path_factory.mktemp('managed_logs')
     bag = tmp_path_factory.mktemp('managed_bag') / 'run'
-    procs = {name: start(name, domain, '-p', 'autostart:=false', log=logs / f'{name}.log') for name in MANAGED}
+    # scheduled as `cdsm run` schedules them (SCHED_FIFO where allowed): the `cdsm` commands
+    # these tests start are new processes beside the graph on 2 cores
+    procs = {name: start(name, domain, '-p', 'autostart:=false', '-p', f'realtime_priority:={PRIORITIES[name]}',
+                         log=logs / f'{name}.log') for name in MANAGED}
     procs['recorder'] = start('recorder', domain, '-p', f'output:={bag}', '-p',
                               'topics:=[/high_level_controller/gains, /high_level_controller/state]',
                               log=logs / 'recorder.log')

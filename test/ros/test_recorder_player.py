@@ -131,7 +131,7 @@ def wait_for_log(path: Path, text: str, timeout: float = 30.0) -> None:
 
 
 def recorder_argv(out: Path, *params: str) -> list[str]:
-    args = [str(ROOT / 'scripts' / 'recorder'), '--ros-args', '-p', f'output:={out}']
+    args = ['-m', 'cdsm_ros.recorder', '--ros-args', '-p', f'output:={out}']
     for p in params:
         args += ['-p', p]
     return args
@@ -231,7 +231,7 @@ def test_player_republishes_with_original_spacing(tmp_path, ros_domain):
     try:
         sub = procs.start('subscriber', ['-c', SUBSCRIBER, str(expected)], pipe=True)
         wait_for_line(sub, 'ready')
-        player = procs.start('player', [str(ROOT / 'scripts' / 'player'), '--ros-args', '-p', f'bag:={bag}',
+        player = procs.start('player', ['-m', 'cdsm_ros.player', '--ros-args', '-p', f'bag:={bag}',
                                         '-p', f'rate:={rate}', '-p', 'wait_for_subscribers:=20.0',
                                         '-p', 'start_delay:=0.5'])
         lines = []
@@ -264,7 +264,7 @@ def test_player_rejects_a_path_that_is_not_a_bag(tmp_path, ros_domain):
     procs = Procs(ros_domain, tmp_path)
     (tmp_path / 'notabag').mkdir()
     try:
-        player = procs.start('player', [str(ROOT / 'scripts' / 'player'), '--ros-args', '-p',
+        player = procs.start('player', ['-m', 'cdsm_ros.player', '--ros-args', '-p',
                                         f'bag:={tmp_path / "notabag"}'])
         assert player.wait(timeout=20) == 2
     finally:
