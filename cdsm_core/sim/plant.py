@@ -10,8 +10,23 @@ Model
   ones, a different capstan coefficient mu (A4) and viscous friction F, and an
   optional smooth Coulomb term:
 
-      M(q) q'' + C(q, q') q' + F q' + tau_c tanh(q'/v_c) + g(q) = J_mu(q) tau0.
+      M(q) q'' + C(q, q') q' + F q' + tau_c tanh(q'/v_c) + g(q) = J_mu(q[, q']) tau0.
 
+* Capstan friction at the bends, ``truth.capstan_direction``.  ``fixed`` is (A4)-(5) as
+  the controllers model it: segment s carries tau0 exp(-mu phi_1..s), the tension always
+  falling away from the drive.  ``sliding`` lets the friction oppose the cable's actual
+  motion through each bend b: with the sliding speed toward the drive
+  v_b = -sum_{s >= b} dl_s/dq q' (the part of the cable beyond the bend shortens; the
+  elastic stretch rate is neglected here) and the smooth sign sgn(v) = tanh(v / v_s),
+
+      segment s carries  tau0 exp(-mu sum_{b <= s} tanh(v_b / v_s) phi_b),
+      J_mu(q, q') = -sum_s exp(-mu sum_{b <= s} tanh(v_b / v_s) phi_b) (dl_s/dq)^T   (3),
+
+  so a cable winding in (v_b >> v_s) is (A4) exactly, one paying out (v_b << -v_s) gains
+  tension away from the drive, exp(+mu phi_b), and within the stiction band |v_b| ~ v_s
+  the ratio passes smoothly through 1 (at rest the bends carry no friction: the static
+  balance of reset uses J at mu = 0).  The friction force at a bend,
+  T_b-1 - T_b, has the sign of v_b, so it only ever dissipates (test_plant.py).
 * Cables, elastic and unilateral.  Cable i is wound in by D_i theta_m,i at the
   drive (x_T = -D theta_m, ball_screw.py), so its stretch is
 
@@ -69,7 +84,8 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from cdsm_core.model._cable_kernel import cable_terms as _cable_terms, chain_arrays, support_matrix
+from cdsm_core.model._cable_kernel import (cable_terms as _cable_terms, chain_arrays, forward_kinematics,
+                                          support_matrix)
 from cdsm_core.config import ConfigError, Fields, load_yaml, parse, setting
 from cdsm_core.model.robot import Robot, robot_from_dict
 from cdsm_core.sim.loop_model import LoopModel
@@ -77,6 +93,107 @@ from cdsm_core.sim.loop_model import LoopModel
 
 
 # ---------------------------------------------------------------------- compiled kernels
+@njit(cache=True)
+def _segment_terms(q, placements, axes, parents, support, point_body, point_local, segment_a,
+                   segment_has_bend, seg_dl, seg_phi):
+    """Per segment s: its length rate per joint dl_s/dq_j (seg_dl, S x n) and the contact angle
+    phi_s of the bend at its start (seg_phi; 0 for a cable's first segment), (A4).
+
+    The same geometry as cdsm_core/model/_cable_kernel.py's cable_terms, kept per segment so
+    that the direction-dependent capstan factor can be formed from the current q'.
+    Returns False if a segment has zero length."""
+    nb = placements.shape[0]
+    n = q.shape[0]
+    T = np.empty((nb, 4, 4))
+    forward_kinematics(q, placements, axes, parents, T)
+    seg_dl[:, :] = 0.0
+    pa = np.empty(3)
+    pb = np.empty(3)
+    prev = np.zeros(3)
+    for s in range(segment_a.shape[0]):
+        a = segment_a[s]
+        ba = point_body[a]
+        bb = point_body[a + 1]
+        for r in range(3):
+            pa[r] = (T[ba, r, 0] * point_local[a, 0] + T[ba, r, 1] * point_local[a, 1]
+                     + T[ba, r, 2] * point_local[a, 2] + T[ba, r, 3])
+            pb[r] = (T[bb, r, 0] * point_local[a + 1, 0] + T[bb, r, 1] * point_local[a + 1, 1]
+                     + T[bb, r, 2] * point_local[a + 1, 2] + T[bb, r, 3])
+        u0 = pb[0] - pa[0]
+        u1 = pb[1] - pa[1]
+        u2 = pb[2] - pa[2]
+        length = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        if length < 1e-12:
+            return False
+        u0 /= length
+        u1 /= length
+        u2 /= length
+        if segment_has_bend[s]:
+            c = min(1.0, max(-1.0, prev[0] * u0 + prev[1] * u1 + prev[2] * u2))
+            seg_phi[s] = math.acos(c)
+        else:
+            seg_phi[s] = 0.0
+        prev[0] = u0
+        prev[1] = u1
+        prev[2] = u2
+        for j in range(n):
+            sa = support[ba, j]
+            sb = support[bb, j]
+            if sa == sb:
+                continue
+            k = j + 1
+            w0 = T[k, 0, axes[k]]
+            w1 = T[k, 1, axes[k]]
+            w2 = T[k, 2, axes[k]]
+            if sb != 0.0:
+                d0 = pb[0] - T[k, 0, 3]; d1 = pb[1] - T[k, 1, 3]; d2 = pb[2] - T[k, 2, 3]
+                sign = 1.0
+            else:
+                d0 = pa[0] - T[k, 0, 3]; d1 = pa[1] - T[k, 1, 3]; d2 = pa[2] - T[k, 2, 3]
+                sign = -1.0
+            seg_dl[s, j] = sign * (d0 * (u1 * w2 - u2 * w1) + d1 * (u2 * w0 - u0 * w2)
+                                   + d2 * (u0 * w1 - u1 * w0))
+    return True
+
+
+@njit(cache=True)
+def _sliding_structure(dq, n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, J, v):
+    """J_mu(q, q') with the capstan friction opposing the cable's sliding at every bend.
+
+    At the bend b at the start of segment b, the cable slides toward the drive (winding in)
+    at v_b = -sum_{s >= b, same cable} dl_s/dq q' (the part beyond the bend shortens; the
+    cable is taken inextensible for the sliding speed).  The tension ratio across the bend is
+    exp(-mu sgn_eps(v_b) phi_b) with sgn_eps(v) = tanh(v / v_s): winding in (v >> v_s) it
+    falls away from the drive, exp(-mu phi) as (A4); paying out (v << -v_s) it rises,
+    exp(+mu phi); within the stiction band |v| ~ v_s it passes smoothly through 1.  Segment s
+    then carries tau0 exp(-mu sum_{b <= s} sgn_eps(v_b) phi_b), and (3)'s
+    J = -sum_s factor_s (dl_s/dq)^T as in the fixed model."""
+    S = seg_dl.shape[0]
+    for j in range(n):
+        for c in range(m):
+            J[j, c] = 0.0
+    # suffix sums of the segment length rates, per cable (segments of a cable are consecutive);
+    # v: scratch of S entries (the sliding speeds)
+    tail = 0.0
+    for s in range(S - 1, -1, -1):
+        if s == S - 1 or segment_cable[s + 1] != segment_cable[s]:
+            tail = 0.0
+        rate = 0.0
+        for j in range(n):
+            rate += seg_dl[s, j] * dq[j]
+        tail += rate
+        v[s] = -tail
+    exponent = 0.0
+    for s in range(S):
+        if not segment_has_bend[s]:
+            exponent = 0.0      # a cable's first segment: tau0 itself, as in cable_terms
+        exponent += math.tanh(v[s] / v_s) * seg_phi[s]
+        factor = math.exp(-mu * exponent)
+        c = segment_cable[s]
+        for j in range(n):
+            J[j, c] -= factor * seg_dl[s, j]
+
+
 @njit(cache=True)
 def _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, qref, lref, dl, J, dx, tension):
     """Right-hand side of the frozen-coefficient model: (1), the cables, (8)-(9).
@@ -122,12 +239,14 @@ def _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, qref, lref, dl, J, dx, tension):
 @njit(cache=True)
 def _integrate(x, tau_m, h, nsub, snap, n, m, cab, jnt, M, Cm, g, qmid, placements, axes, parents,
                support, point_body, point_local, segment_a, segment_cable, segment_has_bend, mu,
-               x_snap, tension):
+               x_snap, tension, v_s):
     """Advance x by nsub RK4 substeps of h with the configuration terms frozen at qmid.
 
     Writes the state after `snap` substeps into x_snap (if 0 <= snap <= nsub) and the
     input tensions at the final state into `tension`.  Returns False on a degenerate
-    cable geometry."""
+    cable geometry.  v_s > 0: the capstan friction follows the sliding direction
+    (:func:`_sliding_structure`, formed at every RK stage from its q' with the segment
+    geometry frozen at qmid); v_s <= 0: the fixed factor exp(-mu phi) of (A4)."""
     lmid = np.empty(m)
     dl = np.empty((m, n))
     J = np.empty((n, m))
@@ -144,6 +263,14 @@ def _integrate(x, tau_m, h, nsub, snap, n, m, cab, jnt, M, Cm, g, qmid, placemen
                         segment_a, segment_cable, segment_has_bend, mu, l0, np.empty((m, n)),
                         np.empty((n, m))):
         return False
+    sliding = v_s > 0.0
+    S = segment_a.shape[0]
+    seg_dl = np.empty((S, n))
+    seg_phi = np.empty(S)
+    v_slide = np.empty(S)
+    if sliding and not _segment_terms(qmid, placements, axes, parents, support, point_body, point_local,
+                                      segment_a, segment_has_bend, seg_dl, seg_phi):
+        return False
     Ms = np.empty((n, n))
     for i in range(n):
         for j in range(n):
@@ -158,20 +285,30 @@ def _integrate(x, tau_m, h, nsub, snap, n, m, cab, jnt, M, Cm, g, qmid, placemen
     if snap == 0:
         x_snap[:] = x
     for step in range(nsub):
+        if sliding:
+            _sliding_structure(x[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, J, v_slide)
         _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k1, tension)
         for r in range(size):
             tmp[r] = x[r] + 0.5 * h * k1[r]
+        if sliding:
+            _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, J, v_slide)
         _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k2, tension)
         for r in range(size):
             tmp[r] = x[r] + 0.5 * h * k2[r]
+        if sliding:
+            _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, J, v_slide)
         _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k3, tension)
         for r in range(size):
             tmp[r] = x[r] + h * k3[r]
+        if sliding:
+            _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, J, v_slide)
         _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k4, tension)
         for r in range(size):
             x[r] += h / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
         if step + 1 == snap:
             x_snap[:] = x
+    if sliding:
+        _sliding_structure(x[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, J, v_slide)
     _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k1, tension)
     return True
 
@@ -266,6 +403,12 @@ class TruthSettings:
     attachment_offsets: AttachmentOffsetSettings = setting(
         'mounting tolerance of eyelets, guides and pulleys', kind='section', schema=AttachmentOffsetSettings)
     capstan_friction: float = setting('true capstan coefficient mu of (A4)', nonnegative=True)
+    capstan_direction: str = setting("fixed: tension always falls away from the drive, exp(-mu phi) as (A4); "
+                                     "sliding: the friction opposes the cable's sliding through each bend "
+                                     "(reverses while paying out)", kind='string',
+                                     choices=('fixed', 'sliding'), default='fixed')
+    stiction_speed: float = setting('sliding model: v_s of the smooth sign tanh(v/v_s) of the sliding speed',
+                                    'm/s', positive=True, default=5.0e-3)
     viscous_friction: np.ndarray = setting('true joint viscous friction F_ii', 'N m s/rad', kind='vector',
                                            length='n', nonnegative=True)
     coulomb_friction: CoulombFrictionSettings = setting('smooth Coulomb joint friction', kind='section',
@@ -336,6 +479,8 @@ class PlantConfig:
     attachment_offset: float      # half-width of the uniform offset per in-plane coordinate [m]
     attachment_seed: int | None   # None: draw the offsets from the run seed
     capstan_friction: float       # true mu of (A4)
+    capstan_sliding: bool         # friction follows the sliding direction (else exp(-mu phi) always)
+    stiction_speed: float         # v_s of the sliding model's tanh [m/s]
     viscous_friction: np.ndarray  # true F_ii [N m s/rad]
     coulomb_torque: np.ndarray    # tau_c [N m]; 0 switches Coulomb friction off
     coulomb_velocity: float       # v_c of the tanh [rad/s]
@@ -370,6 +515,7 @@ class PlantConfig:
             substep=integ.substep, max_interval=integ.max_interval, max_angle=integ.max_angle,
             attachment_offset=offsets.range, attachment_seed=offsets.seed,
             capstan_friction=truth.capstan_friction, viscous_friction=truth.viscous_friction,
+            capstan_sliding=truth.capstan_direction == 'sliding', stiction_speed=truth.stiction_speed,
             coulomb_torque=coulomb.torque, coulomb_velocity=coulomb.velocity_scale,
             cable_stiffness=truth.cable_stiffness, cable_damping=truth.cable_damping,
             slider_damping=truth.slider_damping,
@@ -434,6 +580,10 @@ class Plant:
         self.rotor_inertia = drive.rotor_inertia.copy()
         self.torque_limit = drive.torque_limit.copy()
         self.capstan_friction = float(cables.mu)
+        # The sliding model's v_s (0: the fixed factor).  At rest its smooth sign is 0, so the
+        # static balance of reset uses J at mu = 0 (the stiction band carries no friction).
+        self._stiction_speed = float(cfg.stiction_speed) if cfg.capstan_sliding else 0.0
+        self._static_mu = 0.0 if cfg.capstan_sliding else self.capstan_friction
         # Kinematic chain and routing for the compiled kernels.
         model = robot.model
         self._placements, self._axes, self._parents = chain_arrays(model)
@@ -493,17 +643,34 @@ class Plant:
         return cls(true_robot, cfg, seed)
 
     # ------------------------------------------------------------------ model pieces
-    def cable_terms(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(l(q), dl/dq (m x n), J_mu(q) (n x m)) of the true robot, through the plant's kernel."""
+    def cable_terms(self, q, mu: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(l(q), dl/dq (m x n), J_mu(q) (n x m)) of the true robot, through the plant's kernel
+        (``mu``: override the capstan coefficient; default the true one, the fixed model)."""
         q = np.asarray(q, float)
+        mu = self.capstan_friction if mu is None else float(mu)
         lengths = np.empty(self.m)
         dl = np.empty((self.m, self.n))
         J = np.empty((self.n, self.m))
         if not _cable_terms(q, self._placements, self._axes, self._parents, self._support,
                             self._point_body, self._point_local, self._segment_a, self._segment_cable,
-                            self._segment_has_bend, self.capstan_friction, lengths, dl, J):
+                            self._segment_has_bend, mu, lengths, dl, J):
             raise ValueError('a cable segment has zero length: two consecutive attachment points coincide')
         return lengths, dl, J
+
+    def structure_matrix(self, q, dq) -> np.ndarray:
+        """J_mu(q, q') the arm feels: the fixed (A4) factor, or the sliding model's
+        (:func:`_sliding_structure`) for the velocity dq."""
+        q = np.asarray(q, float)
+        if not self.config.capstan_sliding:
+            return self.cable_terms(q)[2]
+        S = self._segment_a.shape[0]
+        seg_dl, seg_phi, J = np.empty((S, self.n)), np.empty(S), np.empty((self.n, self.m))
+        _segment_terms(q, self._placements, self._axes, self._parents, self._support, self._point_body,
+                       self._point_local, self._segment_a, self._segment_has_bend, seg_dl, seg_phi)
+        _sliding_structure(np.asarray(dq, float), self.n, self.m, self.capstan_friction,
+                           self.config.stiction_speed, seg_dl, seg_phi, self._segment_cable,
+                           self._segment_has_bend, J, np.empty(S))
+        return J
 
     def static_tensions(self, q) -> np.ndarray:
         """Input tensions holding the arm at rest at q: J_mu(q) tau0 = g(q), (1) with q' = q'' = 0.
@@ -512,7 +679,7 @@ class Plant:
         pretension (a QP): tau0 = tau_p + N lambda with tau_p = J^+ g and N an orthonormal
         null-space basis, so the balance holds to rounding whatever the solver tolerance."""
         q = np.asarray(q, float)
-        J = self.cable_terms(q)[2]
+        J = self.cable_terms(q, self._static_mu)[2]
         g = self.true_robot.gravity(q)
         tau_p = np.linalg.lstsq(J, g, rcond=None)[0]
         _, sv, vt = np.linalg.svd(J)
@@ -603,7 +770,7 @@ class Plant:
                               self._placements, self._axes, self._parents, self._support,
                               self._point_body, self._point_local, self._segment_a,
                               self._segment_cable, self._segment_has_bend, self.capstan_friction,
-                              self._x_snap, self._tension):
+                              self._x_snap, self._tension, self._stiction_speed):
                 raise ValueError('a cable segment has zero length: two consecutive attachment points coincide')
         if not math.isfinite(sum(x.tolist())):
             raise FloatingPointError(f'plant state diverged at t = {self._t + dt:.4f} s')

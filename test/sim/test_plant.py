@@ -438,3 +438,66 @@ def test_step_cost(q_start):
         plant.step(tau, DT)
         times.append(time.perf_counter() - start)
     assert np.median(times) < 300e-6
+
+
+# ---------------------------------------------------------------------- sliding capstan friction
+def sliding_plant(**truth):
+    """Conservative but for the capstan friction, which follows the sliding direction."""
+    robot_cfg = load_yaml(ROBOT)
+    robot_cfg['drive']['slider_damping'] = 0.0
+    cfg = load_yaml(PLANT)
+    t = cfg['plant']['truth']
+    t.update(viscous_friction=0.0, cable_damping=0.0, capstan_direction='sliding', **truth)
+    t['coulomb_friction']['torque'] = 0.0
+    return Plant.from_config(robot_cfg, cfg, seed=0)
+
+
+def test_sliding_capstan_friction_only_dissipates(q_start):
+    """With every other loss off, the sliding model's bends never add energy (the fixed
+    (A4) factor does: paying out through a bend whose tension still falls away from the
+    drive is a source, ~+3.7 J over the same second).  Tolerance: 1e-5 J per 4 ms step
+    of integration error (measured ~-1.5e-7: the energy falls at every step)."""
+    plant = sliding_plant()
+    plant.reset(q_start, np.array([0.2, -0.2, 0.2]))
+    tau = plant.holding_torque
+    energies = [total_energy(plant, tau)]
+    moved = 0.0
+    for _ in range(250):
+        plant.step(tau, DT)
+        energies.append(total_energy(plant, tau))
+        moved = max(moved, float(np.max(np.abs(plant.state.dq))))
+    rise = np.diff(energies)
+    assert np.max(rise) < 1e-5
+    assert energies[0] - energies[-1] > 1e-2              # and it does dissipate
+    assert moved > 0.1                                    # while the arm swings
+
+
+def test_sliding_capstan_matches_segment_by_segment_model(q_start):
+    """Plant.structure_matrix(q, q') against the robot's own cable geometry: segment length
+    rates by central differences, the sliding speed at each bend from the segments beyond
+    it, tension ratio exp(-mu tanh(v/v_s) phi) per bend, J = -sum_s factor_s (dl_s/dq)^T."""
+    plant = sliding_plant()
+    robot, cables = plant.true_robot, plant.true_robot.cables
+    mu, v_s = plant.capstan_friction, plant.config.stiction_speed
+    q = q_start + np.array([0.05, -0.1, 0.2])
+    h = 1e-6
+    rate_per_joint = np.array([(robot.cable_geometry(q + h * e).segment_lengths
+                                - robot.cable_geometry(q - h * e).segment_lengths) / (2 * h)
+                               for e in np.eye(robot.n)]).T            # (S, n)
+    phi = robot.cable_geometry(q).contact_angles[cables.segment_a]     # bend at each segment's start
+    for dq in (np.array([0.3, -0.2, 0.5]), np.array([-0.3, 0.2, -0.5]), np.array([0.004, 0.0, -0.002])):
+        rates = rate_per_joint @ dq
+        expected = np.zeros((robot.n, robot.m))
+        for c in range(robot.m):
+            segs = np.flatnonzero(cables.segment_cable == c)
+            exponent = 0.0
+            for s in segs:
+                v = -rates[segs[segs >= s]].sum()
+                exponent += np.tanh(v / v_s) * phi[s] if cables.segment_has_bend[s] else 0.0
+                expected[:, c] -= np.exp(-mu * exponent) * rate_per_joint[s]
+        np.testing.assert_allclose(plant.structure_matrix(q, dq), expected, atol=1e-6)
+    # winding in fast on every bend it is (A4); the two directions differ
+    fixed = robot.structure_matrix(q)
+    J_pos, J_neg = plant.structure_matrix(q, np.array([0.3, -0.2, 0.5])), plant.structure_matrix(q, -np.array([0.3, -0.2, 0.5]))
+    assert np.max(np.abs(J_pos - J_neg)) > 1e-3
+    assert np.max(np.abs(J_pos - fixed)) > 1e-3 or np.max(np.abs(J_neg - fixed)) > 1e-3
