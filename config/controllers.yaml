@@ -126,6 +126,34 @@ pd_gravity:
   K_P: [150.0, 30.0, 3.0]      # = pid.K_P
   K_D: [80.0, 16.0, 1.2]       # = pid.K_D
 
+# issue 9's ablations of Theorem 1 (registry: theorem1_fixed, theorem1_no_robust): each is
+# theorem1's section with one part switched off, so any difference is that part's credit.
+theorem1_fixed:
+  # Slotine-Li with fixed parameters: adaptation off (K_pi^-1 = 0), pi_hat stays pi_hat(0).
+  adaptation: false
+  Lambda: [5.0, 5.0, 5.0]      # = theorem1
+  K_D: [20.0, 4.0, 0.3]        # = theorem1
+  K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # unused (adaptation off)
+  rho: 0.5                     # = theorem1
+  epsilon1: 0.3                # = theorem1
+  pi_hat0_factor: 0.9          # = theorem1
+  max_dt: 0.008
+
+theorem1_no_robust:
+  # Theorem 1 without its robust term (52): rho = 0.
+  Lambda: [5.0, 5.0, 5.0]      # = theorem1
+  K_D: [20.0, 4.0, 0.3]        # = theorem1
+  K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # = theorem1
+  rho: 0.0
+  epsilon1: 0.3                # unused with rho = 0
+  pi_hat0_factor: 0.9
+  max_dt: 0.008
+  projection:                  # = theorem1
+    enabled: true
+    relative_width: 0.5
+    absolute_width: 0.05
+    boundary_layer: 0.1
+
 low_level:
   paper:                       # Table 3 (Table 4: "identical")
     Lambda1: [1, 1, 1, 1, 1, 1]

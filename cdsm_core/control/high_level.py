@@ -168,6 +168,8 @@ class SlotineLiSettings(HighLevelSettings):
                                'parameter units', kind='vector', length='p', positive=True)
     pi_hat0_factor: float = setting('pi_hat(0) = factor x nominal pi (section 6.2.2)', positive=True,
                                     default=0.9)
+    adaptation: bool = setting('integrate pi_hat (19)/(21); false = the ablation with fixed pi_hat = '
+                               'pi_hat(0) (K_pi^-1 = 0)', kind='bool', default=True)
     projection: ProjectionSettings = setting('the box Proj keeps pi_hat in', kind='section',
                                              schema=ProjectionSettings, default=ProjectionSettings())
 
@@ -181,6 +183,10 @@ class Theorem1Settings(SlotineLiSettings):
 @dataclass(frozen=True, kw_only=True)
 class Theorem2Settings(SlotineLiSettings):
     beta0: float = setting('sigma-modification of (21)', nonnegative=True)
+    leakage_toward: str = setting('what the sigma-modification of (21) pulls pi_hat toward: nominal = the '
+                                  "prior, -beta0 K_pi^-1 (pi_hat - pi_0) with pi_0 the nominal model's pi; "
+                                  'zero = -beta0 K_pi^-1 pi_hat (the form before issue 9)', kind='string',
+                                  choices=('nominal', 'zero'), default='nominal')
     beta: float = setting('leakage beta of (22)', nonnegative=True)
     lambda_: float = setting('adaptation time scale lambda of (22)', key='lambda', positive=True)
     epsilon2: float = setting('epsilon2 of (20)', 'N m rad/s', positive=True)
@@ -318,7 +324,7 @@ class _SlotineLiController(HighLevelController):
     Settings = SlotineLiSettings
 
     def __init__(self, robot, tension, *, Lambda, K_D, K_pi, pi_hat0_factor=0.9,
-                 projection: SmoothBoxProjection | None = None, **common):
+                 projection: SmoothBoxProjection | None = None, adaptation: bool = True, **common):
         super().__init__(robot, tension, **common)
         self.Lambda = np.asarray(Lambda, float)       # diagonal of Lambda (16)
         self.K_D = np.asarray(K_D, float)             # diagonal of K_D (15)
@@ -327,6 +333,8 @@ class _SlotineLiController(HighLevelController):
         self.pi = robot.parameters()                  # nominal parameters of the controller's model
         self.pi_hat0 = pi_hat0_factor * self.pi       # pi_hat(0) = 0.9 pi (section 6.2.2)
         self.projection = projection
+        self.adaptation = bool(adaptation)            # False: K_pi^-1 = 0 (the fixed-parameter ablation)
+        self.leakage_target = np.zeros_like(self.pi)  # what the sigma-modification pulls toward
         self.pi_hat = self.pi_hat0.copy()
 
     @classmethod
@@ -347,8 +355,11 @@ class _SlotineLiController(HighLevelController):
         return q_tilde, dq_r, ddq_r, sigma_q
 
     def _adapt(self, dt, Phi, sigma_q, leakage=0.0) -> None:
-        """pi_hat' = [Proj](K_pi^-1 Phi^T sigma_q - beta0 K_pi^-1 pi_hat), integrated over dt."""
-        rate = self.K_pi_inv * (Phi.T @ sigma_q - leakage * self.pi_hat)
+        """pi_hat' = [Proj](K_pi^-1 Phi^T sigma_q - beta0 K_pi^-1 (pi_hat - pi_0)), integrated over dt
+        (pi_0 = ``leakage_target``); nothing when adaptation is off."""
+        if not self.adaptation:
+            return
+        rate = self.K_pi_inv * (Phi.T @ sigma_q - leakage * (self.pi_hat - self.leakage_target))
         if self.projection is None:
             self.pi_hat = self.pi_hat + dt * rate
         else:
@@ -391,13 +402,19 @@ class Theorem2Controller(_SlotineLiController):
     """Theorem 2: (15)-(17) with the adaptive robust term (20) and laws (21)-(22).
 
     omega = zeta_hat^2 sigma_q / (||sigma_q|| zeta_hat + epsilon2)             (20)
-    pi_hat'  = Proj(K_pi^-1 Phi^T sigma_q - beta0 K_pi^-1 pi_hat)               (21)
+    pi_hat'  = Proj(K_pi^-1 Phi^T sigma_q - beta0 K_pi^-1 (pi_hat - pi_0))      (21)
     zeta_hat' = Proj(||sigma_q|| / lambda - beta zeta_hat / lambda)              (22)
 
     (21) is printed with +beta0 K_pi^-1 pi_hat; the proof's step
     beta0 pi~^T pi_hat <= -beta0/2 ||pi~||^2 + beta0/2 ||pi||^2 only holds for the
     sigma-modification -beta0 (a + would be positive feedback on pi_hat), so the
-    sign the proof needs is used.  Proj for pi_hat: the smooth box around the
+    sign the proof needs is used.  The leakage pulls toward the prior pi_0, the nominal
+    model's pi (``leakage_toward: nominal``; the proof's bound then reads
+    beta0 pi~^T (pi_hat - pi_0) <= -beta0/2 ||pi~||^2 + beta0/2 ||pi - pi_0||^2, small when
+    the prior is good); ``zero`` keeps the earlier form -beta0 K_pi^-1 pi_hat, which with
+    K_pi cut to ~0.01-50 pulls every estimate toward 0 at up to beta0/K_pi ~ 1/s while the
+    paper's Table 4 ratio beta0/K_pi is <= 5e-4/s.  test_high_level.py keeps the printed
+    (+beta0), the zero and the nominal forms side by side.  Proj for pi_hat: the smooth box around the
     nominal parameters; for zeta_hat: the same onto [zeta_min, zeta_max].  The upper
     bound matters in practice: inside ||sigma_q|| << epsilon2/zeta_hat, (20) is a
     linear gain zeta_hat^2/epsilon2, and zeta_max caps it at what the loop supports."""
@@ -406,8 +423,13 @@ class Theorem2Controller(_SlotineLiController):
     Settings = Theorem2Settings
 
     def __init__(self, robot, tension, *, beta0, beta, lambda_, epsilon2, zeta_hat0, zeta_min,
-                 zeta_max, zeta_layer=None, **kwargs):
+                 zeta_max, zeta_layer=None, leakage_toward='nominal', **kwargs):
         super().__init__(robot, tension, **kwargs)
+        if leakage_toward not in ('nominal', 'zero'):
+            raise ValueError(f"leakage_toward must be 'nominal' or 'zero', got {leakage_toward!r}")
+        self.leakage_toward = leakage_toward
+        if leakage_toward == 'nominal':
+            self.leakage_target = self.pi.copy()
         self.beta0 = float(beta0)
         self.beta = float(beta)
         self.lambda_ = float(lambda_)

@@ -130,7 +130,8 @@ def reference_table(files: ExperimentFiles) -> dict:
 
 def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None = None,
             duration: float | None = None, reference: dict | None = None,
-            loop: LoopModel | None = None) -> Recording:
+            loop: LoopModel | None = None, plant=None, initial_offset=None,
+            high_section: dict | None = None, truth: bool = False) -> Recording:
     """Run one high-level law (any in cdsm_core/control/registry.py) through the whole
     experiment with Theorem 3 below it, and return its recording.
 
@@ -138,7 +139,12 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     (what `cdsm sim` hands every law).  ``reference`` is the planned trajectory from
     :func:`reference_table` (default: the setup's); the loop itself does no inverse
     kinematics.  ``loop`` overrides the plant config's ``plant.loop`` (delay, jitter, loss,
-    stalls; LoopModel() is the ideal loop: each command acts from its own sample on)."""
+    stalls; LoopModel() is the ideal loop: each command acts from its own sample on).
+
+    For the campaign (cdsm_core/sim/campaign.py): ``plant`` a Plant already built (a
+    realisation; ``seed`` is then ignored), ``initial_offset`` overrides the experiment's,
+    ``high_section`` the law's controllers.yaml section (tuned gains), ``truth`` records the
+    plant's exact q, q' and tensions (q_true, dq_true, tau0_true) for the analysis."""
     from cdsm_core.control.interface import CableSample, JointReference, JointSample, TensionSetpoint
     from cdsm_core.sim.plant import Plant
 
@@ -150,9 +156,11 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
         plant_cfg.setdefault('plant', {})['seed'] = seed
     if loop is None:
         loop = LoopModel.from_config(plant_cfg, files.plant)
-    plant = Plant.from_config(setup.robot_data, plant_cfg, seed=plant_cfg.get('plant', {}).get('seed'),
-                              plant_path=files.plant, nominal=robot)
-    high = registry.make(law, robot, files.controllers, registry.HIGH, data=setup.controllers_data)
+    if plant is None:
+        plant = Plant.from_config(setup.robot_data, plant_cfg, seed=plant_cfg.get('plant', {}).get('seed'),
+                                  plant_path=files.plant, nominal=robot)
+    high = registry.make(law, robot, files.controllers, registry.HIGH, data=setup.controllers_data,
+                         section=high_section)
     low = registry.make(registry.DEFAULTS[registry.LOW], robot, files.controllers, registry.LOW,
                         data=setup.controllers_data)
     if reference is None:
@@ -162,7 +170,8 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     period_ns = int(round(dt * 1e9))
     duration = trajectory.duration if duration is None else float(duration)
     steps = min(int(round(duration / dt)) + 1, len(reference['t']))
-    q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
+    offset = trajectory.spec.initial_offset if initial_offset is None else initial_offset
+    q0 = trajectory.q0 + np.asarray(offset, float)
     plant.reset(q0)
     drives = ModelledDrives(plant, make_supervisor(robot, plant), loop, dt, run_seed=plant.seed)
     measurement = drives.measurement
@@ -215,6 +224,12 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
             rec.motor_velocity.append(measurement.motor_velocity)
             rec.motor_effort.append(measurement.motor_effort)
             rec.q_d.append(q_d)
+            if truth:
+                x = plant._x
+                n = plant.n
+                rec.q_true.append(x[:n].copy())
+                rec.dq_true.append(x[n:2 * n].copy())
+                rec.tau0_true.append(plant._tension.copy())
             rec.dq_d.append(dq_d)
             rec.ddq_d.append(ddq_d)
             # a skipped sample repeats the controllers' last outputs (not written to the bag)

@@ -148,8 +148,9 @@ def test_theorem2_estimates_stay_in_bounds_under_adversarial_input(robot):
 
 
 def test_theorem2_leakage_has_the_sign_the_proof_needs(robot, traj):
-    """sigma_q = 0: (21) reduces to pi_hat' = -beta0 K_pi^-1 pi_hat (sigma-modification)."""
-    ctrl = build('theorem2', robot, projection={'enabled': False})
+    """sigma_q = 0: (21) reduces to pi_hat' = -beta0 K_pi^-1 pi_hat (sigma-modification;
+    the form before issue 9, ``leakage_toward: zero``)."""
+    ctrl = build('theorem2', robot, projection={'enabled': False}, leakage_toward='zero')
     q_d, dq_d, ddq_d = traj.sample(1.0)
     begin(ctrl, 0.0, q_d, dq_d)
     before = ctrl.pi_hat.copy()
@@ -287,8 +288,9 @@ def test_missing_gain_and_unknown_law(robot):
 
 def test_printed_leakage_sign_diverges_and_ours_stays_bounded(robot, traj):
     """(21) as printed, pi_hat' = ... + beta0 K_pi^-1 pi_hat, makes pi_hat grow exponentially
-    whenever sigma_q ~ 0 (nothing in the proof bounds it); the -beta0 of the proof decays."""
-    ctrl = build('theorem2', robot, projection={'enabled': False})
+    whenever sigma_q ~ 0 (nothing in the proof bounds it); the -beta0 of the proof decays
+    (here its form toward zero; toward the prior: test_theorem2_leakage_forms_side_by_side)."""
+    ctrl = build('theorem2', robot, projection={'enabled': False}, leakage_toward='zero')
     q_d, dq_d, ddq_d = traj.sample(1.0)
     begin(ctrl, 0.0, q_d, dq_d)
     start = ctrl.pi_hat.copy()
@@ -317,3 +319,53 @@ def test_a_gap_integrates_at_most_two_samples(robot, traj, law):
     np.testing.assert_array_equal(outputs[0.048].mu, outputs[0.008].mu)
     assert not np.array_equal(outputs[0.006].mu, outputs[0.008].mu)
     assert high.state().dt == 0.048 and high.state().dt_clamped == 1.0
+
+
+def test_theorem2_leakage_forms_side_by_side(robot, traj):
+    """sigma_q = 0 for 10 s, the three forms of (21)'s leakage from pi_hat(0) = 0.9 pi:
+    printed +beta0 K_pi^-1 pi_hat grows without bound; -beta0 K_pi^-1 pi_hat (the form
+    before issue 9) drags every estimate toward 0, by more than the 10 % prior error on the
+    fastest-leaking parameters; -beta0 K_pi^-1 (pi_hat - pi_0) (the default) pulls toward
+    the nominal prior pi_0 and never away from it."""
+    q_d, dq_d, ddq_d = traj.sample(1.0)
+    dt = 0.004
+    ends = {}
+    for form in ('zero', 'nominal'):
+        ctrl = build('theorem2', robot, projection={'enabled': False}, leakage_toward=form)
+        begin(ctrl, 0.0, q_d, dq_d)
+        start = ctrl.pi_hat.copy()
+        for k in range(2500):
+            step(ctrl, 1.0 + k * dt, dt, q_d, dq_d, q_d, dq_d, ddq_d)
+        ends[form] = ctrl.pi_hat.copy()
+    pi = ctrl.pi
+    rate = ctrl.beta0 / ctrl.K_pi
+    printed = start * np.exp(rate * 10.0)
+    assert np.max(np.abs(printed) / np.maximum(np.abs(start), 1e-12)) > 10.0
+    toward_zero = np.abs(ends['zero'] - pi) / np.maximum(np.abs(pi), 1e-12)
+    assert toward_zero.max() > 0.5                               # far beyond the prior's 10 %
+    error_start = np.abs(start - pi)
+    error_nominal = np.abs(ends['nominal'] - pi)
+    assert np.all(error_nominal <= error_start + 1e-15)
+    assert np.any(error_nominal < 0.5 * error_start)
+    # the default form, one step: expected by hand
+    ctrl = build('theorem2', robot, projection={'enabled': False})
+    assert ctrl.leakage_toward == 'nominal'
+    begin(ctrl, 0.0, q_d, dq_d)
+    before = ctrl.pi_hat.copy()
+    step(ctrl, 1.0, dt, q_d, dq_d, q_d, dq_d, ddq_d)
+    np.testing.assert_allclose(ctrl.pi_hat, before - dt * rate * (before - pi), rtol=1e-12)
+
+
+def test_adaptation_off_keeps_pi_hat_fixed(robot, traj):
+    """The ablation switch (K_pi^-1 = 0): pi_hat stays pi_hat(0) whatever sigma_q is."""
+    ctrl = build('theorem1', robot, adaptation=False)
+    q_d, dq_d, ddq_d = traj.sample(1.0)
+    begin(ctrl, 0.0, q_d - 0.1, dq_d)
+    for k in range(50):
+        step(ctrl, k * 0.004, 0.004, q_d - 0.1, dq_d + 0.2, q_d, dq_d, ddq_d)
+    np.testing.assert_array_equal(ctrl.pi_hat, ctrl.pi_hat0)
+    moving = build('theorem1', robot)
+    begin(moving, 0.0, q_d - 0.1, dq_d)
+    for k in range(50):
+        step(moving, k * 0.004, 0.004, q_d - 0.1, dq_d + 0.2, q_d, dq_d, ddq_d)
+    assert np.max(np.abs(moving.pi_hat - moving.pi_hat0)) > 1e-3
