@@ -52,6 +52,11 @@ def _sim(args) -> int:
     return sim_main(args)
 
 
+def _campaign(args) -> int:
+    from cdsm_core.sim.campaign_main import campaign_main
+    return campaign_main(args)
+
+
 def _recover(args) -> int:
     from cdsm_core.io.bag_format import BagError
     from cdsm_core.io.bag_recovery import recover_bag
@@ -94,13 +99,15 @@ def main(argv=None) -> int:
     sim.add_argument('--seed', type=int, default=None, help='plant seed (default: config)')
     sim.add_argument('--duration', type=float, default=None, help='seconds (default: the trajectory)')
     sim.add_argument('--figures', action='store_true', help='also write the figures')
+    from cdsm_core.sim.campaign_main import add_parser as add_campaign_parser
+    add_campaign_parser(sub, lambda name: configs / name)
     recover = sub.add_parser('recover', help='rebuild a bag whose recorder was killed (SIGKILL)')
     recover.add_argument('bag')
     sub.add_parser('analyze', help='metrics and figures of bags: cdsm analyze BAG... [--out DIR]')
     sub.add_parser('run', help='run the experiment through the ROS 2 graph (see cdsm run --help)')
     args = parser.parse_args(argv)
     try:
-        return {'report': _report, 'sim': _sim, 'recover': _recover}[args.command](args)
+        return {'report': _report, 'sim': _sim, 'recover': _recover, 'campaign': _campaign}[args.command](args)
     except ConfigError as exc:
         print(f'cdsm: configuration error: {exc}', file=sys.stderr)
         return 2

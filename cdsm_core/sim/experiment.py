@@ -82,6 +82,10 @@ class Recording:
     wall_time: float = 0.0
     compute_time: list = field(default_factory=list)  # controller wall time per cycle [s] (0: skipped)
     trajectory: PathInfo = field(default_factory=PathInfo)  # the path followed (the bag's custom_data)
+    # The plant's exact state (truth=True only): for analysis, never seen by a controller
+    q_true: list = field(default_factory=list)
+    dq_true: list = field(default_factory=list)
+    tau0_true: list = field(default_factory=list)
 
     def drive(self, name: str) -> np.ndarray:
         """One named drive value per sample ('state', 'trips', 'applied_torque.1', ...)."""

@@ -1,0 +1,115 @@
+"""Equal-budget tuning of every campaign law with Optuna (TPE sampler, median pruning).
+
+Every law gets the same budget counted in simulated runs (``trials`` x ``realisations``
+training runs at most; a pruned trial spends less) and a search space of at most six scalar
+multipliers on its documented per-joint gains (config/controllers.yaml keeps the per-joint
+ratios and their reasons), each log-uniform on [1/4, 4].  One objective for all laws: the
+median over the same training realisations of :func:`cdsm_core.sim.campaign.cost` (RMS
+||q~|| plus penalties for tensions outside [20, 800] N, slack, infeasible cycles, trips,
+failures).  Only training seeds are ever used here (uncertainty.yaml ``seeds.training``).
+
+The study is stored in Optuna's SQLite storage (one study per law, resumable); its trials
+are exported as CSV.  Reproducibility: the sampler is seeded and trials run one after the
+other (the runs *inside* a trial run in parallel, and their result does not depend on the
+worker), so the same budget gives the same study.  Running trials in parallel would make
+TPE's suggestions depend on completion order.
+"""
+from __future__ import annotations
+
+import copy
+import statistics
+
+import numpy as np
+
+from cdsm_core.sim.campaign import Task, cost
+
+LOW, HIGH = 0.25, 4.0
+
+
+def space(law: str) -> tuple[str, ...]:
+    """The multipliers tuned for each law (at most six)."""
+    return {
+        'theorem1': ('Lambda', 'K_D', 'K_pi', 'rho', 'epsilon1'),
+        'theorem1_no_robust': ('Lambda', 'K_D', 'K_pi'),
+        'theorem1_fixed': ('Lambda', 'K_D', 'rho', 'epsilon1'),
+        'theorem2': ('Lambda', 'K_D', 'K_pi', 'zeta_max', 'epsilon2', 'beta0'),
+        'pid': ('K_P', 'K_I', 'K_D'),
+        'pd_gravity': ('K_P', 'K_D'),
+    }[law]
+
+
+def apply(section: dict, multipliers: dict) -> dict:
+    """The law's section with each multiplier applied to its documented gains.
+
+    K_pi: the multiplier scales the adaptation *speed*, K_pi^-1 (so K_pi is divided);
+    zeta_max also scales zeta_hat(0) (kept inside [zeta_min, zeta_max])."""
+    out = copy.deepcopy(section)
+    for name, factor in multipliers.items():
+        value = out[name]
+        if name == 'K_pi':
+            out[name] = [float(v) / factor for v in value]
+        elif isinstance(value, list):
+            out[name] = [float(v) * factor for v in value]
+        else:
+            out[name] = float(value) * factor
+        if name == 'zeta_max':
+            out['zeta_hat0'] = float(out['zeta_hat0']) * factor
+    return out
+
+
+def tune_law(law: str, base_section: dict, seeds, run_batch, trials: int, storage: str,
+             chunk: int = 4, sampler_seed: int = 9):
+    """Optimise ``law`` for ``trials`` trials on the training ``seeds`` (each trial runs them
+    in chunks of ``chunk``; after each chunk the running median is reported, and the median
+    pruner stops trials that are worse than the median of earlier trials at that step).
+    ``run_batch(tasks) -> rows``.  Resumes a stored study: only the missing trials run."""
+    import optuna
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=min(6, trials))
+    pruner = optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=0)
+    study = optuna.create_study(study_name=law, storage=storage, direction='minimize',
+                                sampler=sampler, pruner=pruner, load_if_exists=True)
+    names = space(law)
+    seeds = list(seeds)
+
+    def objective(trial):
+        multipliers = {name: trial.suggest_float(name, LOW, HIGH, log=True) for name in names}
+        section = apply(base_section, multipliers)
+        costs = []
+        for step, start in enumerate(range(0, len(seeds), chunk)):
+            rows = run_batch([Task(law, s, section, tag=f'{law}:{trial.number}') for s in seeds[start:start + chunk]])
+            costs += [cost(r) for r in rows]
+            trial.set_user_attr('runs', len(costs))
+            median = statistics.median(costs)
+            trial.report(median, step)
+            if trial.should_prune():
+                raise optuna.TrialPruned()
+        return statistics.median(costs)
+
+    done = len([t for t in study.trials if t.state.is_finished()])
+    if done < trials:
+        study.optimize(objective, n_trials=trials - done)
+    return study
+
+
+def best_section(law: str, base_section: dict, study) -> dict:
+    return apply(base_section, study.best_params)
+
+
+def convergence(study) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(runs spent so far, best completed value so far, value) per finished trial, in order."""
+    import optuna
+    spent, best, values = [], [], []
+    total, current = 0, np.inf
+    for t in study.trials:
+        if not t.state.is_finished():
+            continue
+        total += int(t.user_attrs.get('runs', 0))
+        if t.state == optuna.trial.TrialState.COMPLETE:
+            current = min(current, t.value)
+            values.append(t.value)
+        else:
+            values.append(np.nan)
+        spent.append(total)
+        best.append(current)
+    return np.array(spent), np.array(best), np.array(values)

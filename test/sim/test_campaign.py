@@ -1,0 +1,126 @@
+"""The campaign: uncertainty config checks, realisations by seed, disjoint seed sets, the
+same numbers for 1 and 2 workers (processes and Dask), failed runs recorded, paired stats."""
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cdsm_core.config import ConfigError, load_yaml
+from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.sim.campaign import CampaignFiles, Task, cost, run_task, run_tasks
+from cdsm_core.sim.campaign_report import paired
+from cdsm_core.sim.plant import Plant
+from cdsm_core.sim.uncertainty import draw, load_uncertainty
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIG = ROOT / 'config'
+UNCERTAINTY = CONFIG / 'uncertainty.yaml'
+FILES = CampaignFiles(*(str(CONFIG / f'{name}.yaml') for name in
+                        ('robot', 'experiment', 'controllers', 'plant', 'uncertainty')))
+KEYS = ('rms_q', 'rms_q_after5', 'tension_min', 'tension_max', 'mean_total_tension', 'eta_mean', 'trips')
+
+
+def with_change(path, value):
+    data = load_yaml(UNCERTAINTY)
+    node = data['uncertainty']
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    return data
+
+
+@pytest.mark.parametrize('path, value, words', [
+    (('links', 'mass_factor'), [1.2, 0.8], ['uncertainty.links.mass_factor', 'reversed']),
+    (('links', 'payload_mass'), [-0.5, 1.0], ['uncertainty.links.payload_mass', 'non-physical']),
+    (('cables', 'stiffness'), [0.0, 1.0e5], ['uncertainty.cables.stiffness', 'positive']),
+    (('cables', 'capstan_friction'), [], ['uncertainty.cables.capstan_friction']),
+    (('loop', 'loss'), [0.0, 1.0], ['uncertainty.loop.loss', 'non-physical']),
+    (('initial_offset',), [0.3, 0.1], ['uncertainty.initial_offset', 'reversed']),
+    (('seeds', 'held_out'), {'start': 500, 'count': 1000}, ['uncertainty.seeds.held_out', 'overlap']),
+])
+def test_bad_uncertainty_range_names_the_field(path, value, words):
+    with pytest.raises(ConfigError) as info:
+        load_uncertainty(UNCERTAINTY, with_change(path, value))
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_training_and_held_out_seeds_are_disjoint():
+    seeds = load_uncertainty(UNCERTAINTY).seeds
+    training, held_out = set(seeds.training.seeds), set(seeds.held_out.seeds)
+    assert len(training) >= 200 and len(held_out) >= 200
+    assert not training & held_out
+
+
+@pytest.fixture(scope='module')
+def nominal_data():
+    robot_data, plant_data = load_yaml(CONFIG / 'robot.yaml'), load_yaml(CONFIG / 'plant.yaml')
+    return robot_data, plant_data, robot_from_dict(robot_data, 'nominal')
+
+
+def test_realisations_by_seed(nominal_data):
+    """Same seed, same realisation; another seed, another; ranges respected; the true plug
+    pose differs from the nominal kinematics (the joint offsets make the plug error real)."""
+    robot_data, plant_data, nominal = nominal_data
+    settings = load_uncertainty(UNCERTAINTY)
+    a, b, c = (draw(settings, s, robot_data, plant_data) for s in (7, 7, 8))
+    assert a.robot_data == b.robot_data and a.plant_data == b.plant_data
+    assert a.robot_data != c.robot_data and a.drawn != c.drawn
+    assert robot_data == load_yaml(CONFIG / 'robot.yaml')          # the nominal data untouched
+    lo, hi = settings.cables.capstan_friction
+    assert lo <= a.drawn['capstan_friction'] <= hi
+    truth = a.plant_data['plant']['truth']
+    assert truth['capstan_direction'] == 'sliding'
+    assert all(2.0e4 <= k <= 1.0e5 for k in truth['cable_stiffness'])
+    plant = Plant.from_config(a.robot_data, a.plant_data, nominal=nominal)
+    q = np.array([0.3, -0.4, 0.2])
+    offset = np.linalg.norm(plant.true_robot.end_effector_poses(q)[0, :3] - nominal.end_effector_poses(q)[0, :3])
+    assert 1e-4 < offset < 1e-2
+    assert not np.allclose(plant.true_robot.parameters()[:12], nominal.parameters()[:12])   # the inertial ones
+
+
+def short_tasks():
+    return [Task(law, seed, duration=0.4) for law, seed in
+            (('theorem1', 0), ('pid', 1), ('theorem2', 2), ('pd_gravity', 3))]
+
+
+def numbers(rows):
+    """The rows' figures (NaN, e.g. 'after 5 s' of a short run, as None so that it compares equal)."""
+    return [(r['law'], r['seed'], r['failed'], *(None if r[k] != r[k] else r[k] for k in KEYS)) for r in rows]
+
+
+def test_same_numbers_for_one_and_two_workers():
+    """Each run depends only on (law, seed, gains): serial, 2 local processes and a 2-worker
+    Dask LocalCluster give identical rows (bit for bit), in task order."""
+    tasks = short_tasks()
+    serial = run_tasks(FILES, tasks, workers=1, backend='serial', progress=False)
+    two = run_tasks(FILES, tasks, workers=2, backend='processes', progress=False)
+    dask = run_tasks(FILES, tasks, workers=2, backend='dask', progress=False)
+    assert not any(r['failed'] for r in serial), [r['error'] for r in serial]
+    assert numbers(serial) == numbers(two) == numbers(dask)
+    assert len({r['pid'] for r in two}) == 2                      # both workers really ran
+
+
+def test_a_crashing_run_is_recorded_as_failed_with_its_seed():
+    from cdsm_core.control import registry
+    bad = copy.deepcopy(registry.load_section(FILES.controllers, 'theorem1'))
+    bad['K_D'] = [1.0, 2.0]                                       # wrong length: the build raises
+    row = run_task(FILES, Task('theorem1', 12345, bad, duration=0.2))
+    assert row['failed'] == 1 and row['seed'] == 12345 and row['law'] == 'theorem1'
+    assert 'K_D' in row['error']
+    assert cost(row) >= 1.0
+
+
+def test_paired_statistics_on_known_differences():
+    """A better than B by 0.1 on 90 of 100 seeds, worse by 0.05 on 10."""
+    rows = []
+    for seed in range(100):
+        b = 1.0 + 0.01 * seed
+        a = b - 0.1 if seed % 10 else b + 0.05
+        rows += [{'law': 'A', 'seed': seed, 'failed': 0, 'rms_q': a},
+                 {'law': 'B', 'seed': seed, 'failed': 0, 'rms_q': b}]
+    rows.append({'law': 'A', 'seed': 999, 'failed': 0, 'rms_q': 0.0})   # no partner: left out
+    n, median, (lo, hi), win = paired(rows, 'A', 'B')
+    assert n == 100 and win == pytest.approx(0.9)
+    assert median == pytest.approx(-0.1) and lo <= -0.1 + 1e-9 and hi >= -0.1 - 1e-9
