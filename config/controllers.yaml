@@ -30,6 +30,9 @@ tension_distribution:
   # capstan_mu: null  # null = the robot's mu (0.2, the paper's model); 0 ignores pulley friction
 
 theorem1:
+  # `cdsm campaign`'s tuning scales these (one multiplier each, per-joint ratios kept): the
+  # error dynamics, the damping, the adaptation speed (K_pi^-1) and the robust term's size and layer.
+  tuning: [Lambda, K_D, K_pi, rho, epsilon1]
   paper:                       # Table 3, verbatim
     Lambda: [5, 5, 5]
     K_D: [5, 10, 5]
@@ -70,6 +73,9 @@ theorem1:
     boundary_layer: 0.1        # smoothing layer: 10 % of the half width
 
 theorem2:
+  # tuning (`cdsm campaign`): error dynamics, damping, adaptation speed, the bound's cap (zeta_max
+  # with zeta_hat(0)), its layer and the leakage: six multipliers.
+  tuning: [Lambda, K_D, K_pi, zeta_max, epsilon2, beta0]
   paper:                       # Table 4, verbatim
     Lambda: [0.8, 0.8, 0.8]
     K_D: [5, 5, 5]
@@ -101,6 +107,8 @@ theorem2:
     boundary_layer: 0.1
 
 pid:
+  # tuning (`cdsm campaign`): one multiplier per gain vector, as bench/tune_pid.py's grid.
+  tuning: [K_P, K_I, K_D]
   # Section 6.2.4 gives no gains ("a well-tuned PID").  These come from the documented search
   # bench/tune_pid.py on the *nominal* plant (truth = the controllers' model: PID at its best),
   # 105 distinct runs in three passes, grid K_P = s_p base, K_D = s_d base, K_I = r_i K_P around the base
@@ -117,6 +125,8 @@ pid:
   # mu_limit: [143.0, 28.0, 17.0]   # optional clip of mu (N m); integration freezes while clipped
 
 pd_gravity:
+  # tuning (`cdsm campaign`): one multiplier per gain vector.
+  tuning: [K_P, K_D]
   # PD plus gravity compensation from the nominal model (cdsm_core/control/pd_gravity.py), the
   # baseline of the next study; not in the paper, so no `paper:` values.  Principle: PID's K_P
   # and K_D unchanged (the same joint bandwidth, sqrt(K_P,i / M_ii) ~ [7.0, 6.5, 8.5] rad/s
@@ -129,6 +139,8 @@ pd_gravity:
 # issue 9's ablations of Theorem 1 (registry: theorem1_fixed, theorem1_no_robust): each is
 # theorem1's section with one part switched off, so any difference is that part's credit.
 theorem1_fixed:
+  # tuning: theorem1's multipliers but the adaptation speed (off here).
+  tuning: [Lambda, K_D, rho, epsilon1]
   # Slotine-Li with fixed parameters: adaptation off (K_pi^-1 = 0), pi_hat stays pi_hat(0).
   adaptation: false
   Lambda: [5.0, 5.0, 5.0]      # = theorem1
@@ -140,6 +152,8 @@ theorem1_fixed:
   max_dt: 0.008
 
 theorem1_no_robust:
+  # tuning: theorem1's multipliers but rho and epsilon1 (no robust term here).
+  tuning: [Lambda, K_D, K_pi]
   # Theorem 1 without its robust term (52): rho = 0.
   Lambda: [5.0, 5.0, 5.0]      # = theorem1
   K_D: [20.0, 4.0, 0.3]        # = theorem1

@@ -141,6 +141,16 @@ class HighLevelSettings:
         kind='section', schema=TensionDistributionSettings, default=None)
     max_dt: float = setting('longest dt any integral takes in one update (after a stall)', 's',
                             positive=True, default=0.008)
+    tuning: tuple[str, ...] = setting("the gains `cdsm campaign`'s tuning scales, one multiplier each (at most "
+                                      'six; cdsm_core/sim/tuning.py)', kind='strings', default=[])
+
+    def check(self, fields: Fields) -> None:
+        known = {f.name for f in dataclass_fields(self)} | {'lambda'}
+        unknown = [name for name in self.tuning if name not in known or name in ('tension_distribution', 'tuning')]
+        if unknown:
+            raise fields.error('tuning', f'not a gain of this law: {", ".join(unknown)}')
+        if len(self.tuning) > 6:
+            raise fields.error('tuning', f'at most six multipliers, got {len(self.tuning)}')
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -197,6 +207,7 @@ class Theorem2Settings(SlotineLiSettings):
                                        'zeta_max - zeta_min', 'N m', positive=True, default=None)
 
     def check(self, fields: Fields) -> None:
+        super().check(fields)
         if self.zeta_max <= self.zeta_min:
             raise fields.error('zeta_max', f'must exceed zeta_min ({self.zeta_min})')
         if not self.zeta_min <= self.zeta_hat0 <= self.zeta_max:

@@ -27,11 +27,14 @@ from pathlib import Path
 
 import numpy as np
 
-#: the laws the campaign compares: the paper's three, the baseline and the two ablations
-CAMPAIGN_LAWS = ('theorem1', 'theorem2', 'pid', 'pd_gravity', 'theorem1_fixed', 'theorem1_no_robust')
+from cdsm_core.control import registry
+
+#: the laws the campaign compares: every high-level law of the registry (the paper's three,
+#: PD + gravity and the two ablations of Theorem 1)
+CAMPAIGN_LAWS = registry.names(registry.HIGH)
 AFTER = 5.0          # the paper's arc-to-line switch [s]
 HOLD = 9.0           # the final hold at P2 starts here [s]
-ETA_STRIDE = 5       # theory checks every 5th sample (20 ms)
+ETA_STRIDE = 5       # theory checks every 5th sample (5 CONTROL_PERIOD = 20 ms)
 TENSION_MIN, TENSION_MAX = 20.0, 800.0
 
 

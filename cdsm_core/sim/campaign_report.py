@@ -18,9 +18,12 @@ import numpy as np
 
 from cdsm_core.sim.campaign import CAMPAIGN_LAWS, read_csv
 
-PAIRS = (('theorem1', 'pid'), ('theorem1', 'pd_gravity'), ('theorem2', 'pid'), ('theorem2', 'pd_gravity'),
-         ('theorem1', 'theorem2'), ('theorem1', 'theorem1_fixed'), ('theorem1', 'theorem1_no_robust'),
-         ('pid', 'pd_gravity'))
+def pairs(laws) -> list[tuple[str, str]]:
+    """Every pair of laws, in registry order (A before B)."""
+    laws = list(laws)
+    return [(a, b) for i, a in enumerate(laws) for b in laws[i + 1:]]
+
+
 BOOTSTRAP = 2000
 
 
@@ -96,11 +99,8 @@ def summary_table(rows) -> str:
 
 
 def paired_table(rows, keys=('rms_q', 'rms_q_after5', 'plug_error_mm')) -> str:
-    laws = {r['law'] for r in rows}
     lines = ['| A vs B | metric | n | median A - B | 95 % CI (bootstrap) | A wins |', '|---|---|---|---|---|---|']
-    for a, b in PAIRS:
-        if a not in laws or b not in laws:
-            continue
+    for a, b in pairs(_by_law(rows)):
         for key in keys:
             n, med, (lo, hi), win = paired(rows, a, b, key)
             lines.append(f'| `{a}` vs `{b}` | {key} | {n} | {_fmt(med)} | [{_fmt(lo)}, {_fmt(hi)}] | '
@@ -133,16 +133,16 @@ def figures(rows, out: Path, tuning_db: Path | None = None) -> list[Path]:
     paths.append(out / 'campaign_boxes.png')
     fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
-    pairs = [(a, b) for a, b in PAIRS if a in groups and b in groups]
-    fig, ax = plt.subplots(figsize=(10, 4.5))
+    compared = pairs(groups)
+    fig, ax = plt.subplots(figsize=(14, 4.5))
     data = []
-    for a, b in pairs:
+    for a, b in compared:
         va = {int(r['seed']): r['rms_q'] for r in groups[a] if not r['failed']}
         vb = {int(r['seed']): r['rms_q'] for r in groups[b] if not r['failed']}
         data.append([va[s] - vb[s] for s in sorted(set(va) & set(vb))])
     ax.boxplot(data, whis=(5, 95), flierprops={'markersize': 2})
     ax.axhline(0.0, color='k', lw=0.8)
-    ax.set_xticks(range(1, len(pairs) + 1), [f'{a}\n- {b}' for a, b in pairs], fontsize=7)
+    ax.set_xticks(range(1, len(compared) + 1), [f'{a}\n- {b}' for a, b in compared], fontsize=6)
     ax.set_ylabel('paired difference of RMS ||q~|| [rad]\n(< 0: first law better)')
     ax.grid(alpha=0.3)
     fig.tight_layout()

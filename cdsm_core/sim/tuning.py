@@ -26,16 +26,10 @@ from cdsm_core.sim.campaign import Task, cost
 LOW, HIGH = 0.25, 4.0
 
 
-def space(law: str) -> tuple[str, ...]:
-    """The multipliers tuned for each law (at most six)."""
-    return {
-        'theorem1': ('Lambda', 'K_D', 'K_pi', 'rho', 'epsilon1'),
-        'theorem1_no_robust': ('Lambda', 'K_D', 'K_pi'),
-        'theorem1_fixed': ('Lambda', 'K_D', 'rho', 'epsilon1'),
-        'theorem2': ('Lambda', 'K_D', 'K_pi', 'zeta_max', 'epsilon2', 'beta0'),
-        'pid': ('K_P', 'K_I', 'K_D'),
-        'pd_gravity': ('K_P', 'K_D'),
-    }[law]
+def space(section: dict) -> tuple[str, ...]:
+    """The multipliers tuned for a law: its section's ``tuning`` list (config/controllers.yaml,
+    validated by the law's schema: at most six of its own gains)."""
+    return tuple(section.get('tuning', ()))
 
 
 def apply(section: dict, multipliers: dict) -> dict:
@@ -69,7 +63,9 @@ def tune_law(law: str, base_section: dict, seeds, run_batch, trials: int, storag
     pruner = optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=0)
     study = optuna.create_study(study_name=law, storage=storage, direction='minimize',
                                 sampler=sampler, pruner=pruner, load_if_exists=True)
-    names = space(law)
+    names = space(base_section)
+    if not names:
+        raise ValueError(f'{law}: its controllers.yaml section has no `tuning` list')
     seeds = list(seeds)
 
     def objective(trial):

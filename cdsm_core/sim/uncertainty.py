@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdsm_core.config import ConfigError, Fields, load_yaml, parse, setting
+from cdsm_core.config import CONTROL_PERIOD, ConfigError, Fields, load_yaml, parse, setting
 
 
 def _range(description, unit='', *, lo=None, hi=None, below=None, positive=False):
@@ -108,8 +108,10 @@ class SensorRanges(_Ranges):
 
 @dataclass(frozen=True, kw_only=True)
 class LoopRanges(_Ranges):
-    delay: np.ndarray = _range('sample -> command at the drives', 's', lo=0.0, hi=0.004)
-    jitter: np.ndarray = _range('half-normal jitter sigma', 's', lo=0.0, hi=0.004)
+    delay: np.ndarray = _range('sample -> command at the drives (at most one control period)', 's', lo=0.0,
+                               hi=CONTROL_PERIOD)
+    jitter: np.ndarray = _range('half-normal jitter sigma (at most one control period)', 's', lo=0.0,
+                                hi=CONTROL_PERIOD)
     loss: np.ndarray = _range('probability that a command is lost', lo=0.0, below=1.0)
 
 
