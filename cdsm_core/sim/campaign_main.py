@@ -40,7 +40,6 @@ def tune_stage(args, files, laws, out: Path) -> dict:
     def run_batch(tasks):
         return [f.result() for f in [pool.submit(run_task, files, t) for t in tasks]]
 
-    tuned, trials_rows = {}, []
     try:
         for law in laws:
             base = registry.load_section(files.controllers, law)
@@ -49,18 +48,27 @@ def tune_stage(args, files, laws, out: Path) -> dict:
             spent = sum(int(t.user_attrs.get('runs', 0)) for t in study.trials)
             print(f'{law}: best median training cost {study.best_value:.4f} (trial {study.best_trial.number}, '
                   f'{study.best_params}), {spent} runs, {time.perf_counter() - start:.0f} s', flush=True)
-            section = tuning.best_section(law, base, study)
-            section.pop('paper', None)
-            tuned[law] = {'section': section, 'trial': study.best_trial.number,
-                          'training_cost': float(study.best_value), 'runs': spent,
-                          'multipliers': {k: float(v) for k, v in study.best_params.items()}}
-            for t in study.trials:
-                trials_rows.append({'law': law, 'trial': t.number, 'state': t.state.name,
-                                    'value': t.value if t.value is not None else '',
-                                    'runs': t.user_attrs.get('runs', 0),
-                                    **{f'x_{k}': v for k, v in t.params.items()}})
     finally:
         pool.shutdown()
+    # the gains file and the trials table from every study stored so far (a later call for
+    # some laws keeps the others')
+    import optuna
+    tuned, trials_rows = {}, []
+    stored = {s.study_name for s in optuna.get_all_study_summaries(storage)}
+    for law in [name for name in CAMPAIGN_LAWS if name in stored]:
+        study = optuna.load_study(study_name=law, storage=storage)
+        base = registry.load_section(files.controllers, law)
+        section = tuning.best_section(law, base, study)
+        section.pop('paper', None)
+        spent = sum(int(t.user_attrs.get('runs', 0)) for t in study.trials)
+        tuned[law] = {'section': section, 'trial': study.best_trial.number,
+                      'training_cost': float(study.best_value), 'runs': spent,
+                      'multipliers': {k: float(v) for k, v in study.best_params.items()}}
+        for t in study.trials:
+            trials_rows.append({'law': law, 'trial': t.number, 'state': t.state.name,
+                                'value': t.value if t.value is not None else '',
+                                'runs': t.user_attrs.get('runs', 0),
+                                **{f'x_{k}': v for k, v in t.params.items()}})
     write_csv(trials_rows, out / 'tuning_trials.csv')
     text = ('# Gains chosen by `cdsm campaign --stage tune` (cdsm_core/sim/tuning.py): for each law the\n'
             f'# best trial of its study in tuning.db (TPE + median pruning, {args.trials} trials x\n'
