@@ -96,6 +96,7 @@ def config_files() -> list[tuple[str, str, list[tuple[str, str, type]]]]:
     from cdsm_core.model.closure import ClosureSettings
     from cdsm_core.model.robot import RobotFile
     from cdsm_core.sim.plant import PlantSettings
+    from cdsm_core.sim.uncertainty import UncertaintySettings
     laws = [(f'{law.section} ({law.level}-level law {law.name})', law.section + '.',
              law.controller_class().Settings) for law in registry.LAWS.values()]
     return [
@@ -108,6 +109,8 @@ def config_files() -> list[tuple[str, str, list[tuple[str, str, type]]]]:
                              'distribution', [('tension_distribution', 'tension_distribution.',
                                                TensionDistributionSettings), *laws]),
         ('plant.yaml', 'the simulated truth, sensors, integration and loop', [('', 'plant.', PlantSettings)]),
+        ('uncertainty.yaml', "the campaign's uncertainty set: [low, high] per range (cdsm campaign)",
+         [('', 'uncertainty.', UncertaintySettings)]),
     ]
 
 
