@@ -139,14 +139,9 @@ def declare(node, name: str, default, description: str, lo=None, hi=None, choice
     return value
 
 
-def declare_config(node, name: str, filename: str, what: str) -> str:
-    """A config-file parameter; '' (the default) means share/cdsm_ros/config/<filename>."""
-    path = declare(node, name, '', f'{what} (YAML file). Empty: share/cdsm_ros/config/{filename} '
-                   f'of the installed package, else the source tree\'s config/{filename}')
-    return _config_file(node, name, path, filename)
-
-
 def _config_file(node, name: str, path: str, filename: str) -> str:
+    """A config-file parameter's value: '' means share/cdsm_ros/config/<filename> of the
+    installed package, else the source tree's config/<filename>; the file must exist."""
     path = path or config_path(filename)
     if not os.path.isfile(path):
         raise ParameterError(f'{node.get_fully_qualified_name()}: parameter {name!r}: no such file {path}')
@@ -425,12 +420,9 @@ def prepare_loop(node, this_thread_only: bool = False) -> None:
     """Right before a node's loop: scheduling (its parameters), then ``gc.freeze()`` so the
     objects built at start (models, compiled kernels, messages) never get scanned again by
     a full garbage collection in the middle of a cycle."""
-    import gc
-    mark_warm(node)
     priority, cpus = declare_realtime(node)
     summary = apply_realtime(priority, cpus, node.get_logger(), this_thread_only=this_thread_only)
-    gc.collect()
-    gc.freeze()
+    mark_warm(node)
     watch_collections(node.get_logger())
     node.get_logger().info(f'scheduling: {summary}')
 

@@ -163,6 +163,7 @@ class ManagedNode(LifecycleNode):
         except (c.ParameterError, ConfigError, ValueError, OSError, RuntimeError) as exc:
             return self._fail('activate', exc)
         self.active = True
+        c.mark_warm(self)               # what activate compiled (the plant backend's kernels) too
         self.get_logger().info('active')
         return super().on_activate(state)
 
