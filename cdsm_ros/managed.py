@@ -36,13 +36,15 @@ activates itself at start, so ``ros2 run`` of the nodes one by one still runs th
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
-from cdsm_core.config import ConfigError, settings
+from cdsm_core.config import ConfigError, key_of, settings
 from cdsm_core.io import topics
+from cdsm_core.node_parameters import explain
 
 from . import common as c
 
@@ -72,7 +74,7 @@ class ManagedNode(LifecycleNode):
         """The law's live gains as parameters ``gains.<key>`` (at configure), and ~/gains."""
         from rcl_interfaces.msg import ParameterDescriptor
         self.gains_law = law
-        specs = {key: s for key, s in ((s.key or f.name, s) for f, s in settings(law.Settings))}
+        specs = {key_of(f, s): s for f, s in settings(law.Settings)}
         self.gains_pub = c.StatePublisher(self, topics.GAINS, 'trajectory')
         self._declaring = True
         try:
@@ -83,9 +85,8 @@ class ManagedNode(LifecycleNode):
                 if self.has_parameter(name):     # configured again: the values set before stay
                     law.retune({key: self.get_parameter(name).value})
                     continue
-                text = spec.description + (f' [{spec.unit}]' if spec.unit else '') + \
-                    ' (live: takes effect from the next sample)'
-                self.declare_parameter(name, value, ParameterDescriptor(description=text))
+                self.declare_parameter(name, value, ParameterDescriptor(
+                    description=f'{explain(spec)} (live: takes effect from the next sample)'))
         finally:
             self._declaring = False
         self.publish_gains()
@@ -113,7 +114,8 @@ class ManagedNode(LifecycleNode):
                                    '(from the next sample)')
             self.publish_gains()
         if safety:
-            self.p = _replace(self.p, {p.name: p.value for p in parameters if p.name in self._inactive_only})
+            self.p = dataclasses.replace(self.p, **{p.name: p.value for p in parameters
+                                                    if p.name in self._inactive_only})
             self.safety_changed()
         return SetParametersResult(successful=True)
 
@@ -223,8 +225,3 @@ class ManagedNode(LifecycleNode):
             self.configured = False
             self.cleanup()
         return super().destroy_node()
-
-
-def _replace(params, changes: dict):
-    import dataclasses
-    return dataclasses.replace(params, **changes)
