@@ -165,8 +165,13 @@ def cost(row: dict) -> float:
 
 
 # ---------------------------------------------------------------------- execution
-def _init_worker(files: CampaignFiles) -> None:
+def _init_worker(files: CampaignFiles, ready=None) -> None:
     worker_context(files)
+    if ready is not None:
+        # every worker has built its models before any run starts, so the runs spread over all
+        # of them from the first (a worker that was slower to start would otherwise find the
+        # queue already drained by the other)
+        ready.wait(timeout=600)
 
 
 def run_tasks(files: CampaignFiles, tasks: list[Task], workers: int = 2, backend: str = 'processes',
@@ -188,8 +193,10 @@ def run_tasks(files: CampaignFiles, tasks: list[Task], workers: int = 2, backend
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor, as_completed
             ctx = multiprocessing.get_context('spawn')
+            # the pool starts a worker per submitted task up to `workers`: this many will start
+            ready = ctx.Barrier(max(1, min(workers, len(tasks))))
             with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                                     initargs=(files,)) as pool:
+                                     initargs=(files, ready)) as pool:
                 futures = {pool.submit(run_task, files, task): i for i, task in enumerate(tasks)}
                 for future in as_completed(futures):
                     rows[futures[future]] = future.result()
