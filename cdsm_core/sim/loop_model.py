@@ -7,21 +7,22 @@ sample of the stall; the drives keep running on what they had).  The drives wrap
 command in the hardware's :class:`~cdsm_core.runtime.drive_supervisor.Supervisor` (watchdog,
 stale-command hold, limits), built exactly as the hardware node builds it.
 
-Timing (integer nanoseconds, sample k at ``k * period_ns``).  The plant runs from sample k
-to sample k + 1 in segments: up to the first arrival inside the period it holds the torque
-the drives had, then the newly arrived command, and so on; a command whose latency is a
+Timing (integer nanoseconds, sample k at ``k * period_ns``).  From sample k to sample k + 1
+the drives hold the torque they had up to the first arrival inside the period, then the
+newly arrived command, and so on; a command whose latency is a
 period or more lands in a later period (a queue ordered by arrival).  The supervisor sees
 the node's time base: the torque applied between samples k and k + 1 is the hardware node's
 tick stamped ``(k + 1) period`` (that tick integrates the period that ends at its stamp), and
 a command arriving in that period carries ``tick_ns = k period`` (the node's last tick), so
 watchdog and stale-command decisions are those of the node, tick for tick.
 
-Sensors at sample k + 1 are the plant's, except that when the period was split the joint
-velocity is recomputed as the 4 ms backward difference of the joint encoder (the plant
-differences over its last ``step``, here a partial one).  The drive's motor-velocity
-estimate is the plant's own (a window of ``velocity_window`` at the end of the last
-segment, shorter when that segment is shorter).  With zero delay, jitter and loss and no
-stall, nothing is split: the loop is the plain zero-order-hold loop.
+The supervisor sees the sensors once per tick, as the hardware node does: every decision in
+the period (the tick's checks, each arriving command) is taken on the sample of the
+period's start.  The plant integrates the period in one ``step``, each accepted command
+acting from its arrival (``Plant.step``'s ``then``), so sensors are sampled once per
+period: joint velocity as the 4 ms backward difference of the joint encoder, the drive's
+motor-velocity estimate over its ``velocity_window``.  With zero delay, jitter and loss and
+no stall, nothing changes inside a period: the loop is the plain zero-order-hold loop.
 """
 from __future__ import annotations
 
@@ -186,33 +187,35 @@ class ModelledDrives:
         self._order += 1
 
     def advance(self) -> None:
-        """Integrate the plant from sample k to k + 1, delivering the commands due in between."""
+        """Integrate the plant from sample k to k + 1, delivering the commands due in between.
+
+        The supervisor judges every arrival with the sample of the period's start: it sees
+        the sensors once per tick, as the hardware node does; the plant integrates the
+        period in one step, each accepted command acting from its arrival."""
         sup, plant = self.supervisor, self.plant
         start = self.stamp_ns
         end = start + self.period_ns
         tick = end                  # the node's tick that integrates this period
-        now = start
         m = self.measurement
         receipts: list[Receipt] = []
-        segments = 0
-        while True:
+
+        def deliver(now: int) -> None:
             while self.queue and self.queue[0][0] <= now:
                 arrival, _, stamp, tau = heapq.heappop(self.queue)
                 if sup.command_received(tau, start, stamp):    # ignored while safe: no receipt
                     self.latency = (arrival - stamp) * 1e-9
                     receipts.append(Receipt(stamp, arrival))
+
+        deliver(start)
+        torque = first = sup.torque(tick, m.motor_position, m.motor_velocity, m.tau0)
+        then = []
+        while self.queue and self.queue[0][0] < end:
+            arrival = self.queue[0][0]
+            deliver(arrival)
             torque = sup.torque(tick, m.motor_position, m.motor_velocity, m.tau0)
-            until = self.queue[0][0] if self.queue and self.queue[0][0] < end else end
-            plant.step(torque, (until - now) / 1e9)
-            segments += 1
-            now = until
-            if now == end:
-                break
-            m = plant.measure()
-        sample = plant.measure()
-        if segments > 1:       # joint velocity over the sample period, as the encoder read-out is
-            sample = replace(sample, dq=(sample.q - self.measurement.q) / (self.period_ns / 1e9))
-        self.measurement = sample
+            then.append(((arrival - start) / 1e9, torque))
+        plant.step(first, self.period_ns / 1e9, then)
+        self.measurement = plant.measure()
         self.k += 1
         self.status = self._status(np.asarray(torque, float).copy(), receipts)
 

@@ -187,8 +187,10 @@ def _sliding_structure(dq, n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segmen
     for s in range(S):
         if not segment_has_bend[s]:
             exponent = 0.0      # a cable's first segment: tau0 itself, as in cable_terms
-        exponent += math.tanh(v[s] / v_s) * seg_phi[s]
-        factor = math.exp(-mu * exponent)
+            factor = 1.0        # (phi = 0 there: no tanh or exp to spend)
+        else:
+            exponent += math.tanh(v[s] / v_s) * seg_phi[s]
+            factor = math.exp(-mu * exponent)
         c = segment_cable[s]
         for j in range(n):
             J[j, c] -= factor * seg_dl[s, j]
@@ -237,13 +239,14 @@ def _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, qref, lref, dl, J, dx, tension):
 
 
 @njit(cache=True)
-def _integrate(x, tau_m, h, nsub, snap, n, m, cab, jnt, M, Cm, g, qmid, placements, axes, parents,
-               support, point_body, point_local, segment_a, segment_cable, segment_has_bend, mu,
+def _integrate(x, seg_tau, seg_h, seg_nsub, snap, n, m, cab, jnt, M, Cm, g, qmid, placements, axes,
+               parents, support, point_body, point_local, segment_a, segment_cable, segment_has_bend, mu,
                x_snap, tension, v_s):
-    """Advance x by nsub RK4 substeps of h with the configuration terms frozen at qmid.
+    """Advance x with the configuration terms frozen at qmid through the pieces p of an
+    interval: motor torques seg_tau[p] held for seg_nsub[p] RK4 substeps of seg_h[p].
 
-    Writes the state after `snap` substeps into x_snap (if 0 <= snap <= nsub) and the
-    input tensions at the final state into `tension`.  Returns False on a degenerate
+    Writes the state after `snap` substeps in all into x_snap (if 0 <= snap <= their sum)
+    and the input tensions at the final state (the last piece's torques) into `tension`.  Returns False on a degenerate
     cable geometry.  v_s > 0: the capstan friction follows the sliding direction
     (:func:`_sliding_structure`, formed at every RK stage from its q' with the segment
     geometry frozen at qmid); v_s <= 0: the fixed factor exp(-mu phi) of (A4)."""
@@ -284,32 +287,41 @@ def _integrate(x, tau_m, h, nsub, snap, n, m, cab, jnt, M, Cm, g, qmid, placemen
     tmp = np.empty(size)
     if snap == 0:
         x_snap[:] = x
-    for step in range(nsub):
-        if sliding:
-            _sliding_structure(x[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, J, v_slide)
-        _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k1, tension)
-        for r in range(size):
-            tmp[r] = x[r] + 0.5 * h * k1[r]
-        if sliding:
-            _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, J, v_slide)
-        _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k2, tension)
-        for r in range(size):
-            tmp[r] = x[r] + 0.5 * h * k2[r]
-        if sliding:
-            _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, J, v_slide)
-        _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k3, tension)
-        for r in range(size):
-            tmp[r] = x[r] + h * k3[r]
-        if sliding:
-            _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, J, v_slide)
-        _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k4, tension)
-        for r in range(size):
-            x[r] += h / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
-        if step + 1 == snap:
-            x_snap[:] = x
+    done = 0
+    for piece in range(seg_nsub.shape[0]):
+        tau_m = seg_tau[piece]
+        h = seg_h[piece]
+        for _ in range(seg_nsub[piece]):
+            if sliding:
+                _sliding_structure(x[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable,
+                                   segment_has_bend, J, v_slide)
+            _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k1, tension)
+            for r in range(size):
+                tmp[r] = x[r] + 0.5 * h * k1[r]
+            if sliding:
+                _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable,
+                                   segment_has_bend, J, v_slide)
+            _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k2, tension)
+            for r in range(size):
+                tmp[r] = x[r] + 0.5 * h * k2[r]
+            if sliding:
+                _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable,
+                                   segment_has_bend, J, v_slide)
+            _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k3, tension)
+            for r in range(size):
+                tmp[r] = x[r] + h * k3[r]
+            if sliding:
+                _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable,
+                                   segment_has_bend, J, v_slide)
+            _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k4, tension)
+            for r in range(size):
+                x[r] += h / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
+            done += 1
+            if done == snap:
+                x_snap[:] = x
     if sliding:
         _sliding_structure(x[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, J, v_slide)
-    _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k1, tension)
+    _rhs(x, seg_tau[seg_nsub.shape[0] - 1], n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k1, tension)
     return True
 
 
@@ -730,20 +742,35 @@ class Plant:
         self._x_snap[:] = self._x
         self._sample_sensors(None, 0.0)
 
-    def step(self, tau_m, dt) -> None:
+    def step(self, tau_m, dt, then=()) -> None:
         """Hold the motor torques tau_m (zero-order hold, saturated at +-torque_limit) for dt.
+
+        ``then``: torques that take over part-way, as (time from the step's start [s],
+        torques) pairs in increasing time inside (0, dt) -- a command that reaches the drives
+        within the cycle (cdsm_core/sim/loop_model.py).  The sensors are sampled once, at the
+        end of the step.
 
         Splits dt into intervals of at most ``max_interval`` (and short enough that no
         joint turns more than ``max_angle`` in one at the current speed); each freezes the
         configuration terms at its predicted midpoint and runs RK4 substeps of at
-        most ``substep`` (see the module docstring).  Samples the sensors at the end."""
+        most ``substep`` (see the module docstring), each torque change starting a new
+        substep.  Samples the sensors at the end."""
         if self._x is None:
             raise RuntimeError('Plant.step called before reset')
-        tau = self._vector(tau_m, self.m, 'tau_m')
         dt = float(dt)
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f'dt: must be positive and finite, got {dt}')
-        np.minimum(np.maximum(tau, -self.torque_limit, out=tau), self.torque_limit, out=tau)
+        limit = self.torque_limit
+        torques = [np.minimum(np.maximum(self._vector(tau_m, self.m, 'tau_m'), -limit), limit)]
+        times = [0.0]
+        for at, tau in then:
+            at = float(at)
+            if not (times[-1] < at < dt):
+                raise ValueError(f'then: each change must come after the previous one and before '
+                                 f'dt = {dt}, got {at}')
+            times.append(at)
+            torques.append(np.minimum(np.maximum(self._vector(tau, self.m, 'tau_m'), -limit), limit))
+        times.append(dt)
         cfg = self.config
         n, m = self.n, self.m
         # Enough intervals that none is longer than max_interval nor lets a joint turn more
@@ -752,11 +779,23 @@ class Plant:
         intervals = max(1, math.ceil(dt / cfg.max_interval - 1e-9),
                         math.ceil(dt * speed / cfg.max_angle - 1e-9))
         span = dt / intervals
-        nsub = max(1, math.ceil(span / cfg.substep - 1e-9))
-        h = span / nsub
-        window_steps = min(nsub, max(1, round(cfg.motor_velocity_window / h)))
         model, data, x = self._model, self._data, self._x
         for interval in range(intervals):
+            pieces = self._pieces(interval * span, dt if interval == intervals - 1 else (interval + 1) * span,
+                                  span, times, torques)
+            seg_tau, seg_h, seg_nsub = pieces
+            snap = -1
+            if interval == intervals - 1:
+                # the drive's velocity window: its last substeps, counted back from the end
+                window_steps = min(int(seg_nsub.sum()), max(1, round(cfg.motor_velocity_window / seg_h[-1])))
+                snap = int(seg_nsub.sum()) - window_steps
+                window, left = 0.0, window_steps
+                for p in range(len(seg_h) - 1, -1, -1):
+                    used = min(left, int(seg_nsub[p]))
+                    window += used * seg_h[p]
+                    left -= used
+                    if not left:
+                        break
             q = x[:n]
             dq = x[n:2 * n]
             qmid = q + 0.5 * span * dq
@@ -765,8 +804,7 @@ class Plant:
             C = self._coriolis
             for j in range(n):
                 C[j] = pin.computeCoriolisMatrix(model, data, qmid, self._unit[j])
-            snap = nsub - window_steps if interval == intervals - 1 else -1
-            if not _integrate(x, tau, h, nsub, snap, n, m, self._cab, self._jnt, M, C, g, qmid,
+            if not _integrate(x, seg_tau, seg_h, seg_nsub, snap, n, m, self._cab, self._jnt, M, C, g, qmid,
                               self._placements, self._axes, self._parents, self._support,
                               self._point_body, self._point_local, self._segment_a,
                               self._segment_cable, self._segment_has_bend, self.capstan_friction,
@@ -775,8 +813,31 @@ class Plant:
         if not math.isfinite(sum(x.tolist())):
             raise FloatingPointError(f'plant state diverged at t = {self._t + dt:.4f} s')
         self._t += dt
-        self._torque = tau
-        self._sample_sensors(dt, window_steps * h)
+        self._torque = torques[-1]
+        self._sample_sensors(dt, window)
+
+    def _pieces(self, start: float, end: float, span: float, times: list, torques: list):
+        """The torque pieces of the interval [start, end]: (torques (K x m), substep h (K),
+        substeps (K)), each piece's substeps at most ``substep``.  An interval with no torque
+        change inside is one piece of length ``span``."""
+        substep = self.config.substep
+        index = 0                     # the torque in effect at `start`
+        while index + 1 < len(torques) and times[index + 1] <= start:
+            index += 1
+        if index + 1 == len(torques) or times[index + 1] >= end:
+            nsub = max(1, math.ceil(span / substep - 1e-9))
+            return torques[index][None, :], np.array([span / nsub]), np.array([nsub], np.int64)
+        taus, hs, nsubs = [], [], []
+        a = start
+        while a < end:
+            b = times[index + 1] if index + 1 < len(torques) and times[index + 1] < end else end
+            nsub = max(1, math.ceil((b - a) / substep - 1e-9))
+            taus.append(torques[index])
+            hs.append((b - a) / nsub)
+            nsubs.append(nsub)
+            a = b
+            index += 1
+        return np.array(taus), np.array(hs), np.array(nsubs, np.int64)
 
     # ------------------------------------------------------------------ sensors
     def _sample_sensors(self, dt: float | None, window: float) -> None:

@@ -270,8 +270,12 @@ def reference_run(plant, x0, torque_law, duration, h=1e-4):
     out = []
     sub = int(round(DT / h))
     for step in range(int(round(duration / DT))):
-        tau = np.clip(torque_law(step * DT, x), -drive.torque_limit, drive.torque_limit)
-        for _ in range(sub):
+        # the law's torque, or [(time into the cycle [s], torque), ...] from 0: changes inside
+        law = torque_law(step * DT, x)
+        pieces = law if isinstance(law, list) else [(0.0, law)]
+        for i in range(sub):
+            tau = [t for at, t in pieces if at <= i * h + 1e-12][-1]
+            tau = np.clip(tau, -drive.torque_limit, drive.torque_limit)
             k1 = rhs(x, tau)
             k2 = rhs(x + 0.5 * h * k1, tau)
             k3 = rhs(x + 0.5 * h * k2, tau)
@@ -314,6 +318,60 @@ def test_cheap_integrator_matches_fine_reference(q_start):
     assert np.max(np.abs(cheap[:, :n] - ref[:, :n])) < 5e-5
     assert np.max(np.abs(cheap[:, n:2 * n] - ref[:, n:2 * n])) < 1e-3
     assert np.max(np.abs(cheap[:, -m:] - ref[:, -m:])) < 0.2
+
+
+def test_torque_changes_inside_a_step_match_the_fine_reference(q_start):
+    """A command reaching the drives part-way through the cycle (Plant.step's ``then``, the
+    modelled loop's delay) acts from that instant: against the fine reference switching at
+    the same instant, as close as whole-cycle steps are; applied from the cycle's start
+    instead, the run is much further off."""
+    plant = make_plant()
+    plant.reset(q_start)
+    n, m = plant.n, plant.m
+    s = plant.state
+    x0 = np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity])
+    lead = plant.lead
+    dl0 = plant.true_robot.structure_matrix(q_start, mu=0.0).T * -1.0
+    kp, kd = 2e4 * lead ** 2, 1266.0 * lead ** 2
+    theta0 = s.motor_position.copy()
+    hold = plant.holding_torque.copy()
+    arrivals = (1.3e-3, 2.9e-3)              # two commands a cycle, both on the 0.1 ms grid
+
+    def servo(t, x):
+        dq_ref = 0.15 * np.sin(2 * np.pi * np.array([0.7, 0.9, 1.1]) * t)
+        theta_ref = theta0 - dl0 @ dq_ref / lead
+        return hold + kp * (theta_ref - x[2 * n:2 * n + m]) - kd * x[2 * n + m:]
+
+    def schedule(t, x):                      # the cycle's command, then two late corrections
+        tau = servo(t, x)
+        return [(0.0, tau), (arrivals[0], 1.02 * tau), (arrivals[1], 0.99 * tau)]
+
+    ref = reference_run(plant, x0, schedule, 0.6)
+    runs = {}
+    for label in ('inside', 'at the start'):
+        plant.reset(q_start)
+        rows = []
+        for step in range(150):
+            s = plant.state
+            pieces = schedule(step * DT, np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity]))
+            if label == 'inside':
+                plant.step(pieces[0][1], DT, then=pieces[1:])
+            else:
+                plant.step(pieces[-1][1], DT)
+            s = plant.state
+            rows.append(np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity, s.tau0]))
+        runs[label] = np.array(rows)
+    inside, start = runs['inside'], runs['at the start']
+    error = np.max(np.abs(inside[:, :n] - ref[:, :n]))
+    assert error < 5e-5                     # measured 3.2e-6 rad
+    assert np.max(np.abs(inside[:, -m:] - ref[:, -m:])) < 0.2
+    assert np.max(np.abs(start[:, :n] - ref[:, :n])) > 100 * error    # measured 3.2e-3 rad
+    with pytest.raises(ValueError, match='then'):
+        plant.step(hold, DT, then=[(2e-3, hold), (1e-3, hold)])      # not in increasing time
+    with pytest.raises(ValueError, match='then'):
+        plant.step(hold, DT, then=[(DT, hold)])                     # not inside the step
+    with pytest.raises(ValueError, match='tau_m'):
+        plant.step(hold, DT, then=[(1e-3, [np.nan] * m)])
 
 
 # ---------------------------------------------------------------------- sensors
