@@ -184,7 +184,9 @@ class Supervisor:
     def torque(self, tick_ns: int, motor_position, motor_velocity, tension) -> np.ndarray:
         """Motor torques to apply from this tick on."""
         if self.state == RUNNING:
-            if np.max(tension) > self.tension_limit:
+            # max of the list: the same value as np.max at a fraction of its per-call cost
+            # (this runs every tick)
+            if max(np.asarray(tension, float).tolist()) > self.tension_limit:
                 self.trip(SAFE, f'tension {np.max(tension):.1f} N over the limit '
                                 f'{self.tension_limit:.1f} N', motor_position, tension)
             elif tick_ns - self.command_tick_ns > self.watchdog_ns:
@@ -210,8 +212,9 @@ class Supervisor:
                 raw = self.command
         else:
             raw = self.hold_torque(motor_position, motor_velocity)
-        limited = np.clip(raw, -self.torque_limit, self.upper)
-        self.torque_clipped += int(np.any(limited != raw))
+        # np.minimum/np.maximum: np.clip's result at a fraction of its per-call cost
+        limited = np.minimum(np.maximum(raw, -self.torque_limit), self.upper)
+        self.torque_clipped += int((limited != raw).any())
         return limited
 
     def tension_hold_torque(self, motor_velocity) -> np.ndarray:

@@ -66,4 +66,13 @@ def flatten_state(state: State) -> tuple[list[str], np.ndarray]:
 def state_values(state: State) -> np.ndarray:
     """The values of :func:`flatten_state`, in its order, without building the names
     (the per-cycle path: the names of a layout are built once)."""
-    return np.concatenate([np.ravel(np.asarray(value, dtype=float)) for _, value in state.items()])
+    # one list, one array: an array per value and a concatenate cost several times more
+    values: list = []
+    for _, value in state.items():
+        if isinstance(value, np.ndarray):
+            values.extend(value.ravel().tolist())
+        elif isinstance(value, (list, tuple)):
+            values.extend(np.ravel(np.asarray(value, dtype=float)).tolist())
+        else:
+            values.append(value)
+    return np.array(values, dtype=float)
