@@ -34,7 +34,7 @@ from cdsm_core.control import registry
 CAMPAIGN_LAWS = registry.names(registry.HIGH)
 AFTER = 5.0          # the paper's arc-to-line switch [s]
 HOLD = 9.0           # the final hold at P2 starts here [s]
-ETA_STRIDE = 5       # theory checks every 5th sample (5 CONTROL_PERIOD = 20 ms)
+ETA_STRIDE = 10      # theory checks every 10th sample (40 ms: 250 a run; half the metrics' cost of 20 ms)
 TENSION_MIN, TENSION_MAX = 20.0, 800.0
 
 
@@ -88,7 +88,8 @@ def run_task(files: CampaignFiles, task: Task) -> dict:
         plant = Plant.from_config(real.robot_data, real.plant_data, plant_path=files.plant, nominal=setup.robot)
         loop = LoopModel.from_config(real.plant_data, files.plant)
         rec = run_law(task.law, setup, duration=task.duration, loop=loop, plant=plant,
-                      initial_offset=real.initial_offset, high_section=task.section, truth=True)
+                      initial_offset=real.initial_offset, high_section=task.section, truth=True,
+                      poses=False)
         row.update({f'draw_{k}': v for k, v in real.drawn.items()})
         row.update(metrics(rec, plant, setup.robot))
     except Exception as exc:            # recorded, never dropped

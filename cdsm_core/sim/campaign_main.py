@@ -68,6 +68,7 @@ def tune_stage(args, files, laws, out: Path) -> dict:
             trials_rows.append({'law': law, 'trial': t.number, 'state': t.state.name,
                                 'value': t.value if t.value is not None else '',
                                 'runs': t.user_attrs.get('runs', 0),
+                                'failed_seeds': ' '.join(map(str, t.user_attrs.get('failed_seeds', []))),
                                 **{f'x_{k}': v for k, v in t.params.items()}})
     write_csv(trials_rows, out / 'tuning_trials.csv')
     text = ('# Gains chosen by `cdsm campaign --stage tune` (cdsm_core/sim/tuning.py): for each law the\n'

@@ -137,7 +137,7 @@ def reference_table(files: ExperimentFiles) -> dict:
 def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None = None,
             duration: float | None = None, reference: dict | None = None,
             loop: LoopModel | None = None, plant=None, initial_offset=None,
-            high_section: dict | None = None, truth: bool = False) -> Recording:
+            high_section: dict | None = None, truth: bool = False, poses: bool = True) -> Recording:
     """Run one high-level law (any in cdsm_core/control/registry.py) through the whole
     experiment with Theorem 3 below it, and return its recording.
 
@@ -150,7 +150,8 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     For the campaign (cdsm_core/sim/campaign.py): ``plant`` a Plant already built (a
     realisation; ``seed`` is then ignored), ``initial_offset`` overrides the experiment's,
     ``high_section`` the law's controllers.yaml section (tuned gains), ``truth`` records the
-    plant's exact q, q' and tensions (q_true, dq_true, tau0_true) for the analysis."""
+    plant's exact q, q' and tensions (q_true, dq_true, tau0_true) for the analysis; ``poses``
+    False leaves out the end-effector poses (the bag's; the campaign's metrics do not read them)."""
     from cdsm_core.control.interface import CableSample, JointReference, JointSample, TensionSetpoint
     from cdsm_core.sim.plant import Plant
 
@@ -261,8 +262,9 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
             gc.enable()
     rec.commands_sent, rec.commands_lost = drives.sent, drives.lost
     # The poses are for the record only: computed after the loop, still inside the timing.
-    rec.ee_pose = list(robot.end_effector_poses(np.array(rec.q)))
-    rec.ee_reference = list(robot.end_effector_poses(np.array(rec.q_d)))
+    if poses:
+        rec.ee_pose = list(robot.end_effector_poses(np.array(rec.q)))
+        rec.ee_reference = list(robot.end_effector_poses(np.array(rec.q_d)))
     rec.wall_time = time.perf_counter() - start
     return rec
 

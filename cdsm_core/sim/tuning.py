@@ -76,6 +76,9 @@ def tune_law(law: str, base_section: dict, seeds, run_batch, trials: int, storag
             rows = run_batch([Task(law, s, section, tag=f'{law}:{trial.number}') for s in seeds[start:start + chunk]])
             costs += [cost(r) for r in rows]
             trial.set_user_attr('runs', len(costs))
+            failed = [int(r['seed']) for r in rows if r.get('failed')]
+            if failed:      # a crashed run keeps its seed with the trial (and in the trials CSV)
+                trial.set_user_attr('failed_seeds', trial.user_attrs.get('failed_seeds', []) + failed)
             median = statistics.median(costs)
             trial.report(median, step)
             if trial.should_prune():

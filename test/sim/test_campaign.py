@@ -124,3 +124,23 @@ def test_paired_statistics_on_known_differences():
     n, median, (lo, hi), win = paired(rows, 'A', 'B')
     assert n == 100 and win == pytest.approx(0.9)
     assert median == pytest.approx(-0.1) and lo <= -0.1 + 1e-9 and hi >= -0.1 - 1e-9
+
+
+def test_a_crashed_tuning_run_keeps_its_seed_with_the_trial(tmp_path):
+    """A run that raised inside a tuning trial costs the failure penalty and its seed stays
+    with the trial (the trials CSV exports it), never dropped."""
+    from cdsm_core.control import registry
+    from cdsm_core.sim import tuning
+    crash = 7
+
+    def run_batch(tasks):
+        return [{'law': t.law, 'seed': t.seed, 'failed': int(t.seed == crash), 'rms_q': 0.05,
+                 'below_min_samples': 0, 'over_max_samples': 0, 'slack_samples': 0,
+                 'infeasible_cycles': 0, 'trips': 0} for t in tasks]
+
+    base = registry.load_section(FILES.controllers, 'pid')
+    study = tuning.tune_law('pid', base, [3, crash, 11], run_batch, trials=2,
+                            storage=f'sqlite:///{tmp_path / "t.db"}', chunk=2)
+    for trial in study.trials:
+        assert trial.user_attrs['failed_seeds'] == [crash]
+        assert trial.user_attrs['runs'] == 3
