@@ -14,6 +14,21 @@ RUNNING, WAITING, SAFE, ESTOP, INACTIVE = 'running', 'waiting', 'safe', 'estop',
 STATE_CODES = {WAITING: 0, RUNNING: 1, SAFE: 2, ESTOP: 3, INACTIVE: 4}
 
 
+def drives_holding(state_code: float, guard_hold: float = 0.0) -> bool:
+    """The drives hold and will not follow commands for a while, so the low level restarts its
+    law from the held tensions on every such sample (bumplessly): a latched quick stop (safe,
+    e-stop), deactivated, or the command-path guard's hold while running.  Else the law's
+    integrators wind up against tensions the drives hold (a resume after an e-stop reached
+    1063 N).  Not the stale-command hold: that lasts one stall (20 ms up to the watchdog),
+    the law's state from before it still fits the arm, and restarting the law there leaves
+    it holding the measured tension instead of the set-point (headless, a 20-90 ms stall at
+    0.2 s: a cable at -0.7 N measured and RMS ||q~|| +7 to +25 %, against at least 34.7 N
+    and +1 to +10 % without).  Waiting (before the first command, after a reset) is not a
+    hold either: the law starts with the first command."""
+    return state_code in (STATE_CODES[SAFE], STATE_CODES[ESTOP], STATE_CODES[INACTIVE]) or (
+        state_code == STATE_CODES[RUNNING] and guard_hold != 0.0)
+
+
 @dataclass(frozen=True, kw_only=True)
 class SupervisorSettings:
     """The supervisor's settings: the hardware node's safety parameters (config/nodes.yaml is

@@ -22,6 +22,7 @@ import numpy as np
 
 from cdsm_core.config import CONTROL_PERIOD, load_yaml
 from cdsm_core.control import registry
+from cdsm_core.runtime.drive_supervisor import drives_holding
 from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
 from cdsm_core.runtime.named_values import flatten_state, state_values
 from cdsm_core.model.robot import load_robot, robot_from_dict
@@ -78,6 +79,7 @@ class Recording:
     receipt_latency: list = field(default_factory=list)
     receipt_age: list = field(default_factory=list)
     commands_sent: int = 0
+    drive_holds_bridged: int = 0   # holds the low level restarted its law through
     commands_lost: int = 0
     wall_time: float = 0.0
     compute_time: list = field(default_factory=list)  # controller wall time per cycle [s] (0: skipped)
@@ -191,6 +193,7 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     rec.drive_state_names = flatten_state(drives.status.values())[0]
     out = tau_m = high_state = low_state = None
     last_ns = -period_ns        # as if the sample before the first one had been controlled
+    holding = False             # the drives held at the previous controlled sample
     start = time.perf_counter()
     # No cyclic garbage is made in the loop; the collector would only pause it (as the
     # nodes do with gc.freeze()).
@@ -214,9 +217,17 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
                 out = high.update(t, dt_k, JointSample(measurement.q, measurement.dq),
                                   JointReference(q_d, dq_d, ddq_d))
                 cable_rate = robot.cable_rate(measurement.q, measurement.dq)   # J(q; 0)^T q' = -l'
-                tau_m = low.update(t, dt_k, CableSample(measurement.tau0, measurement.motor_velocity,
-                                                        cable_rate),
-                                   TensionSetpoint(out.tau0_d, out.dtau0_d)).tau_m
+                cables = CableSample(measurement.tau0, measurement.motor_velocity, cable_rate)
+                status = drives.status
+                if drives_holding(status.state):     # (no second publisher here: no guard hold)
+                    # as the low-level node bridges a hold: its law restarts from the held
+                    # tensions on every sample the drives hold, so nothing winds up against them
+                    rec.drive_holds_bridged += not holding
+                    holding = True
+                    low.reset(t, cables)
+                else:
+                    holding = False
+                tau_m = low.update(t, dt_k, cables, TensionSetpoint(out.tau0_d, out.dtau0_d)).tau_m
                 rec.compute_time.append(time.perf_counter() - tic)
                 high_state, low_state = high.state(), low.state()
                 drives.send(tau_m, stamp_ns)

@@ -136,6 +136,25 @@ def test_a_stall_skips_samples_and_the_drives_hold(reference):
     assert rec.drive('stale_events')[-1] == 1 and rec.drive('trips')[-1] == 0
 
 
+def test_after_a_watchdog_trip_the_low_level_restarts_its_law_on_every_held_sample(reference):
+    """A stall longer than the watchdog (0.1 s) trips the drives into the latched quick stop;
+    the controllers resume but the drives hold: as its node does, the low level restarts its
+    law from the held tensions on every such sample (zeta = 0 of (59) at a first update), so
+    nothing winds up against them.  A stall shorter than the watchdog is not bridged."""
+    loop = LoopModel(delay=1.0e-3, stalls=(Stall(0.2, 0.2),))
+    rec = experiment.run_law('theorem1', FILES, duration=0.8, reference=reference, loop=loop)
+    a = rec.arrays()
+    state = rec.drive('state')
+    assert rec.drive('trips')[-1] == 1 and state[-1] == STATE_CODES['safe']
+    assert rec.drive_holds_bridged == 1
+    zeta = [rec.low_state_names.index(f'zeta.{i + 1}') for i in range(len(rec.cable_names))]
+    resumed = a['controlled'].astype(bool) & (a['t'] > 0.4)
+    assert resumed.sum() > 50 and np.all(a['low_state'][resumed][:, zeta] == 0.0)
+    short = experiment.run_law('theorem1', FILES, duration=0.5, reference=reference,
+                               loop=LoopModel(delay=1.0e-3, stalls=(Stall(0.2, 0.048),)))
+    assert short.drive('stale_events')[-1] == 1 and short.drive_holds_bridged == 0
+
+
 @pytest.mark.parametrize('field, value, message', [
     ('delay', -1e-3, 'plant.loop.delay'), ('jitter', 'x', 'plant.loop.jitter'),
     ('loss', 1.0, 'plant.loop.loss'), ('jitter_distribution', 'gauss', 'plant.loop.jitter_distribution'),
