@@ -131,6 +131,40 @@ class Measurement:
                            pick(self.cable_tension, cables))
 
 
+@dataclass(frozen=True)
+class Truth:
+    """A simulation's exact (noise-free) state at one sample: for analysis only.
+
+    The optional :meth:`truth` a simulated backend may define returns one (the plant
+    backend does; a real arm's driver does not: it has no truth to give).  The hardware
+    node publishes it on ``~/truth`` (joints) and ``~/truth_tensions`` (cables) when the
+    backend offers it (:func:`offers_truth`); no controller may read it."""
+
+    stamp_ns: int
+    joint_names: tuple[str, ...]
+    joint_position: np.ndarray    # true q [rad]
+    joint_velocity: np.ndarray    # true q' [rad/s]
+    cable_names: tuple[str, ...]
+    cable_tension: np.ndarray     # true input tension tau0 [N]
+
+    def aligned(self, joint_names: Sequence[str], cable_names: Sequence[str]) -> 'Truth':
+        """This truth in the given name order (Rejected naming a mismatch, as Measurement's)."""
+        joints = name_order(self.joint_names, joint_names, 'truth joint')
+        cables = name_order(self.cable_names, cable_names, 'truth cable')
+        if joints is None and cables is None:
+            return self
+        q, dq, tau = (np.asarray(v) for v in (self.joint_position, self.joint_velocity, self.cable_tension))
+        return Truth(self.stamp_ns, tuple(joint_names), q if joints is None else q[joints],
+                     dq if joints is None else dq[joints], tuple(cable_names),
+                     tau if cables is None else tau[cables])
+
+
+def offers_truth(backend) -> bool:
+    """Whether a backend offers the simulation's truth: an optional ``truth() -> Truth``
+    method, outside the six life-cycle methods (real drivers leave it out)."""
+    return callable(getattr(backend, 'truth', None))
+
+
 def check_command(motor_torques, m: int, torque_limit) -> np.ndarray:
     """A motor command as a fresh float array of m finite values within +-torque_limit, or
     :class:`CommandRejected` naming the first bad entry (what every ``write`` must enforce)."""

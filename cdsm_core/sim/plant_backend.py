@@ -9,17 +9,92 @@ the hold is cdsm_core.runtime.drive_supervisor.Supervisor.hold_torque's, clipped
 supervisor clips it, latched at the same moments (activation: the static balance of q(0);
 a hold after commands: the sample at the hold), so a graph on this backend behaves
 bit for bit as before.
+
+A *realisation* instead of plant.yaml's own truth: the ``hardware_config`` file (the node's
+parameter, settings['hardware_config']) holds this backend's own settings
+(:class:`PlantBackendSettings`), e.g.::
+
+    uncertainty_config: /abs/path/config/uncertainty.yaml   # relative: to this file's folder
+    realisation: 100000                                     # a seed of that uncertainty set
+    held_out: true                                          # refuse a seed outside seeds.held_out
+
+The plant is then the campaign's for that seed (cdsm_core/sim/campaign.py run_task):
+``draw(uncertainty, seed, robot data, plant data, plane axes)`` (cdsm_core/sim/uncertainty.py)
+and ``Plant.from_config(real.robot_data, real.plant_data, nominal=robot)`` -- true robot,
+plant truth and sensor noise (the draw's ``plant.seed``; the node's ``seed`` must stay -1).
+What a realisation draws but a graph cannot take from it: the loop (delay, jitter, loss: the
+graph's loop is its own) and the initial offset (the hardware node's q(0) comes from
+experiment_config; :attr:`PlantBackend.realisation` holds the draw for whoever wants it).
+Unknown or malformed keys raise ConfigError naming the file and the field at configure,
+before anything moves.
+
+Truth, for analysis only: :meth:`PlantBackend.truth` returns the exact (noise-free) joint
+state and input tensions of the latest sample (cdsm_core.runtime.hardware_interface.Truth);
+the hardware node publishes it on ``~/truth`` and ``~/truth_tensions`` (docs/INTERFACES.md).
 """
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from cdsm_core.config import load_yaml
-from cdsm_core.runtime.hardware_interface import (HardwareError, HardwareInterface, Measurement,
+from cdsm_core.config import ConfigError, Fields, load_yaml, parse, setting
+from cdsm_core.runtime.hardware_interface import (HardwareError, HardwareInterface, Measurement, Truth,
                                                   check_command, motor_names)
 from cdsm_core.sim.plant import Plant
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlantBackendSettings:
+    """The plant backend's own settings: the top level of the ``hardware_config`` file."""
+
+    uncertainty_config: str = setting(
+        "the uncertainty set (config/uncertainty.yaml's form) the realisation is drawn from; "
+        "'' = no realisation (plant.yaml's truth); a relative path is taken from this file's folder",
+        kind='string', default='')
+    realisation: int | None = setting(
+        'seed of the realisation (uncertainty.yaml seeds: training or held_out); null = none',
+        kind='integer', lo=0, default=None)
+    held_out: bool = setting('evaluation: refuse a realisation outside uncertainty.seeds.held_out',
+                             kind='bool', default=False)
+
+    def check(self, fields: Fields) -> None:
+        if self.uncertainty_config and self.realisation is None:
+            raise fields.error('realisation', 'missing: uncertainty_config is given, so is the seed to draw')
+        if self.realisation is not None and not self.uncertainty_config:
+            raise fields.error('uncertainty_config', 'missing: a realisation is drawn from an uncertainty set')
+        if self.held_out and self.realisation is None:
+            raise fields.error('held_out', 'true without a realisation')
+
+
+def load_settings(path) -> PlantBackendSettings:
+    """The ``hardware_config`` file ('' or None: the defaults, plant.yaml's own truth)."""
+    if not path:
+        return PlantBackendSettings()
+    return parse(PlantBackendSettings, Fields(load_yaml(path), path), ignored=())
+
+
+def realisation_of(settings: PlantBackendSettings, config_path, robot, robot_data: dict,
+                   plant_data: dict):
+    """The realisation the settings name (cdsm_core.sim.uncertainty.Realisation), or None.
+
+    ``config_path``: the hardware_config file (errors name it; relative paths start there)."""
+    if settings.realisation is None:
+        return None
+    from cdsm_core.sim.uncertainty import draw, load_uncertainty
+    path = Path(settings.uncertainty_config)
+    if not path.is_absolute():
+        path = Path(config_path).resolve().parent / path
+    if not path.is_file():
+        raise ConfigError('uncertainty_config', f'no such file {path}', config_path)
+    uncertainty = load_uncertainty(path)
+    held_out = uncertainty.seeds.held_out.seeds
+    if settings.held_out and settings.realisation not in held_out:
+        raise ConfigError('realisation', f'{settings.realisation} is not a held-out seed of {path} '
+                                         f'({held_out.start}..{held_out.stop - 1})', config_path)
+    return draw(uncertainty, settings.realisation, robot_data, plant_data, robot.plane_axes)
 
 
 class PlantBackend(HardwareInterface):
@@ -28,7 +103,8 @@ class PlantBackend(HardwareInterface):
     Settings (configure): ``robot_config`` (path: the nominal model the plant perturbs into
     its truth), ``plant_config`` (path: plant.yaml), ``seed`` (sensor noise; None: the
     config's), ``torque_limit`` [N m] and ``tension_limit`` [N] (the hold's clip, as the
-    supervisor's), ``hold_stiffness`` [N m/rad], ``hold_damping`` [N m s/rad]."""
+    supervisor's), ``hold_stiffness`` [N m/rad], ``hold_damping`` [N m s/rad],
+    ``hardware_config`` (path or '': :class:`PlantBackendSettings`, a realisation)."""
 
     def __init__(self):
         self.plant: Plant | None = None
@@ -37,6 +113,7 @@ class PlantBackend(HardwareInterface):
         self._hold = None          # (motor angle [rad], tension [N]) where the hold began
         self._command = None
         self._last: Measurement | None = None
+        self.realisation = None    # cdsm_core.sim.uncertainty.Realisation, when hardware_config names one
 
     # ------------------------------------------------------------------ life cycle
     def configure(self, robot, period: float, settings: Mapping[str, object]) -> None:
@@ -48,9 +125,22 @@ class PlantBackend(HardwareInterface):
         self.cable_names = tuple(robot.cable_names)
         robot_config = settings['robot_config']
         seed = settings.get('seed')
-        self.plant = Plant.from_config(load_yaml(robot_config) if not isinstance(robot_config, dict)
-                                       else robot_config, load_yaml(settings['plant_config']),
-                                       seed=None if seed is None else int(seed))
+        config_path = settings.get('hardware_config') or ''
+        own = load_settings(config_path)        # bad keys: ConfigError here, before anything moves
+        robot_data = load_yaml(robot_config) if not isinstance(robot_config, dict) else robot_config
+        plant_path = settings['plant_config']
+        plant_data = load_yaml(plant_path)
+        self.realisation = realisation_of(own, config_path, robot, robot_data, plant_data)
+        if self.realisation is None:
+            self.plant = Plant.from_config(robot_data, plant_data, seed=None if seed is None else int(seed))
+        else:
+            if seed is not None:
+                raise ConfigError('realisation', f'the realisation draws its own sensor-noise seed; the '
+                                                 f'node\'s seed ({seed}) must stay -1', config_path)
+            real = self.realisation
+            # as the campaign builds a run's plant (cdsm_core/sim/campaign.py run_task)
+            self.plant = Plant.from_config(real.robot_data, real.plant_data, plant_path=plant_path,
+                                           nominal=robot)
         self.lead = np.asarray(robot.drive.lead, float)
         self.torque_limit = np.broadcast_to(np.asarray(settings.get('torque_limit', robot.drive.torque_limit),
                                                        float), (self.m,)).copy()
@@ -109,6 +199,12 @@ class PlantBackend(HardwareInterface):
 
     def deactivate(self) -> None:
         self.active = False
+
+    def truth(self) -> Truth:
+        """The plant's exact state at the latest sample (analysis only: never a controller's)."""
+        self._require_active('truth')
+        s = self.plant.state
+        return Truth(int(round(s.t * 1e9)), self.joint_names, s.q, s.dq, self.cable_names, s.tau0)
 
     # ------------------------------------------------------------------ helpers
     def _require_active(self, what: str) -> None:
