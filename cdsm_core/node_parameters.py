@@ -128,7 +128,9 @@ class HardwareParameters(Managed, SupervisorSettings):
         reason='the simulated plant')
     hardware_config: str = setting("the backend's own settings (YAML file; '' = none), handed to its "
                                    'configure()', kind='string', default='',
-                                   reason='the plant backend uses plant_config')
+                                   reason='the plant backend: plant_config, or a realisation of the '
+                                   'uncertainty set (uncertainty_config, realisation, held_out: '
+                                   'cdsm_core/sim/plant_backend.py)')
     robot_config: str = _config('robot.yaml', 'nominal robot model: names, drive constants and limits')
     plant_config: str = _config('plant.yaml', 'the simulated plant (the truth), for the plant backend')
     experiment_config: str = _config('experiment.yaml', 'experiment: q(0) = q_d(0) + initial_offset')

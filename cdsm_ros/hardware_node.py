@@ -25,6 +25,12 @@ previous tick, as the drives saw them -- one entry per command: position = laten
 (arrival here - its sample's stamp), velocity = age of its sample at this tick [s] (one
 period: the command arrived in time, before the next tick).  Coverage and latency are
 measured from these, where the system feels them, not at a probe.
+
+~/truth and ~/truth_tensions, every tick after the sample, only when the backend offers the
+simulation's truth (an optional ``truth()``, cdsm_core.runtime.hardware_interface.Truth; the
+plant backend does, a real driver does not): the exact q, q' (joint_1..n: position, velocity)
+and input tensions (cable_1..m: effort), stamped like the sample.  For analysis only: the
+recorder records them, no controller subscribes (test/ros/test_truth.py).
 """
 from __future__ import annotations
 
@@ -42,7 +48,7 @@ from cdsm_core.model.robot import robot_from_dict
 from cdsm_core.node_parameters import HardwareParameters
 from cdsm_core.runtime.device_status import DeviceMonitor
 from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected, HardwareError,
-                                                  load_backend, motor_names)
+                                                  load_backend, motor_names, offers_truth)
 
 from . import common as c
 from .command_guard import CommandGuard
@@ -98,6 +104,13 @@ class HardwareNode(ManagedNode):
                          (T.relative(T.JOINT_STATES), self.joints, (n, n, 0)),
                          (T.relative(T.MOTOR_STATES), self.motors, (m_, m_, m_)),
                          (T.relative(T.CABLE_TENSIONS), self.cables, (m_, m_, m_)))}
+        # the simulation's truth, for analysis only (published after everything the cycle uses)
+        self.truth_pubs = None
+        if offers_truth(self.backend):
+            self.truth_pubs = (c.FixedPublisher(self, JointState, T.private(T.TRUTH), self.joints, (n, n, 0),
+                                                qos['stream_pub']),
+                               c.FixedPublisher(self, JointState, T.private(T.TRUTH_TENSIONS), self.cables,
+                                                (0, 0, m_), qos['stream_pub']))
         self.state_pub = c.StatePublisher(self)
         self.guard = c.InputGuard('motor_command', self.get_logger())
         self.command_guard = CommandGuard(self, self.resolve_topic_name(T.relative(T.MOTOR_COMMAND)),
@@ -297,6 +310,9 @@ class HardwareNode(ManagedNode):
                                        'command_latency': self.latency, 'tick_late': late_ns * 1e-9,
                                        'applied_torque': m.motor_torque})
         parts.mark('state')
+        if self.truth_pubs is not None:
+            self.publish_truth(stamp)
+            parts.mark('truth')
         elapsed = parts.total()
         self.stats.compute(elapsed)
         if elapsed > self.period:
@@ -304,6 +320,12 @@ class HardwareNode(ManagedNode):
                         f'(period {self.period * 1e3:.0f} ms): {parts.done(0.0)}')
         if (sup.state, sup.stale) != self.last_state:
             self.state_changed(stamp)
+
+    def publish_truth(self, stamp: int) -> None:
+        truth = self.backend.truth().aligned(self.joints, self.cables)
+        joints, tensions = self.truth_pubs
+        joints.publish(stamp, truth.joint_position, truth.joint_velocity)
+        tensions.publish(stamp, (), (), truth.cable_tension)
 
     def samples_since_commanded(self) -> int:
         """Samples published from the first one that got a command: the coverage denominator."""

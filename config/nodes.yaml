@@ -85,7 +85,9 @@ hardware_node:
     # package.module:ClassName; the simulated plant
     hardware_backend: 'cdsm_core.sim.plant_backend:PlantBackend'
     hardware_config: ''            # the backend's own settings (YAML file; '' = none), handed to
-                                   # its configure(); the plant backend uses plant_config
+                                   # its configure(); the plant backend: plant_config, or a
+                                   # realisation of the uncertainty set (uncertainty_config,
+                                   # realisation, held_out: cdsm_core/sim/plant_backend.py)
     robot_config: ''               # nominal robot model: names, drive constants and limits; '' =
                                    # config/robot.yaml of the package
     plant_config: ''               # the simulated plant (the truth), for the plant backend; '' =

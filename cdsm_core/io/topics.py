@@ -23,7 +23,7 @@ __all__ = [
     'JOINT_STATE', 'JOINT_TRAJECTORY', 'POSE_STAMPED', 'DIAGNOSTIC_ARRAY', 'MARKER_ARRAY',
     'JOINT_STATES', 'CABLE_TENSIONS', 'MOTOR_STATES', 'END_EFFECTOR', 'JOINT_TRAJECTORY_TOPIC',
     'JOINT_REFERENCE', 'END_EFFECTOR_REFERENCE', 'TENSION_SETPOINT', 'MOTOR_COMMAND',
-    'COMMAND_RECEIPTS', 'ROBOT_MARKERS', 'HARDWARE_STATE', 'HIGH_STATE', 'LOW_STATE', 'HIGH_GAINS', 'LOW_GAINS',
+    'COMMAND_RECEIPTS', 'TRUTH', 'TRUTH_TENSIONS', 'ANALYSIS_ONLY', 'ROBOT_MARKERS', 'HARDWARE_STATE', 'HIGH_STATE', 'LOW_STATE', 'HIGH_GAINS', 'LOW_GAINS',
     'TRAJECTORY_STATE', 'DIAGNOSTICS', 'TF_MESSAGE', 'STRING', 'LOG', 'TF', 'TF_STATIC', 'ROBOT_DESCRIPTION',
     'ROSOUT', 'STATE', 'GAINS', 'Topic', 'TOPICS', 'relative', 'private',
     'layout_problems',
@@ -50,6 +50,13 @@ END_EFFECTOR_REFERENCE = '/end_effector_reference'
 TENSION_SETPOINT = '/tension_setpoint'
 MOTOR_COMMAND = '/motor_command'
 COMMAND_RECEIPTS = '/hardware_node/command_receipts'
+# The simulation's exact state (a backend with truth(), e.g. the plant's): for analysis only.
+# Two messages, because a JointState's filled arrays each have one entry per name and the
+# robot has n joints but m cables: joints on TRUTH, input tensions on TRUTH_TENSIONS.
+TRUTH = '/hardware_node/truth'
+TRUTH_TENSIONS = '/hardware_node/truth_tensions'
+#: topics no controller may subscribe to (test/ros/test_truth.py checks the sources and the graph)
+ANALYSIS_ONLY = (TRUTH, TRUTH_TENSIONS)
 ROBOT_MARKERS = '/robot_markers'
 HARDWARE_STATE = '/hardware_node/state'
 HIGH_STATE = '/high_level_controller/state'
@@ -113,6 +120,10 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic(COMMAND_RECEIPTS, JOINT_STATE, 'hardware_node', 'command_1..k (k varies, may be 0)',
           {'position': 'latency: arrival - its sample stamp [s]',
            'velocity': "age: this tick's stamp - its sample stamp [s]"}),
+    Topic(TRUTH, JOINT_STATE, 'hardware_node', 'joint_1..n',
+          {'position': 'true q of the simulation [rad]', 'velocity': "true q' [rad/s]"}),
+    Topic(TRUTH_TENSIONS, JOINT_STATE, 'hardware_node', 'cable_1..m',
+          {'effort': 'true input tension tau0 of the simulation [N]'}),
     Topic(ROBOT_MARKERS, MARKER_ARRAY, 'robot_state_node'),
     Topic(TF, TF_MESSAGE, 'robot_state_node', 'frames base, link_1..n, plug (cdsm_core/model/urdf.py)'),
     Topic(TF_STATIC, TF_MESSAGE, 'robot_state_node', 'the cable attachment frames <cable>_point_<j>'),
