@@ -118,7 +118,9 @@ def run_graph(law: str, params: Path, out: Path, duration: float, env: dict) -> 
            '--params', str(params), '--duration', str(duration), '--no-analysis']
     with open(log, 'w') as fh:
         proc = subprocess.run(cmd, cwd=ROOT, env=env, stdout=fh, stderr=subprocess.STDOUT)
-    failed = [line for line in log.read_text().splitlines() if line.startswith('FAILED')]
+    prefix = f'FAILED {law}: '
+    failed = [line[len(prefix):] if line.startswith(prefix) else line
+              for line in log.read_text().splitlines() if line.startswith('FAILED')]
     return proc.returncode, failed
 
 
@@ -216,10 +218,12 @@ def main(argv=None) -> int:
     columns = ['headless_truth', 'headless_measured'] + ([] if args.skip_graph else ['graph_truth', 'graph_measured'])
     rank = {c: ranks({law: rows[law].get(c, math.nan) for law in rows}) for c in columns}
     print(f'\nrealisation {seed}, {duration:g} s, gains {args.gains}; RMS ||q~|| [rad] over the run (rank)')
-    header = f'{"law":<20}' + ''.join(f'{c:>22}' for c in columns)
+    header = f'{"law":<20}' + ''.join(f'{c:>22}' for c in columns) + ('' if args.skip_graph else '  graph run')
     print(header)
     for law in rows:
-        print(f'{law:<20}' + ''.join(f'{rows[law].get(c, math.nan):>17.4e} ({rank[c][law]})' for c in columns))
+        status = '' if args.skip_graph else '  ' + ('ok' if not rows[law]['problems'] else 'FAILED (below)')
+        print(f'{law:<20}' + ''.join(f'{rows[law].get(c, math.nan):>17.4e} ({rank[c][law]})' for c in columns)
+              + status)
     pairs = [('headless_truth', 'headless_measured')]
     if not args.skip_graph:
         pairs += [('graph_truth', 'headless_truth'), ('graph_measured', 'headless_measured'),
