@@ -134,3 +134,16 @@ def test_without_a_hardware_config_the_plant_is_plant_yamls(robot):
     assert backend.realisation is None
     plant = Plant.from_config(load_yaml(CONFIG / 'robot.yaml'), load_yaml(CONFIG / 'plant.yaml'))
     assert np.array_equal(backend.plant.stiffness, plant.stiffness) and backend.plant.seed == plant.seed
+
+
+def test_a_truth_is_matched_by_name():
+    from cdsm_core.runtime.input_checks import Rejected
+    truth = Truth(4, ('j2', 'j1'), np.array([2.0, 1.0]), np.array([20.0, 10.0]), ('c2', 'c1'),
+                  np.array([200.0, 100.0]))
+    back = truth.aligned(('j1', 'j2'), ('c1', 'c2'))
+    assert back.joint_position.tolist() == [1.0, 2.0] and back.joint_velocity.tolist() == [10.0, 20.0]
+    assert back.cable_tension.tolist() == [100.0, 200.0] and back.stamp_ns == 4
+    assert truth.aligned(('j2', 'j1'), ('c2', 'c1')) is truth
+    with pytest.raises(Rejected, match='missing'):
+        truth.aligned(('j1', 'j3'), ('c1', 'c2'))
+    assert not offers_truth(object())
