@@ -313,6 +313,9 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
         bag.joint_states(T.CABLE_TENSIONS, t, cables, length, rate, a['tau0'])
         bag.joint_states(T.MOTOR_STATES, t, motors, a['motor_position'], a['motor_velocity'],
                          a['motor_effort'])
+        if len(rec.q_true):       # run_law(..., truth=True): the plant's exact state, as the graph's ~/truth
+            bag.joint_states(T.TRUTH, t, joints, a['q_true'], a['dq_true'])
+            bag.joint_states(T.TRUTH_TENSIONS, t, cables, effort=a['tau0_true'])
         bag.joint_trajectories(T.JOINT_REFERENCE, t, joints, a['q_d'], a['dq_d'], a['ddq_d'],
                                time_from_start=0.0)
         bag.joint_trajectories(T.TENSION_SETPOINT, tc, cables, a['tau0_d'][ran], a['dtau0_d'][ran],

@@ -60,13 +60,19 @@ def test_names_as_nodes_give_them():
 def test_a_headless_bag_keeps_the_contract(tmp_path):
     files = experiment.ExperimentFiles(CONFIG / 'robot.yaml', CONFIG / 'experiment.yaml',
                                        CONFIG / 'controllers.yaml', CONFIG / 'plant.yaml')
-    rec = experiment.run_law('theorem1', files, duration=0.1)
+    rec = experiment.run_law('theorem1', files, duration=0.1, truth=True)
     data = read_bag(experiment.write_bag(rec, tmp_path / 'bag'))
     assert set(data) <= set(T.TOPICS), sorted(set(data) - set(T.TOPICS))
     assert T.layout_problems(data) == []
     # what the contract fills is there, one value per name
     assert data[T.JOINT_STATES].position.shape == (len(rec.t), len(rec.joint_names))
     assert data[T.TENSION_SETPOINT].velocity.shape[1] == len(rec.cable_names)
+    # the plant's truth, as the graph's hardware publishes it: exact, so not the encoders' q
+    truth = data[T.TRUTH].position
+    assert truth.shape == (len(rec.t), len(rec.joint_names))
+    assert np.array_equal(truth, np.array(rec.q_true))
+    assert 0.0 < np.abs(truth - data[T.JOINT_STATES].position).max() < 1e-3
+    assert np.array_equal(data[T.TRUTH_TENSIONS].effort, np.array(rec.tau0_true))
 
 
 @pytest.mark.parametrize('law', ['theorem1', 'theorem2', 'pid'])
