@@ -59,7 +59,7 @@ def tune_law(law: str, base_section: dict, seeds, run_batch, trials: int, storag
     ``run_batch(tasks) -> rows``.  Resumes a stored study: only the missing trials run."""
     import optuna
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    sampler = optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=min(6, trials))
+    sampler = optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=min(10, trials))
     pruner = optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=0)
     study = optuna.create_study(study_name=law, storage=storage, direction='minimize',
                                 sampler=sampler, pruner=pruner, load_if_exists=True)

@@ -228,7 +228,7 @@ def test_a_stall_neither_trips_nor_degrades_tracking(stall_runs, law, start):
         rec = stall_runs[law, start, duration]
         assert np.all(rec.drive('state')[1:] == RUNNING), (duration, 'left running')
         assert rec.drive('trips')[-1] == 0
-        # not worse than the run without the stall by more than 20 % (measured: <= +6 %)
+        # not worse than the run without the stall by more than 20 % (measured: <= +10.5 %)
         assert rms_error(rec) <= 1.2 * plain, (duration, rms_error(rec), plain)
 
 
