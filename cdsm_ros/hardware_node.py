@@ -307,6 +307,7 @@ class HardwareNode(ManagedNode):
                                        'torque_clipped': sup.torque_clipped, 'samples': self.samples_since_commanded(),
                                        'commanded': self.commanded, 'in_time': self.in_time,
                                        'stale': int(sup.stale), 'stale_events': sup.stale_events,
+                                       'guard_hold': int(sup.guard_hold),
                                        'command_latency': self.latency, 'tick_late': late_ns * 1e-9,
                                        'applied_torque': m.motor_torque})
         parts.mark('state')
