@@ -239,6 +239,23 @@ def _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, qref, lref, dl, J, dx, tension):
 
 
 @njit(cache=True)
+def _stage(x, k_prev, step, k_out, tmp, tau_m, sliding, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, mu, v_s,
+           seg_dl, seg_phi, segment_cable, segment_has_bend, v_slide, tension):
+    """One RK4 stage: k_out = f(x + step k_prev) (step 0: f(x) itself), with J_mu formed
+    from that stage's q' when the capstan friction follows the sliding."""
+    if step == 0.0:
+        point = x
+    else:
+        for r in range(x.shape[0]):
+            tmp[r] = x[r] + step * k_prev[r]
+        point = tmp
+    if sliding:
+        _sliding_structure(point[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend,
+                           J, v_slide)
+    _rhs(point, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k_out, tension)
+
+
+@njit(cache=True)
 def _integrate(x, seg_tau, seg_h, seg_nsub, snap, n, m, cab, jnt, M, Cm, g, qmid, placements, axes,
                parents, support, point_body, point_local, segment_a, segment_cable, segment_has_bend, mu,
                x_snap, tension, v_s):
@@ -292,28 +309,15 @@ def _integrate(x, seg_tau, seg_h, seg_nsub, snap, n, m, cab, jnt, M, Cm, g, qmid
         tau_m = seg_tau[piece]
         h = seg_h[piece]
         for _ in range(seg_nsub[piece]):
-            if sliding:
-                _sliding_structure(x[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable,
-                                   segment_has_bend, J, v_slide)
-            _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k1, tension)
-            for r in range(size):
-                tmp[r] = x[r] + 0.5 * h * k1[r]
-            if sliding:
-                _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable,
-                                   segment_has_bend, J, v_slide)
-            _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k2, tension)
-            for r in range(size):
-                tmp[r] = x[r] + 0.5 * h * k2[r]
-            if sliding:
-                _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable,
-                                   segment_has_bend, J, v_slide)
-            _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k3, tension)
-            for r in range(size):
-                tmp[r] = x[r] + h * k3[r]
-            if sliding:
-                _sliding_structure(tmp[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable,
-                                   segment_has_bend, J, v_slide)
-            _rhs(tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k4, tension)
+            # RK4: k1 at x, k2 and k3 at the half steps, k4 at the full step
+            _stage(x, x, 0.0, k1, tmp, tau_m, sliding, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, mu,
+                   v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, v_slide, tension)
+            _stage(x, k1, 0.5 * h, k2, tmp, tau_m, sliding, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, mu,
+                   v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, v_slide, tension)
+            _stage(x, k2, 0.5 * h, k3, tmp, tau_m, sliding, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, mu,
+                   v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, v_slide, tension)
+            _stage(x, k3, h, k4, tmp, tau_m, sliding, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, mu,
+                   v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, v_slide, tension)
             for r in range(size):
                 x[r] += h / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
             done += 1

@@ -285,12 +285,9 @@ def reference_run(plant, x0, torque_law, duration, h=1e-4):
     return np.array(out)
 
 
-def test_cheap_integrator_matches_fine_reference(q_start):
-    """1 s of motion under a motor-position servo moving the arm (up to ~1.4 rad/s, with
-    brief slack phases): the 4 ms frozen-coefficient plant vs RK4 at 0.1 ms re-evaluating
-    everything.  Tolerances: q 5e-5 rad, q' 1e-3 rad/s, tau0 0.2 N (measured ~1e-5 rad,
-    ~1.5e-4 rad/s, ~0.03 N)."""
-    plant = make_plant()
+def motor_servo(plant, q_start):
+    """Reset the plant at q_start; (x0, servo(t, x)): motor-angle servo torques that swing the
+    arm about q_start (0.15 rad/s sines per joint)."""
     plant.reset(q_start)
     n, m = plant.n, plant.m
     s = plant.state
@@ -306,6 +303,17 @@ def test_cheap_integrator_matches_fine_reference(q_start):
         theta_ref = theta0 - dl0 @ dq_ref / lead
         return hold + kp * (theta_ref - x[2 * n:2 * n + m]) - kd * x[2 * n + m:]
 
+    return x0, servo
+
+
+def test_cheap_integrator_matches_fine_reference(q_start):
+    """1 s of motion under a motor-position servo moving the arm (up to ~1.4 rad/s, with
+    brief slack phases): the 4 ms frozen-coefficient plant vs RK4 at 0.1 ms re-evaluating
+    everything.  Tolerances: q 5e-5 rad, q' 1e-3 rad/s, tau0 0.2 N (measured ~1e-5 rad,
+    ~1.5e-4 rad/s, ~0.03 N)."""
+    plant = make_plant()
+    x0, servo = motor_servo(plant, q_start)
+    n, m = plant.n, plant.m
     ref = reference_run(plant, x0, servo, 1.0)
     cheap = []
     for step in range(250):
@@ -326,21 +334,10 @@ def test_torque_changes_inside_a_step_match_the_fine_reference(q_start):
     the same instant, as close as whole-cycle steps are; applied from the cycle's start
     instead, the run is much further off."""
     plant = make_plant()
-    plant.reset(q_start)
+    x0, servo = motor_servo(plant, q_start)
     n, m = plant.n, plant.m
-    s = plant.state
-    x0 = np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity])
-    lead = plant.lead
-    dl0 = plant.true_robot.structure_matrix(q_start, mu=0.0).T * -1.0
-    kp, kd = 2e4 * lead ** 2, 1266.0 * lead ** 2
-    theta0 = s.motor_position.copy()
     hold = plant.holding_torque.copy()
     arrivals = (1.3e-3, 2.9e-3)              # two commands a cycle, both on the 0.1 ms grid
-
-    def servo(t, x):
-        dq_ref = 0.15 * np.sin(2 * np.pi * np.array([0.7, 0.9, 1.1]) * t)
-        theta_ref = theta0 - dl0 @ dq_ref / lead
-        return hold + kp * (theta_ref - x[2 * n:2 * n + m]) - kd * x[2 * n + m:]
 
     def schedule(t, x):                      # the cycle's command, then two late corrections
         tau = servo(t, x)
