@@ -7,7 +7,9 @@ Stages (``--stage``, default all):
   the trials to ``OUT/tuning_trials.csv``, the chosen sections to ``OUT/tuned_gains.yaml``;
 * ``evaluate``: every law with its tuned gains on ``--runs`` held-out realisations ->
   ``OUT/results.csv`` (one row per run; failed runs recorded with their seed);
-* ``report``: ``OUT/report.md`` and ``OUT/figures/`` from results.csv (campaign_report.py).
+* ``report``: ``OUT/report.md`` and ``OUT/figures/`` from results.csv (campaign_report.py);
+* ``adopt`` (alone): the tuned gains written into ``--controllers`` in place, its comments kept
+  (tuning.py ``adopt``), so the config's defaults are the tuned gains.
 """
 from __future__ import annotations
 
@@ -113,9 +115,15 @@ def campaign_main(args) -> int:
     laws = CAMPAIGN_LAWS if args.law == 'all' else tuple(args.law.split(','))
     for law in laws:
         registry.get(law, registry.HIGH)
-    gains = Path(args.gains) if args.gains else out / 'tuned_gains.yaml'
+    gains = None if args.gains == 'config' else Path(args.gains) if args.gains else out / 'tuned_gains.yaml'
     if args.stage in ('tune', 'all'):
         tune_stage(args, files, laws, out)
+    if args.stage == 'adopt':
+        from cdsm_core.sim.tuning import adopt
+        tuned = yaml.safe_load((gains or out / 'tuned_gains.yaml').read_text()) or {}
+        path = Path(args.controllers)
+        path.write_text(adopt(path.read_text(), tuned))
+        print(f'{path}: the tuned gains of {", ".join(tuned)} written in')
     if args.stage in ('evaluate', 'all'):
         evaluate_stage(args, files, laws, out, gains)
     if args.stage in ('report', 'all'):
@@ -127,7 +135,9 @@ def campaign_main(args) -> int:
 def add_parser(sub, default_config) -> None:
     """The `campaign` subcommand's options (cdsm_core/cli.py adds the subparser)."""
     p = sub.add_parser('campaign', help='Monte-Carlo campaign: tune on training, evaluate on held-out realisations')
-    p.add_argument('--stage', choices=('tune', 'evaluate', 'report', 'all'), default='all')
+    p.add_argument('--stage', choices=('tune', 'evaluate', 'report', 'all', 'adopt'), default='all',
+                   help='adopt (not part of all): write the tuned gains into --controllers in place, '
+                        'comments kept')
     p.add_argument('--law', default='all', help=f'all ({", ".join(CAMPAIGN_LAWS)}) or a comma-separated list')
     p.add_argument('--runs', type=int, default=200, help='held-out realisations per law')
     p.add_argument('--trials', type=int, default=12, help='tuning trials per law (equal budget)')
@@ -135,7 +145,8 @@ def add_parser(sub, default_config) -> None:
     p.add_argument('--workers', type=int, default=2)
     p.add_argument('--backend', choices=('processes', 'dask', 'serial'), default='dask')
     p.add_argument('--scheduler', default=None, help='Dask scheduler ADDRESS (default: a LocalCluster)')
-    p.add_argument('--gains', default=None, help='tuned gains file (default OUT/tuned_gains.yaml)')
+    p.add_argument('--gains', default=None, help="tuned gains file (default OUT/tuned_gains.yaml); "
+                                                 "'config': evaluate the controllers file's own sections")
     p.add_argument('--out', default='bench/campaign')
     for name in ('robot', 'experiment', 'controllers', 'plant', 'uncertainty'):
         p.add_argument(f'--{name}', default=str(default_config(f'{name}.yaml')))

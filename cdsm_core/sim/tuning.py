@@ -112,3 +112,40 @@ def convergence(study) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         spent.append(total)
         best.append(current)
     return np.array(spent), np.array(best), np.array(values)
+
+
+def _flow(value) -> str:
+    """A gain as controllers.yaml writes it: 4 significant digits, lists in flow style."""
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(_flow(v) for v in value) + ']'
+    return f'{float(value):.4g}'
+
+
+def adopt(text: str, tuned: dict) -> str:
+    """controllers.yaml's text with every tuned law's multiplied gains written in (4
+    significant digits), each under its start line (commented out, its reason kept) and a
+    comment naming the multiplier and the trial; every other line is kept (a second adopt
+    replaces the tuned comment and value it wrote).  ``tuned``: tuned_gains.yaml's mapping (law ->
+    section, multipliers, trial)."""
+    out, law = [], None
+    for line in text.splitlines(keepends=True):
+        if line and not line[0].isspace() and line.rstrip().endswith(':') and not line.startswith('#'):
+            law = line.rstrip()[:-1]
+        entry = tuned.get(law)
+        key = line[2:].split(':', 1)[0] if line.startswith('  ') and not line.startswith('   ') else None
+        if entry and key and key != 'tuning':
+            changed = dict(entry['multipliers'])
+            if 'zeta_max' in changed:
+                changed['zeta_hat0'] = changed['zeta_max']        # apply() scales it with zeta_max
+            if key in changed:
+                factor = changed[key]
+                how = f'K_pi / {factor:.3g}' if key == 'K_pi' else f'x {factor:.3g}'
+                if out and out[-1].startswith('  # tuned: '):
+                    out.pop()
+                else:
+                    out.append('  # start: ' + line[2:])     # the start and its reason, kept
+                out.append(f'  # tuned: {how} (`cdsm campaign`: bench/campaign/tuned_gains.yaml, '
+                           f'trial {entry["trial"]})\n')
+                line = f'  {key}: {_flow(entry["section"][key])}\n'
+        out.append(line)
+    return ''.join(out)

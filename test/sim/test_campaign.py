@@ -144,3 +144,37 @@ def test_a_crashed_tuning_run_keeps_its_seed_with_the_trial(tmp_path):
     for trial in study.trials:
         assert trial.user_attrs['failed_seeds'] == [crash]
         assert trial.user_attrs['runs'] == 3
+
+
+def test_adopting_tuned_gains_writes_them_into_the_config_and_keeps_its_comments():
+    """cdsm campaign --stage adopt: the controllers file then parses to the tuned sections (to
+    4 significant digits) and every law builds from it; untuned values and comments unchanged."""
+    import yaml
+    from cdsm_core.control import registry
+    from cdsm_core.model.robot import load_robot
+    from cdsm_core.sim import tuning
+    text = Path(FILES.controllers).read_text()
+    tuned = {}
+    for law, multipliers in (('theorem2', {'K_D': 2.0, 'K_pi': 4.0, 'zeta_max': 0.5}),
+                             ('pid', {'K_I': 0.5})):
+        base = registry.load_section(FILES.controllers, law)
+        tuned[law] = {'section': tuning.apply(base, multipliers), 'multipliers': multipliers, 'trial': 3}
+    adopted = tuning.adopt(text, tuned)
+    assert tuning.adopt(adopted, tuned) == adopted                 # idempotent
+    before, after = yaml.safe_load(text), yaml.safe_load(adopted)
+    for law, entry in tuned.items():
+        for key, value in after[law].items():
+            expected = entry['section'][key] if key in entry['section'] else before[law][key]
+            if key in (*entry['multipliers'], 'zeta_hat0'):
+                np.testing.assert_allclose(value, expected, rtol=5e-4)
+            else:
+                assert value == before[law][key], (law, key)
+    assert after['theorem2']['K_pi'][0] == pytest.approx(before['theorem2']['K_pi'][0] / 4.0)
+    assert after['theorem1'] == before['theorem1']                 # untuned laws untouched
+    kept = [line for line in text.splitlines() if line.lstrip().startswith('#')]
+    assert all(line in adopted.splitlines() for line in kept)      # every comment kept
+    assert '# tuned: K_pi / 4' in adopted
+    path = Path(FILES.controllers).parent
+    robot = load_robot(path / 'robot.yaml')
+    for law in tuned:
+        registry.make(law, robot, FILES.controllers, registry.HIGH, data=after)
