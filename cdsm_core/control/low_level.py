@@ -53,6 +53,17 @@ The feed-forward D (tau0_d - tau0_d(0)) and the active damping are static in the
 sample, so they follow at once.  The recorded tension rate in ``sigma_tau0`` (54) is the
 finite difference (tau0 - previous)/dt over the true dt (the mean rate over the gap); it is
 for the state topic only and never enters tau_m.
+
+Starting against tensions the drives hold (:class:`DriveHoldBridge`): the law is only
+bumpless if the first command the drives *apply* is the one computed right after reset.
+The drives apply nothing while they wait (before the first command, after a reset), hold
+(safe, e-stop, inactive, a stale-command or guard hold), or have not yet heard a restarted
+controller at all (its commands refused or not yet delivered); the tension error the law
+sees then does not respond, and I and Z integrate it: Z grows as (K_s + 1) Lambda1 tau0~ t^2 / 2
+(controllers.yaml's K_s = 30, Lambda1 = 2.5 and a 160 N error: 6.2e3 t^2 N, 250 N after 0.2 s,
+1000 N after 0.4 s), all of it applied as a step when the drives take the first command.  So the
+law restarts, bumpless from the measured tension, on every sample until the drives report
+that they apply its commands.
 """
 from __future__ import annotations
 
@@ -63,6 +74,7 @@ import numpy as np
 from cdsm_core.config import Fields, gain, parse, setting
 from cdsm_core.control.interface import LOW, CableSample, Controller, LowLevelOutput, TensionSetpoint
 from cdsm_core.control.tension_distribution import sizes
+from cdsm_core.runtime.drive_supervisor import RUNNING, STATE_CODES
 from cdsm_core.runtime.input_checks import check_scalar, check_vector
 from cdsm_core.runtime.named_values import NamedValues
 
@@ -233,6 +245,43 @@ class TensionController(Controller):
         if not self.friction_feedforward:
             return np.zeros(self.m)
         return self.D ** 2 * self.slider_damping * dtheta
+
+
+class DriveHoldBridge:
+    """Starts a low-level law (Theorem 3, (58)-(59)) only against drives that apply it.
+
+    ``drive_state(code, stale)`` takes the drives' state as the hardware reports it
+    (cdsm_core.runtime.drive_supervisor.STATE_CODES, and its ``stale`` flag: the stale-command
+    or guard hold).  The drives apply commands only while ``running`` and not stale; until
+    then -- no drive state heard yet, waiting, safe, e-stop, inactive, a hold -- every
+    :meth:`update` first resets the law on its sample (tau_m(0) = D tau0(0), the integrators
+    of (58)-(59) at 0), so the first command the drives apply is the bumpless one and the
+    integration starts with it (module docstring).  ``holds`` counts holds that began after
+    the law had run; ``restarts`` the samples computed from a fresh reset."""
+
+    def __init__(self):
+        self.applying = False        # no drive state heard yet: the drives may not apply
+        self.started = False
+        self.holds = 0
+        self.restarts = 0
+
+    def start(self) -> None:
+        """The law starts afresh on the next sample (a node's activate)."""
+        self.started = False
+
+    def drive_state(self, code: float, stale: float) -> None:
+        applying = code == STATE_CODES[RUNNING] and not stale
+        if self.applying and not applying and self.started:
+            self.holds += 1
+        self.applying = applying
+
+    def update(self, law: Controller, t: float, dt: float, sample: CableSample,
+               setpoint: TensionSetpoint) -> LowLevelOutput:
+        if not (self.started and self.applying):     # bumpless from the held tension
+            law.reset(t, sample)
+            self.started = True
+            self.restarts += 1
+        return law.update(t, dt, sample, setpoint)
 
 
 def _broadcast(value, m: int) -> np.ndarray:
