@@ -25,6 +25,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from cdsm_core.control import registry
 from cdsm_core.control.interface import CableSample, TensionSetpoint
+from cdsm_core.control.low_level import DriveHoldBridge
 from cdsm_core.io import topics as T
 from cdsm_core.model.robot import load_robot
 from cdsm_core.node_parameters import LowLevelParameters
@@ -77,7 +78,8 @@ class LowLevelController(ManagedNode):
         self.events = c.EventLog(self.get_logger())
         self.diag.extra = lambda: ({'setpoint_late': self.pairer.late, 'setpoint_stale': self.pairer.stale,
                                     'aux_stale': self.aux_stale, 'aux_too_old': self.aux_dropped,
-                                    'drive_holds_bridged': self.holds_bridged},
+                                    'drive_holds_bridged': self.bridge.holds,
+                                    'law_restarts': self.bridge.restarts},
                                    1 if self.pairer.stale or self.aux_dropped else 0,
                                    'samples left without a command (stale inputs)'
                                    if self.pairer.stale or self.aux_dropped else '')
@@ -88,17 +90,18 @@ class LowLevelController(ManagedNode):
                                      qos['control_sub'])
         self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.on_setpoint, qos['control_sub'])
         self.create_subscription(JointState, T.relative(T.CABLE_TENSIONS), self.on_tensions, qos['control_sub'])
-        # The drives' own state: while they hold (a stale or guard hold, safe, e-stop,
-        # inactive) they do not apply what this law sends, so its integrators must not wind
-        # up against a tension they do not control: the law restarts, bumpless, on every
-        # sample until the drives apply commands again.
-        self.drives_holding = False
-        self.holds_bridged = 0
+        # The drives' own state: until they apply what this law sends (running, no stale or
+        # guard hold) its integrators must not wind up against a tension they do not
+        # control -- while they wait for a first command too, which a restarted low level's
+        # first commands may not reach at once: the law restarts, bumpless, on every sample
+        # until then (cdsm_core.control.low_level.DriveHoldBridge).
+        self.bridge = DriveHoldBridge()
         self.create_subscription(JointState, T.relative(T.HARDWARE_STATE), self.on_drives, qos['control_sub'])
         self.get_logger().info('low level configured')
 
     def activate(self) -> None:
         self.last_ns = self.first_ns = None     # the law starts afresh on the next sample (reset)
+        self.bridge.start()
         self.get_logger().info('low level ready')
 
     def _aux_callback(self, topic, names, fields):
@@ -116,14 +119,7 @@ class LowLevelController(ManagedNode):
             stale = msg.position[names.index('stale')]
         except (ValueError, IndexError):
             return
-        # waiting (before the first command, after a reset) is not a hold to bridge: the law
-        # starts with the first command as the headless loop's does
-        codes = c.STATE_CODES
-        holding = state in (codes[c.SAFE], codes[c.ESTOP], codes[c.INACTIVE]) or (
-            state == codes[c.RUNNING] and stale != 0.0)
-        if holding and not self.drives_holding and self.last_ns is not None:
-            self.holds_bridged += 1
-        self.drives_holding = holding
+        self.bridge.drive_state(state, stale)
 
     def on_setpoint(self, msg: JointTrajectory) -> None:
         p = self.inputs['tension_setpoint'](c.parse_trajectory_point, c.stamp_ns(msg.header.stamp),
@@ -170,11 +166,9 @@ class LowLevelController(ManagedNode):
         try:
             rate = self.robot.cable_rate(joints['position'], joints['velocity'])
             measured = CableSample(tau0, motors['velocity'], rate)
-            if self.last_ns is None or self.drives_holding:    # bumpless from the held tension
-                self.ctrl.reset(t, measured)
             dt = self.stats.nominal if self.last_ns is None else (stamp - self.last_ns) * 1e-9
-            tau_m = self.ctrl.update(t, dt, measured,
-                                     TensionSetpoint(setpoint['positions'], setpoint['velocities'])).tau_m
+            tau_m = self.bridge.update(self.ctrl, t, dt, measured,     # bumpless from the held tension
+                                       TensionSetpoint(setpoint['positions'], setpoint['velocities'])).tau_m
         except ValueError as exc:
             self.inputs['controller'].reject(c.Rejected('controller', str(exc)))
             return
