@@ -90,8 +90,8 @@ class LowLevelController(ManagedNode):
                                      qos['control_sub'])
         self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.on_setpoint, qos['control_sub'])
         self.create_subscription(JointState, T.relative(T.CABLE_TENSIONS), self.on_tensions, qos['control_sub'])
-        # The drives' own state: until they apply what this law sends (running, no stale or
-        # guard hold) its integrators must not wind up against a tension they do not
+        # The drives' own state: until they apply what this law sends (running, no guard
+        # hold) its integrators must not wind up against a tension they do not
         # control -- while they wait for a first command too, which a restarted low level's
         # first commands may not reach at once: the law restarts, bumpless, on every sample
         # until then (cdsm_core.control.low_level.DriveHoldBridge).
@@ -116,10 +116,10 @@ class LowLevelController(ManagedNode):
         names = list(msg.name)
         try:
             state = msg.position[names.index('state')]
-            stale = msg.position[names.index('stale')]
+            guard_hold = msg.position[names.index('guard_hold')]
         except (ValueError, IndexError):
             return
-        self.bridge.drive_state(state, stale)
+        self.bridge.drive_state(state, guard_hold)
 
     def on_setpoint(self, msg: JointTrajectory) -> None:
         p = self.inputs['tension_setpoint'](c.parse_trajectory_point, c.stamp_ns(msg.header.stamp),

@@ -57,7 +57,7 @@ for the state topic only and never enters tau_m.
 Starting against tensions the drives hold (:class:`DriveHoldBridge`): the law is only
 bumpless if the first command the drives *apply* is the one computed right after reset.
 The drives apply nothing while they wait (before the first command, after a reset), hold
-(safe, e-stop, inactive, a stale-command or guard hold), or have not yet heard a restarted
+(safe, e-stop, inactive, the command-path guard's hold), or have not yet heard a restarted
 controller at all (its commands refused or not yet delivered); the tension error the law
 sees then does not respond, and I and Z integrate it: Z grows as (K_s + 1) Lambda1 tau0~ t^2 / 2
 (controllers.yaml's K_s = 30, Lambda1 = 2.5 and a 160 N error: 6.2e3 t^2 N, 250 N after 0.2 s,
@@ -74,7 +74,7 @@ import numpy as np
 from cdsm_core.config import Fields, gain, parse, setting
 from cdsm_core.control.interface import LOW, CableSample, Controller, LowLevelOutput, TensionSetpoint
 from cdsm_core.control.tension_distribution import sizes
-from cdsm_core.runtime.drive_supervisor import RUNNING, STATE_CODES
+from cdsm_core.runtime.drive_supervisor import drives_apply
 from cdsm_core.runtime.input_checks import check_scalar, check_vector
 from cdsm_core.runtime.named_values import NamedValues
 
@@ -250,14 +250,15 @@ class TensionController(Controller):
 class DriveHoldBridge:
     """Starts a low-level law (Theorem 3, (58)-(59)) only against drives that apply it.
 
-    ``drive_state(code, stale)`` takes the drives' state as the hardware reports it
-    (cdsm_core.runtime.drive_supervisor.STATE_CODES, and its ``stale`` flag: the stale-command
-    or guard hold).  The drives apply commands only while ``running`` and not stale; until
-    then -- no drive state heard yet, waiting, safe, e-stop, inactive, a hold -- every
-    :meth:`update` first resets the law on its sample (tau_m(0) = D tau0(0), the integrators
-    of (58)-(59) at 0), so the first command the drives apply is the bumpless one and the
-    integration starts with it (module docstring).  ``holds`` counts holds that began after
-    the law had run; ``restarts`` the samples computed from a fresh reset."""
+    ``drive_state(code, guard_hold)`` takes the drives' state as the hardware reports it
+    (cdsm_core.runtime.drive_supervisor.STATE_CODES, and its ``guard_hold`` flag).  Until the
+    drives apply commands (:func:`~cdsm_core.runtime.drive_supervisor.drives_apply`: running,
+    no guard hold; a stale-command hold counts as applying, see there) -- no drive state heard
+    yet, waiting, safe, e-stop, inactive, the guard's hold -- every :meth:`update` first
+    resets the law on its sample (tau_m(0) = D tau0(0), the integrators of (58)-(59) at 0), so
+    the first command the drives apply is the bumpless one and the integration starts with it
+    (module docstring).  ``holds`` counts holds that began after the law had run; ``restarts``
+    the samples computed from a fresh reset."""
 
     def __init__(self):
         self.applying = False        # no drive state heard yet: the drives may not apply
@@ -269,8 +270,8 @@ class DriveHoldBridge:
         """The law starts afresh on the next sample (a node's activate)."""
         self.started = False
 
-    def drive_state(self, code: float, stale: float) -> None:
-        applying = code == STATE_CODES[RUNNING] and not stale
+    def drive_state(self, code: float, guard_hold: float = 0.0) -> None:
+        applying = drives_apply(code, guard_hold)
         if self.applying and not applying and self.started:
             self.holds += 1
         self.applying = applying

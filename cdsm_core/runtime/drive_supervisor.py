@@ -14,19 +14,22 @@ RUNNING, WAITING, SAFE, ESTOP, INACTIVE = 'running', 'waiting', 'safe', 'estop',
 STATE_CODES = {WAITING: 0, RUNNING: 1, SAFE: 2, ESTOP: 3, INACTIVE: 4}
 
 
-def drives_holding(state_code: float, guard_hold: float = 0.0) -> bool:
-    """The drives hold and will not follow commands for a while, so the low level restarts its
-    law from the held tensions on every such sample (bumplessly): a latched quick stop (safe,
-    e-stop), deactivated, or the command-path guard's hold while running.  Else the law's
-    integrators wind up against tensions the drives hold (a resume after an e-stop reached
-    1063 N).  Not the stale-command hold: that lasts one stall (20 ms up to the watchdog),
-    the law's state from before it still fits the arm, and restarting the law there leaves
-    it holding the measured tension instead of the set-point (headless, a 20-90 ms stall at
-    0.2 s: a cable at -0.7 N measured and RMS ||q~|| +7 to +25 %, against at least 34.7 N
-    and +1 to +10 % without).  Waiting (before the first command, after a reset) is not a
-    hold either: the law starts with the first command."""
-    return state_code in (STATE_CODES[SAFE], STATE_CODES[ESTOP], STATE_CODES[INACTIVE]) or (
-        state_code == STATE_CODES[RUNNING] and guard_hold != 0.0)
+def drives_apply(state_code: float, guard_hold: float = 0.0) -> bool:
+    """True if the drives apply the next motor command that reaches them: running, and not
+    held by the command-path guard.  A low level restarts its law from the measured tensions
+    on every sample until then (cdsm_core.control.low_level.DriveHoldBridge): while the drives
+    wait (a restarted low level's first commands may take seconds to be delivered), hold a
+    latched quick stop (safe, e-stop) or are inactive, or the guard holds them, the law would
+    integrate a tension error they do not respond to and apply it as a step when they take its
+    first command (a resume after an e-stop reached 1002-1089 N).
+
+    The stale-command hold counts as applying: it ends with the next fresh command, at once.
+    It lasts one stall (20 ms up to the watchdog), during which the controllers do not run,
+    and the law's state from before it still fits the arm.  Restarting the law there instead
+    leaves it holding the measured tension rather than the set-point (headless, a 20-90 ms
+    stall at 0.2 s: a cable at -0.7 N measured and RMS ||q~|| +7 to +25 %, against at least
+    34.7 N and +1 to +10 % without)."""
+    return state_code == STATE_CODES[RUNNING] and guard_hold == 0.0
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -22,7 +22,7 @@ import numpy as np
 
 from cdsm_core.config import CONTROL_PERIOD, load_yaml
 from cdsm_core.control import registry
-from cdsm_core.runtime.drive_supervisor import drives_holding
+from cdsm_core.control.low_level import DriveHoldBridge
 from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
 from cdsm_core.runtime.named_values import flatten_state, state_values
 from cdsm_core.model.robot import load_robot, robot_from_dict
@@ -193,7 +193,7 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     rec.drive_state_names = flatten_state(drives.status.values())[0]
     out = tau_m = high_state = low_state = None
     last_ns = -period_ns        # as if the sample before the first one had been controlled
-    holding = False             # the drives held at the previous controlled sample
+    bridge = DriveHoldBridge()
     start = time.perf_counter()
     # No cyclic garbage is made in the loop; the collector would only pause it (as the
     # nodes do with gc.freeze()).
@@ -218,16 +218,10 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
                                   JointReference(q_d, dq_d, ddq_d))
                 cable_rate = robot.cable_rate(measurement.q, measurement.dq)   # J(q; 0)^T q' = -l'
                 cables = CableSample(measurement.tau0, measurement.motor_velocity, cable_rate)
-                status = drives.status
-                if drives_holding(status.state):     # (no second publisher here: no guard hold)
-                    # as the low-level node bridges a hold: its law restarts from the held
-                    # tensions on every sample the drives hold, so nothing winds up against them
-                    rec.drive_holds_bridged += not holding
-                    holding = True
-                    low.reset(t, cables)
-                else:
-                    holding = False
-                tau_m = low.update(t, dt_k, cables, TensionSetpoint(out.tau0_d, out.dtau0_d)).tau_m
+                # as the low-level node: its law restarts from the measured tensions on every
+                # sample the drives do not apply commands (no second publisher here: no guard hold)
+                bridge.drive_state(drives.status.state)
+                tau_m = bridge.update(low, t, dt_k, cables, TensionSetpoint(out.tau0_d, out.dtau0_d)).tau_m
                 rec.compute_time.append(time.perf_counter() - tic)
                 high_state, low_state = high.state(), low.state()
                 drives.send(tau_m, stamp_ns)
@@ -272,6 +266,7 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
         if collecting:
             gc.enable()
     rec.commands_sent, rec.commands_lost = drives.sent, drives.lost
+    rec.drive_holds_bridged = bridge.holds
     # The poses are for the record only: computed after the loop, still inside the timing.
     if poses:
         rec.ee_pose = list(robot.end_effector_poses(np.array(rec.q)))

@@ -315,7 +315,11 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_pat
     probe.spin(0.3)
     assert all(code == 0.0 for _, code in probe.hardware_state())      # waiting: no command yet
     log = tmp_path / 'low_level_controller.log'
-    procs['low_level_controller'] = start('low_level_controller', probe.domain, log=log)
+    from cdsm_ros.bringup import PRIORITIES
+    # restarted as the fixture started it (on SCHED_FIFO): on the normal scheduler beside the
+    # real-time nodes a loaded machine starved it into stale holds and a watchdog trip
+    procs['low_level_controller'] = start('low_level_controller', probe.domain, '-p',
+                                          f"realtime_priority:={PRIORITIES['low_level_controller']}", log=log)
     assert probe.spin(30.0, until=lambda: any(code == 1.0 for _, code in probe.hardware_state())), (
         log.read_text()[-3000:], probe.diagnostics.get('/hardware_node: loop'),
         probe.diagnostics.get('/low_level_controller: loop'))

@@ -42,7 +42,8 @@ def hardware_parameters():
 # ---------------------------------------------------------------- an explicit loop, the truth
 def explicit_loop(law, reference, steps, shift):
     """The cascade written out: the command of sample k reaches the drives at sample
-    k + shift and is held until the next sample (shift 0: the plain zero-order hold);
+    k + shift and is held until the next sample (shift 0: the plain zero-order hold), the low
+    level restarting its law on every sample the drives do not yet run;
     the drive supervisor built from the hardware node's parameters in config/nodes.yaml."""
     robot_data = load_yaml(FILES.robot)
     robot = robot_from_dict(robot_data, FILES.robot)
@@ -65,6 +66,8 @@ def explicit_loop(law, reference, steps, shift):
         m = plant.measure()
         o = high.update(k * 0.004, 0.004, JointSample(m.q, m.dq),
                         JointReference(reference['q'][k], reference['dq'][k], reference['ddq'][k]))
+        if sup.state != 'running':      # the low level restarts its law until the drives apply it
+            low.reset(k * 0.004, CableSample(m.tau0, m.motor_velocity))
         tau = low.update(k * 0.004, 0.004, CableSample(m.tau0, m.motor_velocity, robot.cable_rate(m.q, m.dq)),
                          TensionSetpoint(o.tau0_d, o.dtau0_d)).tau_m
         sent.append(tau)

@@ -61,7 +61,7 @@ def restart(setup, bridged: bool):
                 held, setpoint = m.tau0.copy(), out.tau0_d.copy()
                 low.reset(t, sample)       # main's node: the law starts on its first sample
             if bridged:
-                bridge.drive_state(drives.status.state, drives.status.stale)
+                bridge.drive_state(drives.status.state)
                 tau_m = bridge.update(low, t, SAMPLE_TIME, sample, target).tau_m
             else:
                 tau_m = low.update(t, SAMPLE_TIME, sample, target).tau_m
