@@ -169,6 +169,27 @@ def figures(rows, out: Path, tuning_db: Path | None = None) -> list[Path]:
     return paths
 
 
+def tuning_table(tuning_db: Path) -> str:
+    """Did the budget suffice?  Per law: trials and runs spent, the best cost and where it was
+    found, and how much the second half of the runs spent still gained on the first half."""
+    import optuna
+    from cdsm_core.sim.tuning import convergence
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    lines = ['| law | trials (pruned) | runs spent | best median cost | best found at run | best after half '
+             'the runs | gained in the second half |', '|---|---|---|---|---|---|---|']
+    for summary in optuna.get_all_study_summaries(f'sqlite:///{tuning_db}'):
+        study = optuna.load_study(study_name=summary.study_name, storage=f'sqlite:///{tuning_db}')
+        spent, best, values = convergence(study)
+        if not len(spent):
+            continue
+        half = best[np.searchsorted(spent, spent[-1] / 2.0, side='right') - 1]
+        found = spent[int(np.argmax(best == best[-1]))]
+        pruned = int(np.sum(np.isnan(values)))
+        lines.append(f'| `{summary.study_name}` | {len(spent)} ({pruned}) | {int(spent[-1])} | {best[-1]:.4f} | '
+                     f'{int(found)} | {half:.4f} | {100.0 * (half - best[-1]) / half:.1f} % |')
+    return '\n'.join(lines)
+
+
 def write_report(results: Path, out: Path, tuning_dir: Path | None = None) -> Path:
     rows = read_csv(results)
     db = tuning_dir / 'tuning.db' if tuning_dir is not None else None
@@ -178,6 +199,8 @@ def write_report(results: Path, out: Path, tuning_dir: Path | None = None) -> Pa
             f'{len(rows)} held-out runs from `{results.name}`; figures: ' + ', '.join(f'`figures/{p.name}`' for p in paths), '',
             '## Per law', '', summary_table(rows), '',
             '## Paired comparisons (same realisations)', '', paired_table(rows), '']
+    if db is not None and db.exists():
+        text += ['## Tuning budget (training realisations only)', '', tuning_table(db), '']
     if failed:
         text += ['## Failed runs', '', '| law | seed | error |', '|---|---|---|']
         text += [f'| {r["law"]} | {int(r["seed"])} | {r["error"]} |' for r in failed[:50]]

@@ -178,3 +178,21 @@ def test_adopting_tuned_gains_writes_them_into_the_config_and_keeps_its_comments
     robot = load_robot(path / 'robot.yaml')
     for law in tuned:
         registry.make(law, robot, FILES.controllers, registry.HIGH, data=after)
+
+
+def test_tuning_table_says_what_the_second_half_of_the_budget_gained(tmp_path):
+    """Four trials of 10 runs with values 5, 4, 3, 2 (one pruned at 3 runs between): best 2
+    found at run 43; after half the runs (21.5) the best was 4: the second half gained 50 %."""
+    import optuna
+    from cdsm_core.sim.campaign_report import tuning_table
+    storage = f'sqlite:///{tmp_path / "t.db"}'
+    study = optuna.create_study(study_name='law', storage=storage)
+    for value in (5.0, 4.0, None, 3.0, 2.0):
+        trial = study.ask()
+        trial.set_user_attr('runs', 3 if value is None else 10)
+        if value is None:
+            study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+        else:
+            study.tell(trial, value)
+    row = tuning_table(tmp_path / 't.db').splitlines()[-1]
+    assert row == '| `law` | 5 (1) | 43 | 2.0000 | 43 | 4.0000 | 50.0 % |', row
