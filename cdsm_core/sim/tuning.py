@@ -63,6 +63,11 @@ def tune_law(law: str, base_section: dict, seeds, run_batch, trials: int, storag
     pruner = optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=0)
     study = optuna.create_study(study_name=law, storage=storage, direction='minimize',
                                 sampler=sampler, pruner=pruner, load_if_exists=True)
+    if 'base_section' not in study.user_attrs:
+        # the section the multipliers scale, kept with the study: after `--stage adopt` the
+        # controllers file holds the tuned gains, and scaling those again would be wrong
+        study.set_user_attr('base_section', base_section)
+    base_section = study.user_attrs['base_section']
     names = space(base_section)
     if not names:
         raise ValueError(f'{law}: its controllers.yaml section has no `tuning` list')
@@ -92,7 +97,9 @@ def tune_law(law: str, base_section: dict, seeds, run_batch, trials: int, storag
 
 
 def best_section(law: str, base_section: dict, study) -> dict:
-    return apply(base_section, study.best_params)
+    """The best trial's section: its multipliers on the section the study tuned from (kept with
+    the study; ``base_section`` only for a study stored without it)."""
+    return apply(study.user_attrs.get('base_section', base_section), study.best_params)
 
 
 def convergence(study) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

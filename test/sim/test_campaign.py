@@ -144,6 +144,13 @@ def test_a_crashed_tuning_run_keeps_its_seed_with_the_trial(tmp_path):
     for trial in study.trials:
         assert trial.user_attrs['failed_seeds'] == [crash]
         assert trial.user_attrs['runs'] == 3
+    # the multipliers scale the section the study started from, also once the controllers
+    # file holds the tuned gains (after --stage adopt)
+    adopted = tuning.best_section('pid', base, study)
+    assert tuning.best_section('pid', adopted, study) == adopted
+    again = tuning.tune_law('pid', adopted, [3, crash, 11], run_batch, trials=2,
+                            storage=f'sqlite:///{tmp_path / "t.db"}', chunk=2)
+    assert again.user_attrs['base_section'] == base
 
 
 def test_adopting_tuned_gains_writes_them_into_the_config_and_keeps_its_comments():
