@@ -114,13 +114,24 @@ class Ctl:
                                       qos['status_sub'])
         self.node.create_subscription(JointState, '/joint_states', lambda msg: samples.append(time.monotonic_ns()),
                                       qos['control_sub'])
-        end = time.monotonic() + seconds
+        def status_of(node):
+            return next((s for name, s in statuses.items() if name.rstrip('/').split('/')[-1] == node
+                         or name.split(':')[0].strip('/') == node), None)
+
+        # Until every cdsm node in the graph has reported (diagnostics are 1 Hz, and a new
+        # process first has to discover the graph: under load a fixed 3 s window missed the
+        # hardware's), and at least one second for the live rate; at most `seconds`.
+        start = time.monotonic()
+        end = start + seconds
         while time.monotonic() < end:
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
+            if time.monotonic() - start > 1.0 and statuses:
+                running = set(self.node.get_node_names()) & set(NODES) - {'recorder'}   # no diagnostics
+                if running and all(status_of(node) is not None for node in running):
+                    break
         rows = []
         for node in NODES:
-            status = next((s for name, s in statuses.items() if name.rstrip('/').split('/')[-1] == node
-                           or name.split(':')[0].strip('/') == node), None)
+            status = status_of(node)
             state = self.lifecycle_state(node, 3.0, quiet=True) if node in MANAGED else '-'
             row = {'node': node, 'lifecycle': state or 'not running'}
             if status is not None:
@@ -155,7 +166,8 @@ def main(argv=None) -> int:
     sub.add_parser('estop', help='latch the drives in the safe state (hardware_node ~/estop)')
     sub.add_parser('reset', help='leave the safe state (hardware_node ~/reset)')
     status = sub.add_parser('status', help='lifecycle states, diagnostics, live rate, last trip')
-    status.add_argument('--seconds', type=float, default=2.5, help='how long to listen [s]')
+    status.add_argument('--seconds', type=float, default=8.0,
+                        help='longest to listen [s]; stops once every running cdsm node has reported')
     param = sub.add_parser('param', help='get or set a node parameter')
     param.add_argument('action', choices=('get', 'set'))
     param.add_argument('node')

@@ -200,7 +200,7 @@ def hardware_value(probe, name: str) -> float:
 def test_cdsm_status_estop_and_reset(graph):
     domain, probe = graph['domain'], graph['probe']
     ensure_running(graph)
-    status = cdsm(domain, 'status', '--seconds', '3')
+    status = cdsm(domain, 'status')
     assert status.returncode == 0, status.stderr
     lines = {line.split()[0]: line for line in status.stdout.splitlines() if line.strip()}
     assert 'active' in lines['hardware_node'] and 'drives running' in lines['hardware_node'], status.stdout
@@ -210,7 +210,7 @@ def test_cdsm_status_estop_and_reset(graph):
     assert stopped.returncode == 0, stopped.stdout + stopped.stderr
     probe.spin(0.5)
     assert probe.hardware_state()[-1][1] == 3.0                                # estop
-    assert 'drives estop' in cdsm(domain, 'status', '--seconds', '3').stdout
+    assert 'drives estop' in cdsm(domain, 'status').stdout
     reset = cdsm(domain, 'reset')
     assert reset.returncode == 0, reset.stdout
     assert probe.spin(5.0, until=lambda: probe.hardware_state()[-1][1] == 1.0)   # commanded again
