@@ -40,11 +40,13 @@ def hardware_parameters():
 
 
 # ---------------------------------------------------------------- an explicit loop, the truth
-def explicit_loop(law, reference, steps, shift):
+def explicit_loop(law, reference, steps, shift, arrival=None):
     """The cascade written out: the command of sample k reaches the drives at sample
-    k + shift and is held until the next sample (shift 0: the plain zero-order hold), the low
-    level restarting its law on every sample the drives do not yet run;
-    the drive supervisor built from the hardware node's parameters in config/nodes.yaml."""
+    k + shift and is held until the next sample (shift 0: the plain zero-order hold), or, with
+    ``arrival`` [s] inside the period, that long after its own sample, from when it acts (the
+    supervisor judging it on the period's sample); the low level restarting its law on every
+    sample the drives do not yet run; the drive supervisor built from the hardware node's
+    parameters in config/nodes.yaml."""
     robot_data = load_yaml(FILES.robot)
     robot = robot_from_dict(robot_data, FILES.robot)
     trajectory = load_path(FILES.experiment, robot)
@@ -71,6 +73,15 @@ def explicit_loop(law, reference, steps, shift):
         tau = low.update(k * 0.004, 0.004, CableSample(m.tau0, m.motor_velocity, robot.cable_rate(m.q, m.dq)),
                          TensionSetpoint(o.tau0_d, o.dtau0_d)).tau_m
         sent.append(tau)
+        if arrival is not None:
+            if k < steps - 1:
+                before = sup.torque((k + 1) * PERIOD_NS, m.motor_position, m.motor_velocity, m.tau0)
+                sup.command_received(tau, k * PERIOD_NS, k * PERIOD_NS)
+                after = sup.torque((k + 1) * PERIOD_NS, m.motor_position, m.motor_velocity, m.tau0)
+                plant.step(before, 0.004, then=[(arrival, after)])
+            for key, value in (('q', m.q), ('tau0', m.tau0), ('tau_m', tau), ('motor_effort', m.motor_effort)):
+                out[key].append(value)
+            continue
         if k >= shift:
             sup.command_received(sent[k - shift], k * PERIOD_NS, (k - shift) * PERIOD_NS)
         out['q'].append(m.q)
@@ -102,6 +113,20 @@ def test_a_one_period_delay_is_a_one_sample_shift(reference):
         assert np.array_equal(a[key], value), key
     # each command is reported by the tick after the one that applies it: age 8 ms
     assert np.allclose(a['receipt_latency'], 0.004) and np.allclose(a['receipt_age'], 0.008)
+
+
+def test_a_command_inside_the_period_acts_from_its_arrival(reference):
+    """A 1.5 ms delay: each command drives the plant from 1.5 ms after its sample, the
+    previous one before that, in one plant step per period -- bit for bit the written-out
+    cascade."""
+    rec = experiment.run_law('theorem2', FILES, duration=1.0, reference=reference,
+                             loop=LoopModel(delay=1.5e-3))
+    a = rec.arrays()
+    truth = explicit_loop('theorem2', reference, len(rec.t), shift=0, arrival=1.5e-3)
+    for key, value in truth.items():
+        assert np.array_equal(a[key], value), key
+    assert np.allclose(a['receipt_latency'], 1.5e-3) and np.allclose(a['receipt_age'], 0.004)
+    assert np.all(rec.drive('state')[1:] == RUNNING)
 
 
 # ---------------------------------------------------------------- the link itself
