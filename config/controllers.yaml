@@ -12,10 +12,15 @@
 #   * joint-torque headroom the cables (20-800 N) leave above the nominal torque along
 #     the path, worst case per joint: [143, 28, 17] N m (LP, cdsm_core.model.closure style).
 # Starting values come from a short search on a surrogate loop (rigid model, pi_hat(0) =
-# 0.9 pi, 4 ms sampling, 35 rad/s / 0.7 tension lag) and the full plant; `cdsm campaign`'s
-# equal-budget tuning on the uncertainty set's training realisations then scaled each law's
-# gains (the `# tuned:` lines: the multiplier on the start kept above it, and the trial of
-# bench/campaign/tuning.db; bench/campaign/report.md has the budget and what it gained).
+# 0.9 pi, 4 ms sampling, 35 rad/s / 0.7 tension lag); the lead's documented gain search on
+# the full plant supersedes them.  These are the defaults for the default plant
+# (config/plant.yaml).  `cdsm campaign`'s equal-budget tuning on the uncertainty set
+# (config/uncertainty.yaml) scales them into bench/campaign/tuned_gains.yaml, which the
+# campaign uses; they are not adopted here (`cdsm campaign --stage adopt` would write them
+# in): on the default plant, whose capstan friction keeps its direction (it dissipates less
+# than the set's sliding friction), tuned Theorem 1 trips the drives at 5.5 s (1028 N) and
+# tuned PID oscillates (RMS ||q~|| 0.73 rad), while on the same plant with sliding friction
+# they run 0.074 and 0.20 rad without a trip.
 
 tension_distribution:
   # tau_ref of (TD) in cdsm_core/control/tension_distribution.py: constant low pretension, 80 N above
@@ -42,37 +47,27 @@ theorem1:
     rho: 130
     epsilon1: 0.04
     pi_hat0_factor: 0.9
-  # start: Lambda: [5.0, 5.0, 5.0]      # paper's value: q~ time constant 0.2 s, below the velocity loop
-  # tuned: x 3.87 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 59)
-  Lambda: [19.33, 19.33, 19.33]
+  Lambda: [5.0, 5.0, 5.0]      # paper's value: q~ time constant 0.2 s, below the velocity loop
   # K_D scaled to the joint inertias for ~7 rad/s per joint (20/3.1, 4/0.72, (0.3+F 0.5)/0.041
   # ~ 20): Table 3's K_D_3 = 5 on 0.041 kg m^2 is ~120 rad/s, far above the 35 rad/s tension
   # loop (the surrogate loop goes unstable and infeasible with it, and already with [30, 6, 0.5]).
-  # start: K_D: [20.0, 4.0, 0.3]
-  # tuned: x 0.541 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 59)
-  K_D: [10.81, 2.163, 0.1622]
+  K_D: [20.0, 4.0, 0.3]
   # K_pi: Table 3's values move pi_hat by ~1e-4 per second (|Phi^T sigma| ~ 1-10): no adaptation
   # in a 10 s run.  Here K_pi,i = max_j rms(Phi_ji)^2 / (K_D,j * 0.5 1/s) along the path (each
   # parameter's adaptation acts like an integral gain at most 0.5 K_D on any joint), floored at
   # 0.1 for columns the path barely excites (inertias, friction) and 1 for m_1 (never acts).
-  # start: K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # 10x faster than the regressor-scaled start: tuned on the full plant
-  # tuned: K_pi / 1.33 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 59)
-  K_pi: [0.07522, 0.1504, 0.6018, 0.007522, 0.03009, 1.655, 1.956, 0.007522, 0.3009, 39.11, 9.628, 0.007522, 0.007522]
+  K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # 10x faster than the regressor-scaled start: tuned on the full plant
   # rho: Table 3's 130 N m exceeds the 17 N m of joint-3 headroom (an isotropic omega can point
   # along joint 3): infeasible demands.  rho/epsilon1 = 3250 N m s/rad inside the layer is ~8e4
   # rad/s on joint 3.  The binding limit is the linear gain rho/epsilon1, which adds to K_D on
   # every joint and so must stay ~K_D_3: rho/epsilon1 = 0.5.  (Theorem 1's rho >= ||eta|| then
   # holds only outside a 1 rad/s layer; inside, the error is UUB as Remark 2 says.)
-  # start: rho: 0.5
-  # tuned: x 3.92 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 59)
-  rho: 1.962
+  rho: 0.5
   # Boundary layer: rho/eps1 = 1.7 N m s/rad.  0.1 (rho/eps1 = 5, ~120 rad/s on joint 3) is too
   # thin for a delayed loop: with the command 3 ms late ||sigma_q|| sits inside the layer 32 %
   # of the run instead of 74 %, the set-points chatter at ~10 Hz and tension tracking after
   # 1 s goes 3 -> 17 N RMS.  0.3: 89 % inside, 2.9 N, RMS ||q~|| 0.045 rad either way.
-  # start: epsilon1: 0.3
-  # tuned: x 3.01 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 59)
-  epsilon1: 0.9045
+  epsilon1: 0.3
   pi_hat0_factor: 0.9          # section 6.2.2
   # Longest dt any integral takes in one update: 2 samples.  After a controller stall the
   # first update sees dt = the whole gap; integrating it in one step is what made a 48 ms
@@ -98,32 +93,18 @@ theorem2:
     epsilon2: 0.04
     pi_hat0_factor: 0.9
     zeta_hat0: 15
-  # start: Lambda: [1.0, 1.0, 1.0]      # the largest alpha with (24) independent of F (1/2 < alpha <= 1); 0.8 was 15 % slower
-  # tuned: x 3.96 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 56)
-  Lambda: [3.965, 3.965, 3.965]
-  # start: K_D: [20.0, 4.0, 0.3]        # same inertia-scaled reasoning as theorem1 (Table 4's 5 on joint 3: ~120 rad/s)
-  # tuned: x 2.91 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 56)
-  K_D: [58.28, 11.66, 0.8741]
-  # start: K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # as theorem1
-  # tuned: K_pi / 0.573 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 56)
-  K_pi: [0.1744, 0.3489, 1.395, 0.01744, 0.06977, 3.837, 4.535, 0.01744, 0.6977, 90.7, 22.33, 0.01744, 0.01744]
+  Lambda: [1.0, 1.0, 1.0]      # the largest alpha with (24) independent of F (1/2 < alpha <= 1); 0.8 was 15 % slower
+  K_D: [20.0, 4.0, 0.3]        # same inertia-scaled reasoning as theorem1 (Table 4's 5 on joint 3: ~120 rad/s)
+  K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # as theorem1
   lambda: 0.5                  # paper's value (zeta_hat' = 2 ||sigma_q|| - 0.02 zeta_hat)
-  # start: beta0: 0.01                  # paper's value; sign is -beta0 (sigma-modification, see high_level.py)
-  # tuned: x 1.14 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 56)
-  beta0: 0.01145
+  beta0: 0.01                  # paper's value; sign is -beta0 (sigma-modification, see high_level.py)
   beta: 0.01                   # paper's value
   # (20) is a linear gain zeta_hat^2/epsilon2 for small sigma: Table 4's 15^2/0.04 = 5600 N m s/rad
   # (worse than Theorem 1's).  epsilon2 = 2 with zeta_hat in [0, 1] caps that gain at 0.5, as rho/eps1.
-  # start: epsilon2: 2.0
-  # tuned: x 0.54 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 56)
-  epsilon2: 1.08
-  # start: zeta_hat0: 0.5               # Table 4's 15 N m is beyond joint 3's 17 N m headroom once omega saturates
-  # tuned: x 1.21 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 56)
-  zeta_hat0: 0.6049
+  epsilon2: 2.0
+  zeta_hat0: 0.5               # Table 4's 15 N m is beyond joint 3's 17 N m headroom once omega saturates
   zeta_min: 0.0
-  # start: zeta_max: 1.0                # Proj upper bound: the gain cap above
-  # tuned: x 1.21 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 56)
-  zeta_max: 1.21
+  zeta_max: 1.0                # Proj upper bound: the gain cap above
   pi_hat0_factor: 0.9
   max_dt: 0.008                # as theorem1: at most 2 samples integrated per update
   projection:
@@ -142,15 +123,9 @@ pid:
   # [20, 800] N is s_p = 1, s_d = 4, r_i = 8 1/s with RMS ||q~|| = 0.081 rad over the run.
   # Stiffer PIDs (s_p >= 1.5) reach 0.05-0.07 rad but slacken a cable in the first 0.5 s
   # (bench/RESULTS.md has the table).
-  # start: K_P: [150.0, 30.0, 3.0]
-  # tuned: x 0.515 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 42)
-  K_P: [77.28, 15.46, 1.546]
-  # start: K_I: [1200.0, 240.0, 24.0]
-  # tuned: x 0.263 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 42)
-  K_I: [315.6, 63.12, 6.312]
-  # start: K_D: [80.0, 16.0, 1.2]
-  # tuned: x 1.24 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 42)
-  K_D: [99, 19.8, 1.485]
+  K_P: [150.0, 30.0, 3.0]
+  K_I: [1200.0, 240.0, 24.0]
+  K_D: [80.0, 16.0, 1.2]
   # anti-windup: |K_I int q~| <= the largest gravity torque along the path (+ margin) per joint
   integral_limit: [40.0, 25.0, 5.0]
   max_dt: 0.008                # as theorem1: at most 2 samples integrated per update
@@ -163,14 +138,10 @@ pd_gravity:
   # baseline of the next study; not in the paper, so no `paper:` values.  Principle: PID's K_P
   # and K_D unchanged (the same joint bandwidth, sqrt(K_P,i / M_ii) ~ [7.0, 6.5, 8.5] rad/s
   # with diag M ~ [3.1, 0.72, 0.041] kg m^2, and the same damping), so the two baselines differ
-  # only in what holds gravity: the nominal g_hat(q) here, the integrator there.  That was the
-  # start; the campaign's tuning then scaled each law's gains on its own (below).
-  # start: K_P: [150.0, 30.0, 3.0]      # = pid.K_P
-  # tuned: x 2.65 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 40)
-  K_P: [397.4, 79.49, 7.949]
-  # start: K_D: [80.0, 16.0, 1.2]       # = pid.K_D
-  # tuned: x 1.32 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 40)
-  K_D: [105.2, 21.05, 1.578]
+  # only in what holds gravity: the nominal g_hat(q) here, the integrator there.  Not tuned
+  # on any run.
+  K_P: [150.0, 30.0, 3.0]      # = pid.K_P
+  K_D: [80.0, 16.0, 1.2]       # = pid.K_D
 
 # The campaign's ablations of Theorem 1 (registry: theorem1_fixed, theorem1_no_robust): each is
 # theorem1's section with one part switched off, so any difference is that part's credit.
@@ -179,19 +150,11 @@ theorem1_fixed:
   tuning: [Lambda, K_D, rho, epsilon1]
   # Slotine-Li with fixed parameters: adaptation off (K_pi^-1 = 0), pi_hat stays pi_hat(0).
   adaptation: false
-  # start: Lambda: [5.0, 5.0, 5.0]      # = theorem1
-  # tuned: x 3.91 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 59)
-  Lambda: [19.55, 19.55, 19.55]
-  # start: K_D: [20.0, 4.0, 0.3]        # = theorem1
-  # tuned: x 0.78 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 59)
-  K_D: [15.6, 3.12, 0.234]
+  Lambda: [5.0, 5.0, 5.0]      # = theorem1
+  K_D: [20.0, 4.0, 0.3]        # = theorem1
   K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # unused (adaptation off)
-  # start: rho: 0.5                     # = theorem1
-  # tuned: x 0.659 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 59)
-  rho: 0.3295
-  # start: epsilon1: 0.3                # = theorem1
-  # tuned: x 3.4 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 59)
-  epsilon1: 1.02
+  rho: 0.5                     # = theorem1
+  epsilon1: 0.3                # = theorem1
   pi_hat0_factor: 0.9          # = theorem1
   max_dt: 0.008
 
@@ -199,15 +162,9 @@ theorem1_no_robust:
   # tuning: theorem1's multipliers but rho and epsilon1 (no robust term here).
   tuning: [Lambda, K_D, K_pi]
   # Theorem 1 without its robust term (52): rho = 0.
-  # start: Lambda: [5.0, 5.0, 5.0]      # = theorem1
-  # tuned: x 3.93 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 49)
-  Lambda: [19.67, 19.67, 19.67]
-  # start: K_D: [20.0, 4.0, 0.3]        # = theorem1
-  # tuned: x 0.545 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 49)
-  K_D: [10.91, 2.182, 0.1636]
-  # start: K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # = theorem1
-  # tuned: K_pi / 1.9 (`cdsm campaign`: bench/campaign/tuned_gains.yaml, trial 49)
-  K_pi: [0.05266, 0.1053, 0.4213, 0.005266, 0.02107, 1.159, 1.369, 0.005266, 0.2107, 27.39, 6.741, 0.005266, 0.005266]
+  Lambda: [5.0, 5.0, 5.0]      # = theorem1
+  K_D: [20.0, 4.0, 0.3]        # = theorem1
+  K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # = theorem1
   rho: 0.0
   epsilon1: 0.3                # unused with rho = 0
   pi_hat0_factor: 0.9

@@ -98,8 +98,21 @@ def tune_law(law: str, base_section: dict, seeds, run_batch, trials: int, storag
 
 def best_section(law: str, base_section: dict, study) -> dict:
     """The best trial's section: its multipliers on the section the study tuned from (kept with
-    the study; ``base_section`` only for a study stored without it)."""
-    return apply(study.user_attrs.get('base_section', base_section), study.best_params)
+    the study; ``base_section`` only for a study stored without it), each multiplied gain to 4
+    significant digits -- what a config file carries (:func:`adopt`), so the gains file, the
+    adopted config and the held-out runs of either are the same numbers."""
+    base = study.user_attrs.get('base_section', base_section)
+    section = apply(base, study.best_params)
+    changed = set(study.best_params) | ({'zeta_hat0'} if 'zeta_max' in study.best_params else set())
+    for key in changed:
+        section[key] = _round(section[key])
+    return section
+
+
+def _round(value):
+    if isinstance(value, (list, tuple)):
+        return [_round(v) for v in value]
+    return float(f'{float(value):.4g}')
 
 
 def convergence(study) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
