@@ -185,7 +185,7 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     drives = ModelledDrives(plant, make_supervisor(robot, plant), loop, dt, run_seed=plant.seed)
     measurement = drives.measurement
     high.reset(0.0, JointSample(measurement.q, measurement.dq))
-    low.reset(0.0, CableSample(measurement.tau0, measurement.motor_velocity))
+    # the low level starts through its drive-hold bridge: reset on the first sample it computes
 
     rec = Recording(law, list(robot.joint_names), list(robot.cable_names),
                     trajectory=path_info(trajectory), robot=robot,
