@@ -3,8 +3,9 @@ users without the `ros2` CLI (pip-only installs), over the standard services onl
 
 * ``cdsm estop`` / ``cdsm reset``: std_srvs/Trigger ``/hardware_node/estop`` / ``~/reset``;
 * ``cdsm status``: each node's lifecycle state (lifecycle_msgs GetState), its /diagnostics
-  (level, message, the drives' state and last trip reason) and the live sample rate of
-  joint_states, measured here over ``--seconds``;
+  (level, message, the drives' state and last trip reason) and the rate of joint_states by
+  its stamps; it waits (``--timeout``) until every running node has reported, and exits 1
+  naming any that did not;
 * ``cdsm param get NODE NAME`` / ``cdsm param set NODE NAME VALUE``: rcl_interfaces
   GetParameters / SetParameters (VALUE in YAML, as ``ros2 param set`` reads it: ``0.2``,
   ``[20.0, 4.0, 0.3]``, ``true``); a refused value prints the node's reason and exits 1;
@@ -26,6 +27,7 @@ from . import common as c
 
 MANAGED = ('hardware_node', 'low_level_controller', 'high_level_controller')
 NODES = ('trajectory_publisher', *MANAGED, 'robot_state_node', 'recorder')
+SILENT = {'recorder'}            # publishes no /diagnostics
 TRANSITIONS = ('configure', 'activate', 'deactivate', 'cleanup', 'shutdown')
 
 
@@ -103,45 +105,76 @@ class Ctl:
         return bool(result.successful), result.reason
 
     # ------------------------------------------------------------------ status
-    def status(self, seconds: float) -> list[dict]:
+    def status(self, seconds: float, timeout: float) -> tuple[list[dict], list[str]]:
+        """Rows per node (lifecycle state, its /diagnostics) and one for joint_states, and
+        the running nodes that did not report within ``timeout``.
+
+        Listens until every running cdsm node has reported and joint_states has been heard
+        for ``seconds``, at most ``timeout`` from the start.  Beside a SCHED_FIFO graph on 2
+        cores this process (normal scheduler) is starved: discovering the graph alone has
+        taken 2-8 s here, so the wait is for what has been heard, not a fixed window.  The
+        rate is the publisher's, from the samples' stamps (one tick apart; the median step,
+        so samples this starved reader dropped do not count against the graph); the rate
+        heard here is reported beside it."""
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
         qos = c.qos_profiles()
         statuses: dict[str, object] = {}
-        samples: list[int] = []
+        samples: list[tuple[int, int]] = []     # (stamp ns, receive ns)
         self.node.create_subscription(DiagnosticArray, '/diagnostics',
                                       lambda msg: statuses.update({s.name: s for s in msg.status}),
                                       qos['status_sub'])
-        self.node.create_subscription(JointState, '/joint_states', lambda msg: samples.append(time.monotonic_ns()),
-                                      qos['control_sub'])
+        self.node.create_subscription(
+            JointState, '/joint_states',
+            lambda msg: samples.append((msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec,
+                                        time.monotonic_ns())), qos['control_sub'])
+
         def status_of(node):
             return next((s for name, s in statuses.items() if name.rstrip('/').split('/')[-1] == node
                          or name.split(':')[0].strip('/') == node), None)
 
-        # Until every cdsm node in the graph has reported (diagnostics are 1 Hz, and a new
-        # process first has to discover the graph: under load a fixed 3 s window missed the
-        # hardware's), and at least one second for the live rate; at most `seconds`.
-        start = time.monotonic()
-        end = start + seconds
-        while time.monotonic() < end:
+        def running():
+            return set(self.node.get_node_names()) & set(NODES) - SILENT
+
+        give_up = time.monotonic() + timeout
+        while time.monotonic() < give_up:
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
-            if time.monotonic() - start > 1.0 and statuses:
-                running = set(self.node.get_node_names()) & set(NODES) - {'recorder'}   # no diagnostics
-                if running and all(status_of(node) is not None for node in running):
-                    break
+            heard_long_enough = bool(samples) and time.monotonic_ns() - samples[0][1] >= seconds * 1e9
+            nodes = running()
+            if heard_long_enough and nodes and all(status_of(node) is not None for node in nodes):
+                break
+        present = set(self.node.get_node_names())
+        silent = sorted(node for node in present & set(NODES) - SILENT if status_of(node) is None)
         rows = []
         for node in NODES:
             status = status_of(node)
-            state = self.lifecycle_state(node, 3.0, quiet=True) if node in MANAGED else '-'
+            if node in MANAGED:
+                state = self.lifecycle_state(node, 3.0, quiet=True)
+            else:
+                state = '-' if node in present else None
             row = {'node': node, 'lifecycle': state or 'not running'}
             if status is not None:
                 values = {kv.key: kv.value for kv in status.values}
                 row.update(level=int.from_bytes(status.level, 'little') if isinstance(status.level, bytes)
                            else int(status.level), message=status.message, values=values)
             rows.append(row)
-        rate = (len(samples) - 1) / ((samples[-1] - samples[0]) * 1e-9) if len(samples) > 2 else 0.0
-        rows.append({'node': 'joint_states', 'rate_hz': rate, 'samples': len(samples)})
-        return rows
+        rows.append({'node': 'joint_states', **sample_rates(samples)})
+        return rows, silent
+
+
+def sample_rates(samples: list[tuple[int, int]]) -> dict:
+    """joint_states' rate from (stamp ns, receive ns) pairs: ``rate_hz`` the publisher's (1 /
+    the median step between the stamps of consecutive samples heard), ``heard_hz`` what
+    arrived here per second, over ``heard_s`` seconds."""
+    if len(samples) < 3:
+        return {'rate_hz': 0.0, 'heard_hz': 0.0, 'heard_s': 0.0, 'samples': len(samples)}
+    stamps = sorted(stamp for stamp, _ in samples)
+    steps = sorted(b - a for a, b in zip(stamps, stamps[1:]) if b > a)
+    received = [rx for _, rx in samples]
+    span = (received[-1] - received[0]) * 1e-9
+    return {'rate_hz': 1e9 / steps[len(steps) // 2] if steps else 0.0,
+            'heard_hz': (len(samples) - 1) / span if span > 0 else 0.0, 'heard_s': span,
+            'samples': len(samples)}
 
 
 def _like(value, current):
@@ -166,8 +199,11 @@ def main(argv=None) -> int:
     sub.add_parser('estop', help='latch the drives in the safe state (hardware_node ~/estop)')
     sub.add_parser('reset', help='leave the safe state (hardware_node ~/reset)')
     status = sub.add_parser('status', help='lifecycle states, diagnostics, live rate, last trip')
-    status.add_argument('--seconds', type=float, default=8.0,
-                        help='longest to listen [s]; stops once every running cdsm node has reported')
+    status.add_argument('--seconds', type=float, default=2.0,
+                        help='how long to hear joint_states for its rate [s]')
+    status.add_argument('--timeout', type=float, default=30.0,
+                        help='longest to wait for the graph to be discovered and every running node '
+                             'to report [s] (a shell beside the SCHED_FIFO graph is starved: seconds)')
     param = sub.add_parser('param', help='get or set a node parameter')
     param.add_argument('action', choices=('get', 'set'))
     param.add_argument('node')
@@ -215,10 +251,11 @@ def _run(ctl: Ctl, args) -> int:
         ok, reason = ctl.set_parameter(args.node, args.name, _parse_value(args.value))
         print(f'{args.node} {args.name}: ' + ('set' if ok else f'refused: {reason}'))
         return 0 if ok else 1
-    rows = ctl.status(args.seconds)
+    rows, silent = ctl.status(args.seconds, args.timeout)
     for row in rows:
         if row['node'] == 'joint_states':
-            print(f"joint_states: {row['rate_hz']:.1f} Hz ({row['samples']} samples in {args.seconds:.1f} s)")
+            print(f"joint_states: {row['rate_hz']:.1f} Hz by its stamps ({row['samples']} samples heard here "
+                  f"in {row['heard_s']:.1f} s: {row['heard_hz']:.1f} Hz)")
             continue
         level = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}.get(row.get('level'), '-')
         line = f"{row['node']:22s} {row['lifecycle']:12s} {level:5s} {row.get('message', 'no /diagnostics')}"
@@ -226,8 +263,11 @@ def _run(ctl: Ctl, args) -> int:
         if row['node'] == 'hardware_node' and values:
             line += f" | drives {values.get('state', '?')}: {values.get('reason', '')}, trips {values.get('trips', '?')}"
         print(line)
+    if silent:
+        print(f"cdsm status: no /diagnostics from {', '.join(silent)} within {args.timeout:.0f} s (this shell "
+              'may be starved beside the SCHED_FIFO graph: try a longer --timeout)', file=sys.stderr)
+        return 1
     return 0
-
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -205,7 +205,7 @@ def test_cdsm_status_estop_and_reset(graph):
     lines = {line.split()[0]: line for line in status.stdout.splitlines() if line.strip()}
     assert 'active' in lines['hardware_node'] and 'drives running' in lines['hardware_node'], status.stdout
     rate = float(lines['joint_states:'].split()[1])
-    assert rate > 100.0, status.stdout       # a normal-priority listener; the drives' own rate is in diagnostics
+    assert 240.0 < rate < 260.0, status.stdout       # the 4 ms tick, by the stamps heard
     stopped = cdsm(domain, 'estop')
     assert stopped.returncode == 0, stopped.stdout + stopped.stderr
     probe.spin(0.5)
