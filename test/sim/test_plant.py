@@ -245,9 +245,13 @@ def test_torque_limit_enforced(q_start):
 
 
 # ---------------------------------------------------------------------- cheap vs fine integration
-def reference_run(plant, x0, torque_law, duration, h=1e-4):
-    """RK4 at 0.1 ms re-evaluating everything (ABA, l(q), J(q)) from the robot model."""
+def reference_run(plant, x0, torque_law, duration, h=1e-4, structure=None):
+    """RK4 at 0.1 ms re-evaluating everything (ABA, l(q), J(q)) from the robot model at every
+    stage; ``structure(q, q')`` replaces the robot's J(q) (the sliding capstan's J_mu(q, q'))."""
     robot = plant.true_robot
+    if structure is None:
+        def structure(q, dq):
+            return robot.structure_matrix(q)
     n, m = robot.n, robot.m
     drive = robot.drive
     rest = robot.cable_lengths(np.zeros(n))
@@ -262,7 +266,7 @@ def reference_run(plant, x0, torque_law, duration, h=1e-4):
     def rhs(x, tau):
         q, dq, dth = x[:n], x[n:2 * n], x[2 * n + m:]
         T = tensions(x)
-        ddq = robot.forward_dynamics(q, dq, robot.structure_matrix(q) @ T)
+        ddq = robot.forward_dynamics(q, dq, structure(q, dq) @ T)
         ddth = (tau - lead * T - lead ** 2 * drive.slider_damping * dth) / drive.rotor_inertia
         return np.concatenate([dq, ddq, dth, ddth])
 
@@ -326,6 +330,35 @@ def test_cheap_integrator_matches_fine_reference(q_start):
     assert np.max(np.abs(cheap[:, :n] - ref[:, :n])) < 5e-5
     assert np.max(np.abs(cheap[:, n:2 * n] - ref[:, n:2 * n])) < 1e-3
     assert np.max(np.abs(cheap[:, -m:] - ref[:, -m:])) < 0.2
+
+
+def test_sliding_capstan_integration_matches_fine_reference(q_start):
+    """The capstan friction that follows the sliding direction (the campaign's plants), as
+    the 4 ms plant integrates it (configuration terms frozen per interval, J_mu(q, q') from
+    each RK stage's q'), against RK4 at 0.1 ms re-evaluating everything with J_mu(q, q') at
+    every stage: 1 s of servoed motion whose sines reverse every cable's sliding through the
+    stiction band.  Tolerances as the fixed model's test (measured 5.5e-7 rad, 9e-5 rad/s,
+    3e-3 N; the fixed (A4) model is 0.15 rad off the same reference)."""
+    plant = make_plant(capstan_direction='sliding')
+    x0, servo = motor_servo(plant, q_start)
+    n, m = plant.n, plant.m
+    ref = reference_run(plant, x0, servo, 1.0, structure=plant.structure_matrix)
+    fixed = reference_run(plant, x0, servo, 1.0)
+    cheap = []
+    for step in range(250):
+        s = plant.state
+        plant.step(servo(step * DT, np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity])), DT)
+        s = plant.state
+        cheap.append(np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity, s.tau0]))
+    cheap = np.array(cheap)
+    error = np.max(np.abs(cheap[:, :n] - ref[:, :n]))
+    print(f'sliding: q {error:.2e} rad, dq {np.max(np.abs(cheap[:, n:2 * n] - ref[:, n:2 * n])):.2e} rad/s, '
+          f'tau0 {np.max(np.abs(cheap[:, -m:] - ref[:, -m:])):.2e} N; the fixed model differs by '
+          f'{np.max(np.abs(fixed[:, :n] - ref[:, :n])):.2e} rad')
+    assert error < 5e-5
+    assert np.max(np.abs(cheap[:, n:2 * n] - ref[:, n:2 * n])) < 1e-3
+    assert np.max(np.abs(cheap[:, -m:] - ref[:, -m:])) < 0.2
+    assert np.max(np.abs(fixed[:, :n] - ref[:, :n])) > 20 * error       # the friction model matters here
 
 
 def test_torque_changes_inside_a_step_match_the_fine_reference(q_start):
