@@ -133,8 +133,10 @@ class TensionDistribution:
         x, _, exitflag, info = daqp.solve(self._H, self._f, J, self._upper, self._lower, self._sense)
         if exitflag in _DAQP_OPTIMAL:
             tau0 = np.minimum(np.maximum(x, self.tension_min), self.tension_max)  # strip solver tolerance
-            residual = float(np.linalg.norm(J @ tau0 - mu))
-            scale = 1.0 + float(np.linalg.norm(mu))
+            # sqrt(v @ v): what np.linalg.norm computes for a vector, at a third of its cost
+            gap = J @ tau0 - mu
+            residual = math.sqrt(float(gap @ gap))
+            scale = 1.0 + math.sqrt(float(mu @ mu))
             if residual <= self.equality_tolerance * scale:
                 return TensionResult(tau0, TensionStatus.OK, residual, exitflag, info['iterations'])
         status = TensionStatus.INFEASIBLE if exitflag in (_DAQP_INFEASIBLE, *_DAQP_OPTIMAL) \

@@ -101,7 +101,10 @@ def run_task(files: CampaignFiles, task: Task) -> dict:
 
 def metrics(rec, plant, nominal) -> dict:
     """The campaign's per-run figures, from the recording and the plant's truth."""
-    a = rec.arrays()
+    # only the series read here: turning every list of the recording into an array was most
+    # of this function's cost
+    a = {name: np.asarray(getattr(rec, name))
+         for name in ('t', 'q', 'q_d', 'q_true', 'dq_true', 'tau0', 'tau0_true', 'high_state')}
     t = a['t']
     q_true, q_d = a['q_true'], a['q_d']
     err = np.linalg.norm(q_d - q_true, axis=1)
@@ -128,8 +131,9 @@ def metrics(rec, plant, nominal) -> dict:
     names = rec.high_state_names
     high = a['high_state']
     out['infeasible_cycles'] = int(np.sum(high[:, names.index('status')] != 0))
-    out['trips'] = int(rec.drive('trips')[-1])
-    out['stale_holds'] = int(rec.drive('stale_events')[-1])
+    last = rec.drive_state[-1]                    # the drives' counters at the end of the run
+    out['trips'] = int(last[rec.drive_state_names.index('trips')])
+    out['stale_holds'] = int(last[rec.drive_state_names.index('stale_events')])
     # theory checks: ||eta|| = ||(J_hat - J) tau0|| (the controllers' J from the measured q at the
     # nominal mu; the plant's J(q, q') from its truth) against rho / zeta_hat
     idx = np.arange(0, len(t), ETA_STRIDE)

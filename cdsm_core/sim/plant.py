@@ -239,19 +239,14 @@ def _rhs(x, tau_m, n, m, cab, jnt, Minv, Cm, g, qref, lref, dl, J, dx, tension):
 
 
 @njit(cache=True)
-def _stage(x, k_prev, step, k_out, tmp, tau_m, sliding, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, mu, v_s,
-           seg_dl, seg_phi, segment_cable, segment_has_bend, v_slide, tension):
-    """One RK4 stage: k_out = f(x + step k_prev) (step 0: f(x) itself), with J_mu formed
-    from that stage's q' when the capstan friction follows the sliding."""
+def _stage(x, k_prev, step, k_out, tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, tension):
+    """One RK4 stage: k_out = f(x + step k_prev) (step 0: f(x) itself)."""
     if step == 0.0:
         point = x
     else:
         for r in range(x.shape[0]):
             tmp[r] = x[r] + step * k_prev[r]
         point = tmp
-    if sliding:
-        _sliding_structure(point[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend,
-                           J, v_slide)
     _rhs(point, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, k_out, tension)
 
 
@@ -265,8 +260,15 @@ def _integrate(x, seg_tau, seg_h, seg_nsub, snap, n, m, cab, jnt, M, Cm, g, qmid
     Writes the state after `snap` substeps in all into x_snap (if 0 <= snap <= their sum)
     and the input tensions at the final state (the last piece's torques) into `tension`.  Returns False on a degenerate
     cable geometry.  v_s > 0: the capstan friction follows the sliding direction
-    (:func:`_sliding_structure`, formed at every RK stage from its q' with the segment
-    geometry frozen at qmid); v_s <= 0: the fixed factor exp(-mu phi) of (A4)."""
+    (:func:`_sliding_structure`, with the segment geometry frozen at qmid), formed twice
+    per substep: from q' at its start for k1, and from q' at its first half step
+    (x + h/2 k1) for k2-k4.  Formed at every RK stage instead, its two transcendentals per
+    bend were 60 % of this kernel; against a fine RK4 forming it at every stage the two
+    forms differ by 4.6e-6 and 5.5e-7 rad over 1 s (test_plant.py), below the fixed
+    model's own 1e-5.  Once per substep is not enough: from the start's q' alone, 2.5e-5
+    rad; with k1 reusing the previous substep's, 2.4e-3 rad -- within the stiction band
+    the tension ratio is steep in q', so k1 must see its own.  v_s <= 0: the fixed factor
+    exp(-mu phi) of (A4)."""
     lmid = np.empty(m)
     dl = np.empty((m, n))
     J = np.empty((n, m))
@@ -302,6 +304,7 @@ def _integrate(x, seg_tau, seg_h, seg_nsub, snap, n, m, cab, jnt, M, Cm, g, qmid
     k3 = np.empty(size)
     k4 = np.empty(size)
     tmp = np.empty(size)
+    dq_mid = np.empty(n)
     if snap == 0:
         x_snap[:] = x
     done = 0
@@ -309,15 +312,20 @@ def _integrate(x, seg_tau, seg_h, seg_nsub, snap, n, m, cab, jnt, M, Cm, g, qmid
         tau_m = seg_tau[piece]
         h = seg_h[piece]
         for _ in range(seg_nsub[piece]):
-            # RK4: k1 at x, k2 and k3 at the half steps, k4 at the full step
-            _stage(x, x, 0.0, k1, tmp, tau_m, sliding, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, mu,
-                   v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, v_slide, tension)
-            _stage(x, k1, 0.5 * h, k2, tmp, tau_m, sliding, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, mu,
-                   v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, v_slide, tension)
-            _stage(x, k2, 0.5 * h, k3, tmp, tau_m, sliding, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, mu,
-                   v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, v_slide, tension)
-            _stage(x, k3, h, k4, tmp, tau_m, sliding, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, mu,
-                   v_s, seg_dl, seg_phi, segment_cable, segment_has_bend, v_slide, tension)
+            # RK4: k1 at x, k2 and k3 at the half steps, k4 at the full step; J_mu of the
+            # sliding capstan from q' at the start (k1) and at the first half step (k2-k4)
+            if sliding:
+                _sliding_structure(x[n:2 * n], n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend,
+                                   J, v_slide)
+            _stage(x, x, 0.0, k1, tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, tension)
+            if sliding:
+                for j in range(n):
+                    dq_mid[j] = x[n + j] + 0.5 * h * k1[n + j]
+                _sliding_structure(dq_mid, n, m, mu, v_s, seg_dl, seg_phi, segment_cable, segment_has_bend,
+                                   J, v_slide)
+            _stage(x, k1, 0.5 * h, k2, tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, tension)
+            _stage(x, k2, 0.5 * h, k3, tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, tension)
+            _stage(x, k3, h, k4, tmp, tau_m, n, m, cab, jnt, Minv, Cm, g, q0, l0, dl, J, tension)
             for r in range(size):
                 x[r] += h / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
             done += 1
@@ -791,12 +799,15 @@ class Plant:
             snap = -1
             if interval == intervals - 1:
                 # the drive's velocity window: its last substeps, counted back from the end
-                window_steps = min(int(seg_nsub.sum()), max(1, round(cfg.motor_velocity_window / seg_h[-1])))
-                snap = int(seg_nsub.sum()) - window_steps
+                # (on Python numbers: a dozen numpy scalar operations cost more than the rest)
+                hs, nsubs = seg_h.tolist(), seg_nsub.tolist()
+                total = sum(nsubs)
+                window_steps = min(total, max(1, round(cfg.motor_velocity_window / hs[-1])))
+                snap = total - window_steps
                 window, left = 0.0, window_steps
-                for p in range(len(seg_h) - 1, -1, -1):
-                    used = min(left, int(seg_nsub[p]))
-                    window += used * seg_h[p]
+                for p in range(len(hs) - 1, -1, -1):
+                    used = min(left, nsubs[p])
+                    window += used * hs[p]
                     left -= used
                     if not left:
                         break

@@ -334,11 +334,12 @@ def test_cheap_integrator_matches_fine_reference(q_start):
 
 def test_sliding_capstan_integration_matches_fine_reference(q_start):
     """The capstan friction that follows the sliding direction (the campaign's plants), as
-    the 4 ms plant integrates it (configuration terms frozen per interval, J_mu(q, q') from
-    each RK stage's q'), against RK4 at 0.1 ms re-evaluating everything with J_mu(q, q') at
-    every stage: 1 s of servoed motion whose sines reverse every cable's sliding through the
-    stiction band.  Tolerances as the fixed model's test (measured 5.5e-7 rad, 9e-5 rad/s,
-    3e-3 N; the fixed (A4) model is 0.15 rad off the same reference)."""
+    the 4 ms plant integrates it (configuration terms frozen per interval, J_mu(q, q')
+    formed twice per substep: plant.py _integrate), against RK4 at 0.1 ms re-evaluating
+    everything with J_mu(q, q') at every stage: 1 s of servoed motion whose sines reverse
+    every cable's sliding through the stiction band.  Tolerances as the fixed model's test
+    (measured 4.6e-6 rad, 1e-4 rad/s, 0.017 N; J_mu at every stage: 5.5e-7 rad; the fixed
+    (A4) model is 0.15 rad off the same reference)."""
     plant = make_plant(capstan_direction='sliding')
     x0, servo = motor_servo(plant, q_start)
     n, m = plant.n, plant.m
