@@ -219,7 +219,7 @@ def run_tasks(files: CampaignFiles, tasks: list[Task], workers: int = 2, backend
                     # Each of these takes the interpreter lock from the task's thread: the
                     # statistical profiler (every 10 ms), the event loop's tick (20 ms), the
                     # memory and system monitors (0.1 s, 0.5 s).  Off / relaxed, a run took
-                    # 1.00-1.03 s on a worker against 1.16 s with the defaults (60-run medians,
+                    # 0.99-1.03 s on a worker against 1.16 s with the defaults (60-run medians,
                     # bench/RESULTS.md); a run's memory is small and steady.
                     with dask.config.set({'distributed.worker.profile.enabled': False,
                                           'distributed.admin.tick.interval': '1s',
