@@ -310,6 +310,18 @@ def motor_servo(plant, q_start):
     return x0, servo
 
 
+def servoed_run(plant, servo, steps: int = 250) -> np.ndarray:
+    """The 4 ms plant under ``servo(t, x)`` from its current state: rows (q, q', theta_m,
+    theta_m', tau0) after each step, as reference_run's."""
+    rows = []
+    for step in range(steps):
+        s = plant.state
+        plant.step(servo(step * DT, np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity])), DT)
+        s = plant.state
+        rows.append(np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity, s.tau0]))
+    return np.array(rows)
+
+
 def test_cheap_integrator_matches_fine_reference(q_start):
     """1 s of motion under a motor-position servo moving the arm (up to ~1.4 rad/s, with
     brief slack phases): the 4 ms frozen-coefficient plant vs RK4 at 0.1 ms re-evaluating
@@ -319,13 +331,7 @@ def test_cheap_integrator_matches_fine_reference(q_start):
     x0, servo = motor_servo(plant, q_start)
     n, m = plant.n, plant.m
     ref = reference_run(plant, x0, servo, 1.0)
-    cheap = []
-    for step in range(250):
-        s = plant.state
-        plant.step(servo(step * DT, np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity])), DT)
-        s = plant.state
-        cheap.append(np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity, s.tau0]))
-    cheap = np.array(cheap)
+    cheap = servoed_run(plant, servo)
     assert np.max(np.abs(ref[:, :n] - q_start)) > 0.1                # the arm really moves
     assert np.max(np.abs(cheap[:, :n] - ref[:, :n])) < 5e-5
     assert np.max(np.abs(cheap[:, n:2 * n] - ref[:, n:2 * n])) < 1e-3
@@ -345,13 +351,7 @@ def test_sliding_capstan_integration_matches_fine_reference(q_start):
     n, m = plant.n, plant.m
     ref = reference_run(plant, x0, servo, 1.0, structure=plant.structure_matrix)
     fixed = reference_run(plant, x0, servo, 1.0)
-    cheap = []
-    for step in range(250):
-        s = plant.state
-        plant.step(servo(step * DT, np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity])), DT)
-        s = plant.state
-        cheap.append(np.concatenate([s.q, s.dq, s.motor_position, s.motor_velocity, s.tau0]))
-    cheap = np.array(cheap)
+    cheap = servoed_run(plant, servo)
     error = np.max(np.abs(cheap[:, :n] - ref[:, :n]))
     print(f'sliding: q {error:.2e} rad, dq {np.max(np.abs(cheap[:, n:2 * n] - ref[:, n:2 * n])):.2e} rad/s, '
           f'tau0 {np.max(np.abs(cheap[:, -m:] - ref[:, -m:])):.2e} N; the fixed model differs by '
