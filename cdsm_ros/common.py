@@ -163,7 +163,14 @@ def declare_parameters(node, schema):
 
 
 class Diagnostics:
-    """Publishes one DiagnosticStatus for this node on /diagnostics every ``period`` s."""
+    """Publishes this node's DiagnosticStatus, and its devices' (``devices``), on /diagnostics
+    every ``period`` s.
+
+    :meth:`maybe_publish` (the loops, between ticks) sends the node's status and, on its next
+    call, the devices' in a second message: the hardware's whole report (its loop statistics
+    and 15 device statuses) took 4-6 ms to build and send, over a 4 ms period, so one tick a
+    second was late; each half fits in a period.  Readers take statuses by name from every
+    message.  :meth:`publish` (a state change) sends both at once."""
 
     def __init__(self, node, stats: LoopStats, guards: list[InputGuard], period: float = 1.0):
         from diagnostic_msgs.msg import DiagnosticArray
@@ -176,18 +183,30 @@ class Diagnostics:
         self.extra = lambda: ({}, 0, '')  # () -> (values, level, message) from the node
         self.devices = lambda: []         # () -> per-device statuses (cdsm_core/runtime/device_status.py)
         self.parts = Sections()
+        self._devices_due = False         # the second half of the report goes out on the next call
 
     def maybe_publish(self, now_ns: int | None = None) -> None:
+        if self._devices_due:
+            self._devices_due = False
+            self.parts.start()
+            self._send(self._device_statuses())
+            return
         now_ns = time.monotonic_ns() if now_ns is None else now_ns
         if now_ns < self.next_ns:
             return
         self.next_ns = now_ns + self.period_ns
-        self.publish()
+        self.parts.start()
+        self._send([self._loop_status()])
+        self._devices_due = True
 
     def publish(self) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        self.parts.start()
+        self._send([self._loop_status()] + self._device_statuses())
+        self._devices_due = False
+
+    def _loop_status(self):
+        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
         parts = self.parts
-        parts.start()
         values = self.stats.values()
         parts.mark('statistics')
         rejected = 0
@@ -210,10 +229,23 @@ class Diagnostics:
                                   message=message or 'ok', hardware_id=self.node.get_fully_qualified_name())
         status.values = [KeyValue(key=k, value=(f'{v:.4g}' if isinstance(v, float) else str(v)))
                          for k, v in values.items()]
+        parts.mark('node status')
+        return status
+
+    def _device_statuses(self) -> list:
+        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
         devices = [DiagnosticStatus(level=bytes([d.level]), name=d.name, message=d.message, hardware_id=d.hardware_id,
                                     values=[KeyValue(key=k, value=str(v)) for k, v in d.values.items()])
                    for d in self.devices()]
-        array = DiagnosticArray(status=[status] + devices)
+        self.parts.mark('device statuses')
+        return devices
+
+    def _send(self, statuses: list) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        if not statuses:
+            return
+        parts = self.parts
+        array = DiagnosticArray(status=statuses)
         array.header.stamp = self.node.get_clock().now().to_msg()
         parts.mark('message')
         self.pub.publish(array)
