@@ -133,18 +133,18 @@ class Ctl:
             return next((s for name, s in statuses.items() if name.rstrip('/').split('/')[-1] == node
                          or name.split(':')[0].strip('/') == node), None)
 
-        def running():
-            return set(self.node.get_node_names()) & set(NODES) - SILENT
+        def reporting(names: set) -> set:
+            return names & set(NODES) - SILENT        # the running nodes that publish /diagnostics
 
         give_up = time.monotonic() + timeout
         while time.monotonic() < give_up:
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
             heard_long_enough = bool(samples) and time.monotonic_ns() - samples[0][1] >= seconds * 1e9
-            nodes = running()
+            nodes = reporting(set(self.node.get_node_names()))
             if heard_long_enough and nodes and all(status_of(node) is not None for node in nodes):
                 break
         present = set(self.node.get_node_names())
-        silent = sorted(node for node in present & set(NODES) - SILENT if status_of(node) is None)
+        silent = sorted(node for node in reporting(present) if status_of(node) is None)
         rows = []
         for node in NODES:
             status = status_of(node)
