@@ -24,7 +24,7 @@ from cdsm_core.config import PACKAGE, config_candidates, config_file
 from cdsm_core.runtime.drive_supervisor import ESTOP, INACTIVE, RUNNING, SAFE, STATE_CODES, WAITING, Supervisor  # noqa: F401
 from cdsm_core.runtime.input_checks import (InputGuard, Rejected, joint_state_fields,  # noqa: F401
                                     parse_joint_state, parse_trajectory_point, stamp_ns)
-from cdsm_core.runtime.loop_stats import LoopStats, numba_kernels  # noqa: F401
+from cdsm_core.runtime.loop_stats import LoopStats, SampleGaps, numba_kernels  # noqa: F401
 from cdsm_core.runtime.named_values import flatten_state, state_values  # one flattening for bags and nodes
 from cdsm_core.runtime.held_trajectory import HeldTrajectory, parse_trajectory  # noqa: F401
 from cdsm_core.runtime.sample_pairing import SamplePairer  # noqa: F401

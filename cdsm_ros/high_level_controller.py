@@ -83,6 +83,7 @@ class HighLevelController(ManagedNode):
         self.trajectory_guard = c.InputGuard('joint_trajectory', self.get_logger())
         self.controller_guard = c.InputGuard('controller', self.get_logger())
         self.stats = c.LoopStats(period)
+        self.gaps = c.SampleGaps(period)     # samples that never reached this node
         self.diag = c.Diagnostics(self, self.stats, [self.sample_guard, self.trajectory_guard,
                                                      self.controller_guard], diag_period)
         self.diag.extra = self.diag_values
@@ -94,6 +95,7 @@ class HighLevelController(ManagedNode):
 
     def activate(self) -> None:
         self.last_ns = None          # the law starts afresh on the next sample (reset)
+        self.gaps.restart()
         self.get_logger().info(f'high level ready: law {self.law}')
 
     def deactivate(self) -> None:
@@ -120,6 +122,7 @@ class HighLevelController(ManagedNode):
                               ('position', 'velocity'))
         if s is None:
             return
+        self.gaps.see(stamp)
         if self.deferred is not None:     # the previous sample's, before this one is computed
             self.publish_observers()
         reference = self.trajectory.at(stamp)
@@ -157,7 +160,8 @@ class HighLevelController(ManagedNode):
                         f'(status {int(out.status)}): tensions clipped to the bounds')
         # the stage's share of the cycle: sample stamp -> this callback, and its own work
         self.state_pub.publish(stamp, {**state.as_dict(), 'experiment_time': t, 'phase': phase,
-                                       'input_latency': input_latency, 'compute_time': compute})
+                                       'input_latency': input_latency, 'compute_time': compute,
+                                       'samples_missed': float(self.gaps.missed)})
         self.ref_pub.publish(stamp, q_d, dq_d, ddq_d)
         c.fill_pose(self.pose, stamp, self.robot.end_effector_placement(q_d))
         self.pose_pub.publish(self.pose)
@@ -172,6 +176,7 @@ class HighLevelController(ManagedNode):
             self.events('trajectory_publisher_lost', f'the trajectory publisher left the graph: {held}', 'error')
         status = 'lost' if self.publisher_lost else ('present' if publishers else 'not seen')
         values = {'law': self.law, 'waiting_samples': self.waiting, 'infeasible': self.infeasible,
+                  'samples_missed': self.gaps.missed,
                   'trajectory_publisher': status, 'trajectories_loaded': self.trajectory.loaded}
         level, message = 0, ''
         if self.publisher_lost:

@@ -14,6 +14,14 @@ Bounded ages: the newest set-point is extrapolated for at most ``setpoint_max_ag
 the sample gets no command (counted as setpoint_stale / aux_stale and logged at once), so a
 dead or stalled high level makes the hardware's watchdog trip -- and only then.  After a gap
 in the samples Theorem 3 sees dt = the gap (it clamps it; cdsm_core.control.low_level).
+
+Where samples go (in /diagnostics and, cumulative, in every ~/state): ``samples_missed``,
+samples of the hardware's grid that never arrived here (after a stall the hardware catches
+up with a burst, and this best-effort keep-last-5 subscription keeps the newest 20 ms of it,
+the stale hold's age: an older sample's command would only be held), and
+``samples_dropped``, samples that arrived and got no command (the bounded ages above, or a
+refusal by the law).  Every sample the hardware counts as uncommanded is one of the two,
+or a command lost on its way (test/ros/test_graph.py).
 """
 from __future__ import annotations
 
@@ -74,10 +82,12 @@ class LowLevelController(ManagedNode):
         self.inputs = {name: c.InputGuard(name, self.get_logger()) for name in
                        ('cable_tensions', 'joint_states', 'motor_states', 'tension_setpoint', 'controller')}
         self.stats = c.LoopStats(period)
+        self.gaps = c.SampleGaps(period)     # samples that never reached this node
         self.diag = c.Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
         self.events = c.EventLog(self.get_logger())
         self.diag.extra = lambda: ({'setpoint_late': self.pairer.late, 'setpoint_stale': self.pairer.stale,
                                     'aux_stale': self.aux_stale, 'aux_too_old': self.aux_dropped,
+                                    'samples_missed': self.gaps.missed, 'samples_dropped': self.samples_dropped(),
                                     'drive_holds_bridged': self.bridge.holds,
                                     'law_restarts': self.bridge.restarts},
                                    1 if self.pairer.stale or self.aux_dropped else 0,
@@ -102,6 +112,7 @@ class LowLevelController(ManagedNode):
     def activate(self) -> None:
         self.last_ns = self.first_ns = None     # the law starts afresh on the next sample (reset)
         self.bridge.start()
+        self.gaps.restart()
         self.get_logger().info('low level ready')
 
     def _aux_callback(self, topic, names, fields):
@@ -134,6 +145,8 @@ class LowLevelController(ManagedNode):
             return
         stamp, names, values = c.joint_state_fields(msg)
         s = self.inputs['cable_tensions'](c.parse_joint_state, stamp, names, values, self.cables, ('effort',))
+        if s is not None:
+            self.gaps.see(stamp)
         if s is not None and None not in self.latest.values():
             self.compute(self.pairer.add_sample(stamp, s['effort'], time.monotonic_ns()))
 
@@ -180,7 +193,13 @@ class LowLevelController(ManagedNode):
         # sample's and its set-point's arrival), and its own work
         self.state_pub.publish(stamp, {**self.ctrl.state().as_dict(), 'setpoint_matched': float(matched),
                                        'input_latency': (self.computing_ns - stamp) * 1e-9,
-                                       'compute_time': compute})
+                                       'compute_time': compute, 'samples_missed': float(self.gaps.missed),
+                                       'samples_dropped': float(self.samples_dropped())})
+
+    def samples_dropped(self) -> int:
+        """Samples that arrived and got no command: stale set-point or joint/motor states,
+        or refused by the law."""
+        return self.pairer.stale + self.aux_dropped + self.inputs['controller'].rejected_total
 
     def run(self, executor) -> None:
         parts = c.Sections()

@@ -98,7 +98,10 @@ class Supervisor:
     States: ``waiting`` (from start, and after a reset) -> ``running`` on the first valid
     motor command; ``running`` -> ``safe`` when no fresh command arrived for longer than
     ``watchdog_timeout`` (counted on the drive's own ticks, so a stall of the whole machine
-    that also stops the drive loop is not taken for a lost controller) or a measured
+    that also stops the drive loop is not taken for a lost controller -- up to about the
+    watchdog's own length: after a longer one the drives have gone that long without a
+    command, and trip as a real drive's watchdog would; measured with the graph stopped
+    whole: 60-92 ms bridged every time, 116-152 ms tripped 3 times of 4) or a measured
     tension exceeds ``tension_limit``; any state -> ``estop`` on the e-stop service.
     ``safe`` and ``estop`` latch until the reset service; commands are ignored meanwhile.
     ``inactive`` is the managed node's deactivate (cdsm_ros/managed.py): the same quick-stop

@@ -49,6 +49,35 @@ class LoopStats:
         return out
 
 
+class SampleGaps:
+    """Samples of the hardware's period grid that never reached this reader, counted from
+    the gaps between the stamps it received (``missed``).
+
+    The control path subscribes best effort with a short queue (cdsm_ros.common.qos_profiles):
+    after a stall the hardware catches up with a burst of samples, and a reader takes only
+    the newest few.  This counts them where they are lost.  A stamp not newer than the last
+    one (a duplicate, out of order) counts nothing."""
+
+    def __init__(self, period: float):
+        self.period_ns = period * 1e9
+        self.last_ns = None
+        self.missed = 0
+
+    def see(self, stamp_ns: int) -> int:
+        """Count one received stamp; returns the samples missed just before it."""
+        gap = 0
+        if self.last_ns is not None and stamp_ns > self.last_ns:
+            gap = max(0, round((stamp_ns - self.last_ns) / self.period_ns) - 1)
+            self.missed += gap
+        if self.last_ns is None or stamp_ns > self.last_ns:
+            self.last_ns = stamp_ns
+        return gap
+
+    def restart(self) -> None:
+        """Forget the last stamp (a pause that is not loss: inactive, reconfigured)."""
+        self.last_ns = None
+
+
 def numba_kernels() -> dict[str, object]:
     """Every numba kernel (dispatcher) in the loaded cdsm_core modules, by name.
 

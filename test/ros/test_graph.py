@@ -2,8 +2,9 @@
 
 One graph (hardware, both controllers, trajectory publisher, robot-state node) is started for
 the module; the tests run in file order against it: a short run (every sample answered with
-its own stamp, no trip, health reported, end_effector from the robot-state node), a stall of
-the low level, the watchdog (the low level killed), then the e-stop and its reset.  A
+its own stamp or counted lost, no trip, health reported, end_effector from the robot-state
+node), a stall of the low level, a stall of the whole graph, the watchdog (the low level
+killed), then the e-stop and its reset.  A
 second, tiny graph (the hardware alone) takes bad motor commands.
 
 Function, not timing: coverage and trip times come from the hardware's own counters and
@@ -166,23 +167,44 @@ def named(msg) -> dict:
     return dict(zip(msg.name, msg.position))
 
 
+def coverage(probe) -> dict:
+    """The hardware's counters over what the probe heard of hardware_node/state, and the low
+    level's account of the samples it never received or got no command for (cumulative in
+    its ~/state; the probe may miss messages, not values)."""
+    states = [(s, named(m)) for s, _, m in probe.rx['hardware_node/state']]
+    low = [named(m) for _, _, m in probe.rx['low_level_controller/state']]
+    assert len(states) > 100 and len(low) > 2, 'no hardware or low-level state reached the probe'
+    first, last = states[0][1], states[-1][1]
+    out = {key: last[key] - first[key] for key in ('samples', 'commanded', 'in_time')}
+    out['unanswered'] = out['samples'] - out['commanded']
+    out['lost_at_low_level'] = sum(low[-1][key] - low[0][key] for key in ('samples_missed', 'samples_dropped'))
+    # the hardware's own clock, not this probe's window (the probe may be descheduled)
+    out['span'] = (states[-1][0] - states[0][0]) * 1e-9
+    out['states'] = states
+    return out
+
+
+def assert_every_received_sample_answered(cov: dict, probe) -> None:
+    """Every sample got a command carrying its stamp, except the ones the low level counts as
+    never received or left without one (a stall's burst, dropped best effort by design; see
+    cdsm_ros/low_level_controller.py); 3 for the ends of the window and the one in flight."""
+    assert cov['span'] > 1.0 and cov['samples'] >= 0.98 * cov['span'] / PERIOD, cov['samples']
+    assert -1 <= cov['unanswered'] <= cov['lost_at_low_level'] + 3, (
+        {k: v for k, v in cov.items() if k != 'states'}, probe.diagnostics.get('/low_level_controller: loop'))
+
+
 def test_full_graph_answers_every_sample_with_its_own_stamp(graph):
     probe, procs = graph
     probe.rx.clear()
     probe.spin(3.0)
-    states = [(s, named(m)) for s, _, m in probe.rx['hardware_node/state']]
-    assert len(states) > 100, 'no hardware state reached the probe'
     # the hardware's own counters: every sample since the first command got a command
-    # carrying its stamp (the newest one may still be in flight); margins for a loaded CI
-    first, last = states[0][1], states[-1][1]
-    samples = last['samples'] - first['samples']
-    commanded = last['commanded'] - first['commanded']
-    in_time = last['in_time'] - first['in_time']
-    # the hardware's own clock, not this probe's window (the probe may be descheduled)
-    span = (states[-1][0] - states[0][0]) * 1e-9
-    assert span > 1.0 and samples >= 0.98 * span / PERIOD, (samples, span)
-    assert commanded >= samples - 3 and commanded <= samples + 1, (commanded, samples, first, last,
-                                                                   probe.diagnostics)
+    # carrying its stamp (the newest one may still be in flight) or is counted lost
+    cov = coverage(probe)
+    states, samples, in_time = cov['states'], cov['samples'], cov['in_time']
+    last = states[-1][1]
+    assert_every_received_sample_answered(cov, probe)
+    # losses come from stalls (a 60 ms one loses ~10 samples): few in 3 s, however loaded
+    assert cov['lost_at_low_level'] <= 0.1 * samples, cov['lost_at_low_level']
     assert in_time >= 0.9 * samples, (in_time, samples)
     assert all(r['state'] == 1.0 for _, r in states), 'the drives left the running state'
     assert last['trips'] == 0
@@ -262,6 +284,27 @@ def test_a_60_ms_stall_of_the_low_level_holds_the_drives_and_resumes(graph):
     assert rows[-1][1]['stale'] == 0.0
     tension = np.array([m.effort for _, _, m in probe.rx['cable_tensions']])
     assert tension.min() > 0.0 and tension.max() < 1000.0
+
+
+def test_a_60_ms_stall_of_the_whole_graph_is_bridged_and_its_losses_counted(graph):
+    """SIGSTOP every node for ~60 ms (the VM itself stalls like this now and then): the
+    hardware catches up with a burst of samples, the controllers take the newest of them
+    (best effort, short queues), nothing trips, and every sample left without a command is
+    one the low level counts as missed or dropped."""
+    probe, procs = graph
+    probe.rx.clear()
+    probe.spin(1.0)
+    for proc in procs.values():
+        proc.send_signal(signal.SIGSTOP)
+    time.sleep(0.06)
+    for proc in procs.values():
+        proc.send_signal(signal.SIGCONT)
+    probe.spin(1.5)
+    cov = coverage(probe)
+    assert all(r['state'] == 1.0 for _, r in cov['states']), 'a 60 ms stall must not trip the drives'
+    assert cov['states'][-1][1]['stale'] == 0.0
+    assert_every_received_sample_answered(cov, probe)
+    assert cov['unanswered'] < 30, cov['unanswered']       # one burst's worth, then answered again
 
 
 def test_watchdog_trips_within_one_cycle_after_timeout(graph):
