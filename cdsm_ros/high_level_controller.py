@@ -62,6 +62,7 @@ class HighLevelController(ManagedNode):
         self.ctrl.update(0.0, period, JointSample(zero, zero), JointReference(zero, zero, zero))
         self.robot.end_effector_placement(zero)
         self.trajectory = c.HeldTrajectory()
+        self.trajectory_load_ms = float('nan')   # the last trajectory's parse and load, in the loop
         self.last_ns = None          # stamp of the last computed sample
         self.waiting = 0             # samples before the start (or before any trajectory)
         self.infeasible = 0
@@ -88,7 +89,7 @@ class HighLevelController(ManagedNode):
                                                      self.controller_guard], diag_period)
         self.diag.extra = self.diag_values
         self.create_subscription(JointTrajectory, T.relative(T.JOINT_TRAJECTORY_TOPIC), self.on_trajectory,
-                                 qos['trajectory'])
+                                 qos['trajectory'], raw=True)
         self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.on_sample, qos['control_sub'])
         self.inactive_samples = 0    # samples that came while configured but not active
         self.get_logger().info(f'high level configured: law {self.law}')
@@ -102,14 +103,19 @@ class HighLevelController(ManagedNode):
         if self.deferred is not None:
             self.publish_observers()
 
-    def on_trajectory(self, msg: JointTrajectory) -> None:
-        parsed = self.trajectory_guard(c.parse_trajectory, c.stamp_ns(msg.header.stamp), msg.joint_names,
-                                       msg.points, self.joints)
+    def on_trajectory(self, raw: bytes) -> None:
+        # raw: the serialized message, parsed in its bytes -- rclpy's message objects for a
+        # 2501-point trajectory took 23 ms and their checks 16 ms inside this 4 ms loop
+        # (cdsm_core.runtime.held_trajectory.parse_trajectory_cdr: 5 ms)
+        started = time.perf_counter()
+        parsed = self.trajectory_guard(c.parse_trajectory_cdr, raw, self.joints)
         if parsed is not None:
             how = self.trajectory.load(parsed)
+            self.trajectory_load_ms = (time.perf_counter() - started) * 1e3
             self.get_logger().info(f'trajectory {how}: {len(parsed["time_from_start"])} points, '
                                    f'{self.trajectory.duration:.2f} s, start in '
-                                   f'{(parsed["stamp"] - time.time_ns()) * 1e-9:+.2f} s')
+                                   f'{(parsed["stamp"] - time.time_ns()) * 1e-9:+.2f} s '
+                                   f'(taken in {self.trajectory_load_ms:.1f} ms)')
 
     def on_sample(self, msg: JointState) -> None:
         if not self.active:
@@ -176,7 +182,7 @@ class HighLevelController(ManagedNode):
             self.events('trajectory_publisher_lost', f'the trajectory publisher left the graph: {held}', 'error')
         status = 'lost' if self.publisher_lost else ('present' if publishers else 'not seen')
         values = {'law': self.law, 'waiting_samples': self.waiting, 'infeasible': self.infeasible,
-                  'samples_missed': self.gaps.missed,
+                  'samples_missed': self.gaps.missed, 'trajectory_load_ms': self.trajectory_load_ms,
                   'trajectory_publisher': status, 'trajectories_loaded': self.trajectory.loaded}
         level, message = 0, ''
         if self.publisher_lost:

@@ -17,6 +17,7 @@ Evaluation at stamp s, with t = s - start:
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
@@ -32,11 +33,7 @@ def parse_trajectory(ns: int, names, points, expected: list[str], last_ns: int |
 
     ``last_ns`` is accepted for InputGuard and not used: a new trajectory may restart at
     any start time (it replaces the held one) or continue it (a chunk, same start)."""
-    if ns <= 0:
-        raise Rejected('stamp', 'header.stamp (the trajectory start) is zero')
-    check_names(names, expected, 'joint')
-    if not names:
-        raise Rejected('names', 'joint_names is empty')
+    _check_header(ns, names, expected)
     if len(points) == 0:
         raise Rejected('length', 'a trajectory needs at least one point')
     n = len(expected)
@@ -46,9 +43,105 @@ def parse_trajectory(ns: int, names, points, expected: list[str], last_ns: int |
         times[i] = stamp_ns(point.time_from_start) * 1e-9
         for key, out in arrays.items():
             out[i] = check_vector(getattr(point, key), n, f'points[{i}].{key}')
+    return {'stamp': ns, **_checked_times(times), **arrays}
+
+
+_U32 = struct.Struct('<I')
+_TIME = struct.Struct('<iI')        # builtin_interfaces/Time: int32 sec, uint32 nanosec
+_FIELDS = ('positions', 'velocities', 'accelerations')
+
+
+def parse_trajectory_cdr(raw: bytes, expected: list[str], last_ns: int | None = None) -> dict:
+    """:func:`parse_trajectory` of a serialized trajectory_msgs/JointTrajectory (what a raw
+    subscription hands over: little-endian CDR after its 4-byte encapsulation header): the
+    same checks, Rejected reasons and messages, the same result (for a message with one fault;
+    with several, a wrong length anywhere is reported before a non-finite entry).
+
+    Why: the high level takes trajectories inside its 4 ms loop, and a whole 10 s trajectory
+    (2501 points) cost it 38 ms this way round -- rclpy building 2501 point objects (23 ms)
+    and checking each point's vectors (16 ms) -- and 82 ms once beside the other nodes: 16
+    samples missed while it loaded, and mid-run the low level's set-points would have gone
+    stale.  Here the points are walked in the bytes and their floats gathered in one numpy
+    read.  The layout is CDR's: every primitive aligned to its size from the body's start,
+    a sequence as a uint32 count then its elements, a string's count including its NUL."""
+    buf = bytes(raw)
+    if len(buf) < 12 or buf[0] != 0 or buf[1] != 1:      # CDR_LE
+        raise Rejected('type', f'not a little-endian CDR JointTrajectory ({len(buf)} bytes)')
+    u32 = _U32.unpack_from
+    body = 4
+    try:
+        sec, nanosec = _TIME.unpack_from(buf, body)
+        r = 8
+        r += 4 + u32(buf, body + r)[0]                           # header.frame_id
+        r += -r % 4
+        count = u32(buf, body + r)[0]
+        r += 4
+        if 4 * count > len(buf):                                 # a count no buffer this size holds
+            raise struct.error
+        names = []
+        for _ in range(count):
+            r += -r % 4
+            size = u32(buf, body + r)[0]
+            r += 4
+            names.append(buf[body + r:body + r + max(size - 1, 0)].decode('utf-8', 'replace'))
+            r += size
+        ns = int(sec) * 1_000_000_000 + int(nanosec)
+        _check_header(ns, names, expected)
+        r += -r % 4
+        points = u32(buf, body + r)[0]
+        r += 4
+        if points == 0:
+            raise Rejected('length', 'a trajectory needs at least one point')
+        if 24 * points > len(buf):                               # 4 counts and a time at least
+            raise struct.error
+        n = len(expected)
+        starts = np.empty((points, len(_FIELDS)), np.intp)
+        times = np.empty(points, np.int64)
+        for i in range(points):
+            for f, key in enumerate(_FIELDS):
+                r += -r % 4
+                size = u32(buf, body + r)[0]
+                r += 4
+                if size != n:
+                    raise Rejected('length', f'points[{i}].{key}: {size} entries, expected {n}')
+                r += -r % 8
+                starts[i, f] = r
+                r += 8 * size
+            r += -r % 4                                          # effort: any length, unused
+            size = u32(buf, body + r)[0]
+            r += 4
+            if size:
+                r += -r % 8 + 8 * size
+            r += -r % 4
+            sec, nanosec = _TIME.unpack_from(buf, body + r)
+            r += 8
+            times[i] = int(sec) * 1_000_000_000 + int(nanosec)
+    except struct.error:
+        raise Rejected('type', f'truncated JointTrajectory ({len(buf)} bytes)') from None
+    if body + r > len(buf):
+        raise Rejected('type', f'truncated JointTrajectory ({len(buf)} bytes, {body + r} needed)')
+    floats = np.frombuffer(buf, '<f8', count=(len(buf) - body) // 8, offset=body)
+    values = floats[starts[:, :, None] // 8 + np.arange(n)]      # (points, fields, n)
+    bad = ~np.isfinite(values)
+    if bad.any():
+        i, f, j = (int(v) for v in np.argwhere(bad)[0])          # the first, in message order
+        raise Rejected('nonfinite', f'points[{i}].{_FIELDS[f]}: entry [{j}] is {values[i, f, j]}')
+    return {'stamp': ns, **_checked_times(times * 1e-9),
+            **{key: values[:, f].copy() for f, key in enumerate(_FIELDS)}}
+
+
+def _check_header(ns: int, names, expected: list[str]) -> None:
+    if ns <= 0:
+        raise Rejected('stamp', 'header.stamp (the trajectory start) is zero')
+    check_names(names, expected, 'joint')
+    if not names:
+        raise Rejected('names', 'joint_names is empty')
+
+
+def _checked_times(times: np.ndarray) -> dict:
     if not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0.0) or times[0] < 0.0:
         raise Rejected('stamp', 'points[].time_from_start must be >= 0 and strictly increasing')
-    return {'stamp': ns, 'time_from_start': times, **arrays}
+    return {'time_from_start': times}
 
 
 class HeldTrajectory:

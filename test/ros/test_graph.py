@@ -2,8 +2,8 @@
 
 One graph (hardware, both controllers, trajectory publisher, robot-state node) is started for
 the module; the tests run in file order against it: a short run (every sample answered with
-its own stamp or counted lost, no trip, health reported, end_effector from the robot-state
-node), a stall of the low level, a stall of the whole graph, the watchdog (the low level
+its own stamp or counted lost, no trip, health reported; a whole trajectory taken mid-run;
+end_effector from the robot-state node), a stall of the low level, a stall of the whole graph, the watchdog (the low level
 killed), then the e-stop and its reset.  A
 second, tiny graph (the hardware alone) takes bad motor commands.
 
@@ -232,6 +232,38 @@ def test_full_graph_answers_every_sample_with_its_own_stamp(graph):
     assert probe.diagnostics['/high_level_controller: loop']['trajectory_publisher'] == 'present'
     for name, values in probe.diagnostics.items():     # every numba kernel compiled before the loop
         assert 'compiled_in_loop' not in values, (name, values['compiled_in_loop'])
+
+
+def test_a_whole_trajectory_taken_mid_run_loses_no_sample(graph):
+    """The trajectory publisher's whole trajectory (2501 points) sent again while the arm runs,
+    as a user replacing the reference would: the high level takes it between two samples (in
+    its bytes: cdsm_core.runtime.held_trajectory.parse_trajectory_cdr) and misses none for it
+    (through rclpy's message objects it took 38-82 ms: 5-16 samples missed); the same points
+    replace the same points, so the run goes on, no hold, no trip."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from trajectory_msgs.msg import JointTrajectory
+    probe, procs = graph
+    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    held = []
+    probe.node.create_subscription(JointTrajectory, 'joint_trajectory', held.append, qos)
+    pub = probe.node.create_publisher(JointTrajectory, 'joint_trajectory', qos)
+    assert probe.spin(10.0, until=lambda: held and pub.get_subscription_count() >= 2), 'no trajectory held'
+    assert len(held[0].points) > 1000
+    loaded = lambda: int(probe.diagnostics.get('/high_level_controller: loop', {}).get('trajectories_loaded', -1))
+    assert probe.spin(3.0, until=lambda: loaded() >= 1)
+    before = loaded()
+    probe.rx.clear()
+    probe.spin(0.5)
+    pub.publish(held[0])
+    assert probe.spin(5.0, until=lambda: loaded() > before), 'the high level never took the trajectory'
+    probe.spin(0.3)
+    high = [named(m) for _, _, m in probe.rx['high_level_controller/state']]
+    states = [named(m) for _, _, m in probe.rx['hardware_node/state']]
+    assert len(high) > 50 and states
+    assert high[-1]['samples_missed'] - high[0]['samples_missed'] <= 2, (high[0]['samples_missed'],
+                                                                       high[-1]['samples_missed'])
+    assert all(r['state'] == 1.0 for r in states) and states[-1]['stale_events'] == states[0]['stale_events']
+    probe.node.destroy_publisher(pub)
 
 
 def test_end_effector_arrives_with_the_sample_stamp(graph):
