@@ -47,6 +47,7 @@ bench: install-self
 	$(PY) bench/control.py
 	$(PY) bench/latency.py
 	$(PY) bench/bag.py
+	$(PY) bench/trajectory.py
 
 # The graph's dependability on a loaded machine: 10 x `cdsm run --law all` without, then
 # with two busy loops beside it (~20 min on a 2-core VM); runs in runs/soak (git-ignored).
