@@ -20,6 +20,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -134,7 +135,16 @@ def test_a_killed_robot_state_node_is_noted_and_spoils_no_metric(bringup):
     assert any('robot_state_node died' in note and 'SIGKILL' in note for note in summary['notes'])
     metrics = summary['metrics']
     assert metrics['trip_time'] is None and metrics['commanded'] >= 0.97
-    assert metrics['ee_rms'] is not None and 0.0 < metrics['ee_rms'] < 0.05     # [m], over the whole run
+    # [m], over the whole run: against the same law's headless run of the same length, with
+    # the bring-up's own --rms-tolerance here (0.5); the first seconds' transient from the
+    # initial offset makes it ~50 mm in both, so a fixed 50 mm bound failed on a slow VM
+    from cdsm_core.sim.experiment import ExperimentFiles, run_law
+    files = ExperimentFiles(*(ROOT / 'config' / f'{name}.yaml' for name in ('robot', 'experiment', 'controllers', 'plant')))
+    headless = run_law('theorem1', files, duration=4.0)
+    tip_error = np.linalg.norm(np.array(headless.ee_pose)[:, :3] - np.array(headless.ee_reference)[:, :3], axis=1)
+    headless_rms = float(np.sqrt(np.mean(tip_error ** 2)))
+    assert metrics['ee_rms'] is not None and 0.0 < metrics['ee_rms'] < 1.5 * headless_rms, (
+        metrics['ee_rms'], headless_rms)
     # the bag's /end_effector stops where the node died; the metric's plug pose does not
     from cdsm_core.io.analysis.run import load_run
     from cdsm_core.io.analysis.tracking import path_error

@@ -216,11 +216,16 @@ def test_full_graph_answers_every_sample_with_its_own_stamp(graph):
     ages = np.concatenate([np.array(m.velocity) for _, _, m in probe.rx['hardware_node/command_receipts']])
     assert len(ages) > 100
     assert np.allclose(ages / PERIOD, np.round(ages / PERIOD), atol=1e-3) and ages.min() >= PERIOD - 1e-9
-    # set-points and references are stamped with the samples they are for
-    sample_stamps = {s for s, _, _ in probe.rx['joint_states']}
+    # set-points and references are stamped with the samples they are for: on the hardware's
+    # 4 ms grid to the nanosecond, inside the window (a stamp of the node's own clock would
+    # not be; the probe may miss samples, so membership in what it heard proves nothing)
+    grid_ns, lo, hi = round(PERIOD * 1e9), int(stamps[0]), int(stamps[-1])
     for topic in ('tension_setpoint', 'joint_reference', 'motor_command'):
-        got = {s for s, _, _ in probe.rx[topic]}
-        assert got and len(got - sample_stamps) <= 3, (topic, len(got - sample_stamps))
+        got = sorted({s for s, _, _ in probe.rx[topic]})
+        assert len(got) > 100, (topic, len(got))
+        assert all((s - lo) % grid_ns == 0 for s in got), topic
+        inside = [s for s in got if lo - 10 * grid_ns <= s <= hi + 10 * grid_ns]
+        assert len(inside) >= len(got) - 3, (topic, len(got) - len(inside))
     for topic in ('tension_setpoint', 'joint_reference'):     # one point, for the header's time
         assert all(len(m.points) == 1 and m.points[0].time_from_start.sec == 0
                    and m.points[0].time_from_start.nanosec == 0 for _, _, m in probe.rx[topic])
@@ -310,9 +315,13 @@ def test_a_60_ms_stall_of_the_low_level_holds_the_drives_and_resumes(graph):
     assert held, 'the drives never held during the stall'
     assert rows[-1][1]['stale_events'] > rows[0][1]['stale_events']
     assert (max(held) - min(held)) * 1e-9 < 0.3        # one stretch: the stall and the catching up
-    commands = sorted(s for s, _, _ in probe.rx['motor_command'])
-    resumed = [s for s in commands if s > max(held)]
-    assert len(resumed) > 100                                          # running again, at 250 Hz
+    # running again at 250 Hz, by the hardware's own counters after the hold (the probe, on
+    # the normal scheduler, may hear only part of motor_command)
+    after = [r for s, r in rows if s > max(held)]
+    assert len(after) >= 2, 'no hardware state after the hold reached the probe'
+    samples = after[-1]['samples'] - after[0]['samples']
+    commanded = after[-1]['commanded'] - after[0]['commanded']
+    assert samples >= 50 and commanded >= 0.9 * samples, (commanded, samples)
     assert rows[-1][1]['stale'] == 0.0
     tension = np.array([m.effort for _, _, m in probe.rx['cable_tensions']])
     assert tension.min() > 0.0 and tension.max() < 1000.0
