@@ -364,9 +364,12 @@ def test_watchdog_trips_within_one_cycle_after_timeout(graph):
     assert hw['state'] == 'safe' and 'watchdog' in hw['reason']
     silent_ms = float(re.search(r'no motor command for (\d+) ms', hw['reason']).group(1))
     assert 100 < silent_ms <= 100 + 2 * PERIOD * 1e3, hw['reason']
-    after = [m for s, _, m in probe.rx['joint_states'] if s >= tripped[0]]
-    q = np.array([m.position for m in after])
-    assert len(after) > 100 and np.ptp(q, axis=0).max() < 0.05      # the hold keeps the arm still
+    after = [(s, m) for s, _, m in probe.rx['joint_states'] if s >= tripped[0]]
+    q = np.array([m.position for _, m in after])
+    # the hold keeps the arm still, over at least half a second of the hardware's samples
+    # (counted by their stamps: the probe, on the normal scheduler, may hear only some)
+    assert len(after) > 20 and (after[-1][0] - after[0][0]) * 1e-9 > 0.5
+    assert np.ptp(q, axis=0).max() < 0.05
     tension = np.array([m.effort for s, _, m in probe.rx['cable_tensions'] if s >= tripped[0]])
     assert tension.min() > 0.0 and tension.max() < 1000.0
 
