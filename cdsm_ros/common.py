@@ -26,7 +26,7 @@ from cdsm_core.runtime.input_checks import (InputGuard, Rejected, joint_state_fi
                                     parse_joint_state, parse_trajectory_point, stamp_ns)
 from cdsm_core.runtime.loop_stats import LoopStats, SampleGaps, numba_kernels  # noqa: F401
 from cdsm_core.runtime.named_values import flatten_state, state_values  # one flattening for bags and nodes
-from cdsm_core.runtime.held_trajectory import HeldTrajectory, parse_trajectory, parse_trajectory_cdr  # noqa: F401
+from cdsm_core.runtime.held_trajectory import HeldTrajectory, parse_trajectory_cdr  # noqa: F401
 from cdsm_core.runtime.sample_pairing import SamplePairer  # noqa: F401
 from cdsm_core.io import topics
 

@@ -145,9 +145,10 @@ class LowLevelController(ManagedNode):
             return
         stamp, names, values = c.joint_state_fields(msg)
         s = self.inputs['cable_tensions'](c.parse_joint_state, stamp, names, values, self.cables, ('effort',))
-        if s is not None:
-            self.gaps.see(stamp)
-        if s is not None and None not in self.latest.values():
+        if s is None:
+            return
+        self.gaps.see(stamp)
+        if None not in self.latest.values():
             self.compute(self.pairer.add_sample(stamp, s['effort'], time.monotonic_ns()))
 
     def compute(self, ready: list) -> None:

@@ -65,12 +65,14 @@ class SampleGaps:
 
     def see(self, stamp_ns: int) -> int:
         """Count one received stamp; returns the samples missed just before it."""
-        gap = 0
-        if self.last_ns is not None and stamp_ns > self.last_ns:
-            gap = max(0, round((stamp_ns - self.last_ns) / self.period_ns) - 1)
-            self.missed += gap
-        if self.last_ns is None or stamp_ns > self.last_ns:
-            self.last_ns = stamp_ns
+        last = self.last_ns
+        if last is not None and stamp_ns <= last:
+            return 0
+        self.last_ns = stamp_ns
+        if last is None:
+            return 0
+        gap = max(0, round((stamp_ns - last) / self.period_ns) - 1)
+        self.missed += gap
         return gap
 
     def restart(self) -> None:

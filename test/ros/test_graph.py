@@ -250,7 +250,7 @@ def test_a_whole_trajectory_taken_mid_run_loses_no_sample(graph):
     probe, procs = graph
     qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     held = []
-    probe.node.create_subscription(JointTrajectory, 'joint_trajectory', held.append, qos)
+    sub = probe.node.create_subscription(JointTrajectory, 'joint_trajectory', held.append, qos)
     pub = probe.node.create_publisher(JointTrajectory, 'joint_trajectory', qos)
     assert probe.spin(10.0, until=lambda: held and pub.get_subscription_count() >= 2), 'no trajectory held'
     assert len(held[0].points) > 1000
@@ -269,6 +269,7 @@ def test_a_whole_trajectory_taken_mid_run_loses_no_sample(graph):
                                                                        high[-1]['samples_missed'])
     assert all(r['state'] == 1.0 for r in states) and states[-1]['stale_events'] == states[0]['stale_events']
     probe.node.destroy_publisher(pub)
+    probe.node.destroy_subscription(sub)
 
 
 def test_end_effector_arrives_with_the_sample_stamp(graph):
