@@ -57,6 +57,13 @@ class Managed(Common):
                               'transitions (~/change_state)', kind='bool', default=True,
                               reason='ros2 run of the nodes one by one runs the arm; the bring-up sets '
                                      'false and drives the transitions itself')
+    max_stamp_ahead: float = setting(
+        'a sample (or command, or set-point) stamped further ahead of this node\'s clock is refused '
+        'and never becomes the reference for the order of later ones', 's', lo=0.0, hi=1.0,
+        default=0.02,
+        reason='samples are stamped with their tick time before they are sent, so on one machine '
+               'none is ahead; 20 ms (5 samples) bounds what one message stamped just inside it can '
+               'refuse, well under the 100 ms watchdog')
 
 
 COMMON = tuple(f.name for f, _ in settings(Managed))

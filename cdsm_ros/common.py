@@ -633,3 +633,7 @@ class Clock:
 
     def mono(self, wall_ns: int) -> int:
         return self.mono0 + (wall_ns - self.wall0)
+
+    def now(self) -> int:
+        """This moment on the stamps' time base (what a received stamp is compared with)."""
+        return self.wall(time.monotonic_ns())

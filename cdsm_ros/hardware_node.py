@@ -112,7 +112,9 @@ class HardwareNode(ManagedNode):
                                c.FixedPublisher(self, JointState, T.private(T.TRUTH_TENSIONS), self.cables,
                                                 (0, 0, m_), qos['stream_pub']))
         self.state_pub = c.StatePublisher(self)
-        self.guard = c.InputGuard('motor_command', self.get_logger())
+        # a command stamped ahead of the drives' clock is refused: it would never look stale
+        self.guard = c.InputGuard('motor_command', self.get_logger(), max_ahead=p.max_stamp_ahead,
+                                  clock=lambda: self.clock.now())
         self.command_guard = CommandGuard(self, self.resolve_topic_name(T.relative(T.MOTOR_COMMAND)),
                                           p.command_source, self.get_namespace())
         self.guard_reported = ''

@@ -80,7 +80,9 @@ class HighLevelController(ManagedNode):
         self.pose_pub = self.create_publisher(PoseStamped, T.relative(T.END_EFFECTOR_REFERENCE), qos['stream_pub'])
         self.state_pub = c.StatePublisher(self)
         self.events = c.EventLog(self.get_logger())
-        self.sample_guard = c.InputGuard('joint_states', self.get_logger())
+        self.clock = c.Clock()       # samples stamped ahead of it are refused (input_checks)
+        self.sample_guard = c.InputGuard('joint_states', self.get_logger(), max_ahead=p.max_stamp_ahead,
+                                         clock=self.clock.now)
         self.trajectory_guard = c.InputGuard('joint_trajectory', self.get_logger())
         self.controller_guard = c.InputGuard('controller', self.get_logger())
         self.stats = c.LoopStats(period)

@@ -37,6 +37,7 @@ from cdsm_core.control.low_level import DriveHoldBridge
 from cdsm_core.io import topics as T
 from cdsm_core.model.robot import load_robot
 from cdsm_core.node_parameters import LowLevelParameters
+from cdsm_core.runtime.input_checks import parse_tension_setpoint
 
 from . import common as c
 from .managed import ManagedNode
@@ -79,8 +80,11 @@ class LowLevelController(ManagedNode):
         self.pub = c.FixedPublisher(self, JointState, T.relative(T.MOTOR_COMMAND), self.motors, (0, 0, m),
                                     qos['stream_pub'])
         self.state_pub = c.StatePublisher(self)
-        self.inputs = {name: c.InputGuard(name, self.get_logger()) for name in
-                       ('cable_tensions', 'joint_states', 'motor_states', 'tension_setpoint', 'controller')}
+        # samples and set-points stamped ahead of this clock are refused (cdsm_core.runtime.input_checks)
+        self.clock = c.Clock()
+        self.inputs = {name: c.InputGuard(name, self.get_logger(), max_ahead=p.max_stamp_ahead, clock=self.clock.now)
+                       for name in ('cable_tensions', 'joint_states', 'motor_states', 'tension_setpoint')}
+        self.inputs['controller'] = c.InputGuard('controller', self.get_logger())
         self.stats = c.LoopStats(period)
         self.gaps = c.SampleGaps(period)     # samples that never reached this node
         self.diag = c.Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
@@ -133,11 +137,12 @@ class LowLevelController(ManagedNode):
         self.bridge.drive_state(state, guard_hold)
 
     def on_setpoint(self, msg: JointTrajectory) -> None:
-        p = self.inputs['tension_setpoint'](c.parse_trajectory_point, c.stamp_ns(msg.header.stamp),
+        # stamp: the time the set-point is for; every tau0_d within the planning bounds
+        cables = self.robot.cables
+        p = self.inputs['tension_setpoint'](parse_tension_setpoint, c.stamp_ns(msg.header.stamp),
                                             msg.joint_names, msg.points, self.cables,
-                                            ('positions', 'velocities'))
+                                            cables.tension_min, cables.tension_max)
         if p is not None:
-            p['stamp'] += round(p['time_from_start'] * 1e9)    # the time the set-point is for
             self.compute(self.pairer.add_setpoint(p))
 
     def on_tensions(self, msg: JointState) -> None:

@@ -4,6 +4,14 @@ ROS-free (the nodes hand in message fields; hypothesis fuzzes these directly): a
 of the wrong length, with non-finite values, wrong names, or a stamp that does not
 advance raises :class:`Rejected` with a reason; :class:`InputGuard` counts the reasons
 and rate-limits the log line.
+
+Order and the receiver's clock: a sample must be newer than the last one *accepted*, and
+(given ``max_ahead``) not stamped further ahead of the receiver's clock than that.  A sample
+stamped ahead is refused before it can become the reference for the order of later ones:
+were it accepted, every genuine sample until its stamp would look old (one message stamped
+2 s ahead refused 502 genuine samples and the watchdog tripped the drives).  What one
+message stamped just inside the tolerance can still cost is bounded by it: at most
+``max_ahead`` of genuine samples.
 """
 from __future__ import annotations
 
@@ -116,19 +124,56 @@ def parse_trajectory_point(ns: int, names, points: list, expected: list[str], re
     return out
 
 
+def parse_tension_setpoint(ns: int, names, points: list, expected: list[str], lower: float, upper: float,
+                           last_ns: int | None) -> dict:
+    """A tension set-point (one-point JointTrajectory: positions tau0_d [N], velocities its rate):
+    ``stamp`` is the time it is for (header.stamp + time_from_start, which must lie in
+    [0, 1] s), and every tau0_d within the planning bounds [lower, upper] -- what the tension
+    distribution (17) can send; anything else is not a set-point of this stack."""
+    out = parse_trajectory_point(ns, names, points, expected, ('positions', 'velocities'), last_ns)
+    if not 0.0 <= out['time_from_start'] <= 1.0:
+        raise Rejected('range', f'time_from_start {out["time_from_start"]:.3f} s: a set-point is for '
+                                'its sample, 0 to 1 s after its stamp')
+    out['stamp'] = ns + round(out['time_from_start'] * 1e9)
+    tau0_d = out['positions']
+    slack = 1e-9 * max(abs(upper), 1.0)
+    if min(tau0_d.tolist()) < lower - slack or max(tau0_d.tolist()) > upper + slack:
+        bad = int(np.flatnonzero((tau0_d < lower - slack) | (tau0_d > upper + slack))[0])
+        raise Rejected('range', f'positions[{bad}] = {tau0_d[bad]:.6g} N outside the tension bounds '
+                                f'[{lower:g}, {upper:g}] N')
+    if last_ns is not None and out['stamp'] <= last_ns:
+        raise Rejected('stamp', f'set-point time goes backwards: {out["stamp"]} ns after {last_ns} ns')
+    return out
+
+
 def joint_state_fields(msg) -> tuple[int, list, dict]:
     """(stamp ns, names, {position, velocity, effort}) of a sensor_msgs/JointState."""
     return (stamp_ns(msg.header.stamp), msg.name,
             {'position': msg.position, 'velocity': msg.velocity, 'effort': msg.effort})
 
 
-class InputGuard:
-    """Counts rejected messages of one topic by reason and logs why, at most once a second."""
+def check_not_ahead(ns: int, now_ns: int, max_ahead_ns: int) -> int:
+    """A sample may not be stamped more than ``max_ahead_ns`` ahead of the receiver's clock."""
+    if ns - now_ns > max_ahead_ns:
+        raise Rejected('future', f'stamped {(ns - now_ns) * 1e-3:.0f} us ahead of this clock '
+                                 f'(at most {max_ahead_ns * 1e-6:.0f} ms): never taken as the newest')
+    return ns
 
-    def __init__(self, topic: str, logger=None, log_period: float = 1.0):
+
+class InputGuard:
+    """Counts rejected messages of one topic by reason and logs why, at most once a second.
+
+    ``max_ahead`` [s] (None: no check): a parsed message stamped further ahead of ``clock()``
+    (ns, the stamps' time base) is rejected ('future') and does not move the order reference
+    ``last_ns`` (module docstring)."""
+
+    def __init__(self, topic: str, logger=None, log_period: float = 1.0, max_ahead: float | None = None,
+                 clock=time.time_ns):
         self.topic = topic
         self.logger = logger
         self.log_period = log_period
+        self.max_ahead_ns = None if max_ahead is None else int(round(max_ahead * 1e9))
+        self.clock = clock
         self.accepted = 0
         self.rejected: dict[str, int] = {}
         self.last_ns: int | None = None
@@ -154,7 +199,10 @@ class InputGuard:
     def __call__(self, parse, *args, **kwargs) -> dict | None:
         """parse(*args, last_ns=..., **kwargs) -> dict, counting and logging a Rejected."""
         try:
-            return self.accept(parse(*args, last_ns=self.last_ns, **kwargs))
+            parsed = parse(*args, last_ns=self.last_ns, **kwargs)
+            if self.max_ahead_ns is not None:
+                check_not_ahead(parsed['stamp'], self.clock(), self.max_ahead_ns)
+            return self.accept(parsed)
         except Rejected as error:
             self.reject(error)
             return None
