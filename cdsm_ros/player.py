@@ -4,11 +4,18 @@
 
 Messages go out as the serialized bytes stored in the bag (no deserialization), in receive
 time order, message i at start + (t_i - t_0) / rate where t is the bag's receive time, so a
-subscriber sees the run as if it were live (header stamps are the recorded ones).  Each
-topic's publisher uses the QoS its original publisher offered (first offered profile), or
-reliable keep-last 10 when the bag has none.  ``wait_for_subscribers`` waits until every
-topic has a subscriber, then ``start_delay`` leaves time for the reliable handshake before
-the first message; ``loop`` replays until stopped.
+subscriber sees the run as if it were live (header stamps are the recorded ones; the sample
+topics at the recorded 250 Hz with the default rate 1).  Each topic's publisher uses the QoS
+its original publisher offered (first offered profile), or reliable keep-last 10 when the
+bag has none.  ``wait_for_subscribers`` waits until every replayed topic has a subscriber,
+then ``start_delay`` leaves time for the reliable handshake before the first message;
+``loop`` replays until stopped.
+
+By default every topic of the bag whose message type imports here is replayed; the others
+are skipped and named once, in one log line with the reason (every bag the project writes
+has ``/tf`` and ``/tf_static``, of ``tf2_msgs/msg/TFMessage``, which has no wheel here).  A
+topic named in ``topics`` that is not in the bag or cannot be published is an error, and so
+is a bag none of whose topics can be published (exit 2).
 """
 from __future__ import annotations
 
@@ -57,14 +64,17 @@ class Player(Node):
         super().__init__('player')
         bag = declare(self, 'bag', '', 'bag directory to replay (required)')
         self.rate = declare(self, 'rate', 1.0, 'playback speed factor (2.0 = twice as fast)', 1e-3, 1e3)
-        topics = declare(self, 'topics', [''], 'topics to replay; empty: all topics of the bag')
+        topics = declare(self, 'topics', [''], 'topics to replay (each must be in the bag and '
+                         'its type import here); empty: every topic of the bag whose type imports here, '
+                         'the others skipped with one log line')
         self.start_delay = declare(self, 'start_delay', 1.0, 'seconds to wait after creating the publishers, '
                                    'so subscribers are discovered before the first message', 0.0, 60.0)
         self.wait_for_subscribers = declare(
-            self, 'wait_for_subscribers', 0.0, 'seconds to wait (at most) until every topic has a subscriber '
-            'before start_delay begins; 0: do not wait', 0.0, 3600.0)
+            self, 'wait_for_subscribers', 0.0, 'seconds to wait (at most) until every replayed topic has a '
+            'subscriber before start_delay begins; 0: do not wait', 0.0, 3600.0)
         self.loop = declare(self, 'loop', False, 'replay again from the start when the bag ends')
         where = f'{self.get_fully_qualified_name()}: parameter \'bag\''
+        where_topics = f'{self.get_fully_qualified_name()}: parameter \'topics\''
         if not bag:
             raise ParameterError(f'{where}: give the bag directory (-p bag:=bags/<run>)')
         try:
@@ -73,18 +83,36 @@ class Player(Node):
         except BagError as err:
             raise ParameterError(f'{where}: {err}') from None
         wanted = {t if t.startswith('/') else '/' + t for t in topics if t}
-        self.connections = [c for c in self.reader.connections if not wanted or c.topic in wanted]
-        if not self.connections:
-            raise ParameterError(f'{where}: {self.path} has none of the topics {sorted(wanted)}')
+        recorded = {c.topic for c in self.reader.connections}
+        absent = sorted(wanted - recorded)
+        if absent:
+            raise ParameterError(f'{where_topics}: {self.path} has no topic {", ".join(absent)}; '
+                                 f'it has {", ".join(sorted(recorded))}')
+        self.connections = []
         self.publishers_by_id = {}
-        for conn in self.connections:
-            offered = list(getattr(conn.ext, 'offered_qos_profiles', []))
-            qos = publisher_qos(offered[0]) if offered else QoSProfile(depth=10)
+        unpublishable: dict[str, list[str]] = {}    # reason -> topics
+        for conn in self.reader.connections:
+            if wanted and conn.topic not in wanted:
+                continue
             try:
                 cls = message_class(conn.msgtype)
             except (ImportError, AttributeError, ValueError) as err:
-                raise ParameterError(f'{where}: cannot publish {conn.topic}: type {conn.msgtype}: {err}') from None
+                if wanted:      # named by the user: replaying without it would not be what was asked
+                    raise ParameterError(f'{where_topics}: cannot publish {conn.topic}: type '
+                                         f'{conn.msgtype} does not import here ({err})') from None
+                unpublishable.setdefault(f'type {conn.msgtype} does not import here ({err})', []).append(
+                    conn.topic)
+                continue
+            offered = list(getattr(conn.ext, 'offered_qos_profiles', []))
+            qos = publisher_qos(offered[0]) if offered else QoSProfile(depth=10)
             self.publishers_by_id[conn.id] = self.create_publisher(cls, conn.topic, qos)
+            self.connections.append(conn)
+        reasons = '; '.join(f'{", ".join(sorted(names))}: {why}' for why, names in unpublishable.items())
+        if not self.connections:
+            raise ParameterError(f'{where}: no topic of {self.path} can be published here: {reasons}')
+        if reasons:
+            self.get_logger().warning(f'not replaying {sum(map(len, unpublishable.values()))} of '
+                                      f'{len(recorded)} topics: {reasons}')
         self.get_logger().info(f'replaying {self.path} ({len(self.connections)} topics, '
                                f'{sum(c.msgcount for c in self.connections)} messages) at rate {self.rate:g}')
 
