@@ -49,6 +49,12 @@ cables:
   # Cable elasticity for the simulated plant: 5e4 N/m per cable (~1 m of 2 mm steel
   # wire rope with its terminations); the controllers never use it.
   stiffness: 5.0e4
+  # Minimum breaking load of one cable with its terminations: 2 mm 7x19 steel wire rope
+  # breaks at ~2.2-2.6 kN, its swaged terminations hold ~90 % of that (assumed).  The
+  # drives' tension trip (hardware_node tension_limit) may be at most half of it (safety
+  # factor 2: the trip acts on a measured tension, and a cable must survive the overshoot
+  # of one quick stop above it): 1000 N, the default 1.25 x tau_max.
+  breaking_load: 2000.0
   # Routing (the paper gives 6 cables, 36 attachment points, 30 segments).  Point 1 of each
   # cable is where it leaves the load cell pulley (input tension tau0); the drive pulls the
   # cable in, so capstan friction lowers the tension away from point 1.

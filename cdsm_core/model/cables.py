@@ -53,12 +53,16 @@ class CableModel:
     """Constant description of the cable routing; per-configuration work in methods."""
 
     def __init__(self, names: list[str], points: list[list[tuple[int, np.ndarray]]], mu: float,
-                 tension_min: float, tension_max: float, n_bodies: int, stiffness: float | None = None):
+                 tension_min: float, tension_max: float, n_bodies: int, stiffness: float | None = None,
+                 breaking_load: float | None = None):
         self.names = list(names)
         self.m = len(names)
         self.mu = float(mu)
         self.tension_min = float(tension_min)
         self.tension_max = float(tension_max)
+        # minimum breaking load of one cable with its terminations [N] (CableSettings); None:
+        # not stated (a model built by hand), so no tension limit can be checked against it
+        self.breaking_load = None if breaking_load is None else float(breaking_load)
         self.stiffness = stiffness
         self.n_links = n_bodies - 1
         self.point_body = np.array([body for cable in points for body, _ in cable], dtype=int)
@@ -117,7 +121,7 @@ class CableModel:
             raise fields.error('routing', f'cable names must be unique, got {names}')
         bounds = settings.tension_bounds
         return cls(names, points, settings.friction_coefficient, bounds.min, bounds.max, len(body_names),
-                   settings.stiffness)
+                   settings.stiffness, settings.breaking_load)
 
     def bind(self, model: pin.Model) -> None:
         """Precompute which joints move each body (body k is carried by joint k)."""
@@ -277,4 +281,16 @@ class CableSettings:
     tension_bounds: TensionBounds = setting('tension bounds', kind='section', schema=TensionBounds)
     stiffness: float | None = setting('cable stiffness k (the plant and the damping estimate)', 'N/m',
                                       positive=True, default=None)
+    breaking_load: float = setting(
+        'minimum breaking load of one cable with its terminations; the drives\' tension limit '
+        '(hardware_node tension_limit) must stay below it by the safety factor '
+        'BREAKING_LOAD_FACTOR of cdsm_core/runtime/drive_supervisor.py', 'N', positive=True,
+        reason='the one physical ceiling on a tension: the safety settings are checked against it '
+               '(cdsm_core/runtime/drive_supervisor.py SupervisorSettings.check_bounds)')
     routing: tuple = setting('one entry per cable', kind='sections', schema=CableRouting)
+
+    def check(self, fields: Fields) -> None:
+        if self.breaking_load <= self.tension_bounds.max:
+            raise fields.error('breaking_load', f'must exceed tension_bounds.max ({self.tension_bounds.max} N): '
+                                                f'the planner would ask for tensions that break a cable, '
+                                                f'got {self.breaking_load}')

@@ -42,7 +42,7 @@ def generated_config(n: int, total_length: float = 1.2, total_mass: float = 6.0,
                   'viscous_friction': {'coefficients': [0.2] * n, 'parameters': 'shared'},
                   'end_effector': {'link': f'link_{n}', 'xyz': [0.0, 0.0, -length]}},
         'cables': {'friction_coefficient': 0.2, 'tension_bounds': {'min': 10.0, 'max': 500.0},
-                   'stiffness': 5.0e4, 'routing': routing},
+                   'stiffness': 5.0e4, 'breaking_load': 2000.0, 'routing': routing},   # the prototype's rope
         'drive': {'lead': [0.6366e-3] * (2 * n), 'motor_inertia': 9.6e-6, 'screw_inertia': 6.8e-6,
                   'slider_mass': 0.386, 'slider_damping': 30.0, 'torque_limit': 1.27},
     }

@@ -62,6 +62,58 @@ class SupervisorSettings:
     hold_damping: float = safety_setting('quick-stop hold: motor damping', 'N m s/rad', lo=0.0, hi=1.0,
                                   default=0.005, reason='B dt / J_rotor = 1.2 < 2: a stable explicit step')
 
+    def check_bounds(self, robot, where: str = 'safety settings') -> None:
+        """These settings against what ``robot``'s config physically allows, across fields;
+        :class:`~cdsm_core.config.ConfigError` naming the first field out of bounds and the bound.
+
+        The parameter ranges alone let a tension limit of 1e5 N through; the bounds that
+        matter come from the robot config:
+
+        * ``tension_limit`` (as :meth:`limits` takes it: 0 = the default): above the planning
+          maximum ``cables.tension_bounds.max`` (at or below it, a tension the planner asks
+          for trips the drives) and at most ``cables.breaking_load`` / BREAKING_LOAD_FACTOR
+          (the trip acts on a *measured* tension: a cable must survive the overshoot of the
+          quick stop above it);
+        * ``torque_limit`` (0 = the rated torque): at most the drive's rated torque
+          ``drive.torque_limit`` and at least ``drive.lead`` x ``tension_bounds.max``, what
+          the planning maximum tension needs (below it the supervisor clips what the
+          controllers command within their own bounds);
+        * ``stale_timeout`` below ``watchdog_timeout``: the stale-command hold bridges a stall
+          shorter than the watchdog, which then takes over (at or above it there is none)."""
+        from cdsm_core.config import ConfigError
+        torque, tension = self.limits(robot)
+        cables, drive = robot.cables, robot.drive
+        planning = cables.tension_max
+        if tension <= planning:
+            raise ConfigError('tension_limit', f'{tension:g} N is not above the planning maximum '
+                              f'cables.tension_bounds.max = {planning:g} N: the drives would trip on a tension '
+                              'the controllers are allowed to ask for', where)
+        if cables.breaking_load is None:
+            raise ConfigError('tension_limit', 'the robot config states no cables.breaking_load to check it '
+                              'against', where)
+        ceiling = cables.breaking_load / BREAKING_LOAD_FACTOR
+        if tension > ceiling:
+            raise ConfigError('tension_limit', f'{tension:g} N is above cables.breaking_load / '
+                              f'{BREAKING_LOAD_FACTOR:g} = {cables.breaking_load:g} / {BREAKING_LOAD_FACTOR:g} '
+                              f'= {ceiling:g} N (the safety factor against breaking a cable)', where)
+        rated = np.broadcast_to(np.asarray(drive.torque_limit, float), torque.shape)
+        needed = np.broadcast_to(np.asarray(drive.lead, float) * planning, torque.shape)
+        over = np.flatnonzero(torque > rated)
+        if over.size:
+            k = int(over[0])
+            raise ConfigError('torque_limit', f'{torque[k]:g} N m is above the drive\'s rated torque '
+                              f'drive.torque_limit = {rated[k]:g} N m (motor_{k + 1})', where)
+        under = np.flatnonzero(torque < needed)
+        if under.size:
+            k = int(under[0])
+            raise ConfigError('torque_limit', f'{torque[k]:g} N m is below drive.lead x '
+                              f'cables.tension_bounds.max = {needed[k]:.4g} N m (motor_{k + 1}), what the '
+                              'planning maximum tension needs', where)
+        if self.stale_timeout >= self.watchdog_timeout:
+            raise ConfigError('stale_timeout', f'{self.stale_timeout:g} s is not below watchdog_timeout = '
+                              f'{self.watchdog_timeout:g} s: the stale-command hold bridges a stall shorter '
+                              'than the watchdog', where)
+
     def limits(self, robot) -> tuple[np.ndarray, float]:
         """(torque limit per motor [N m], tension limit [N]) with the 0 = default rules applied."""
         drive = robot.drive
@@ -70,7 +122,10 @@ class SupervisorSettings:
         return torque, self.tension_limit or TENSION_LIMIT_FACTOR * robot.cables.tension_max
 
     def apply(self, supervisor: 'Supervisor', robot) -> None:
-        """These settings on a running supervisor (its state and hold stay)."""
+        """These settings on a running supervisor (its state and hold stay), checked first
+        (:meth:`check_bounds`: ConfigError, and nothing changed, when out of bounds).  The
+        drives' own limits go with them (the hardware node: the backend's ``set_limits``)."""
+        self.check_bounds(robot)
         torque, tension_limit = self.limits(robot)
         supervisor.watchdog_ns = int(self.watchdog_timeout * 1e9)
         supervisor.stale_ns = int(self.stale_timeout * 1e9)
@@ -90,6 +145,8 @@ class SupervisorSettings:
 
 
 TENSION_LIMIT_FACTOR = 1.25   # the default tension trip: 1.25 x cables.tension_max
+#: the tension trip is at most cables.breaking_load / this (SupervisorSettings.check_bounds)
+BREAKING_LOAD_FACTOR = 2.0
 
 
 class Supervisor:

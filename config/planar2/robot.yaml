@@ -47,6 +47,8 @@ cables:
     max: 500.0
   # 5e4 N/m per cable: the prototype's ~1 m of 2 mm steel wire rope (the plant only).
   stiffness: 5.0e4
+  # The prototype's rope and terminations (config/robot.yaml): at most a 1000 N tension trip.
+  breaking_load: 2000.0
   # Routing: two antagonistic pairs (the smallest fully constrained set for n = 2 is
   # m = n + 1 = 3; 4 keeps every joint's pair symmetric).  Point 1 of each cable leaves
   # its drive's load-cell pulley 0.25 m above joint 1; the cable then crosses joint k
