@@ -29,6 +29,15 @@ Rules (``RULES``):
   applying the previous command: it never reached the actuators.
 * ``lifecycle`` -- read, write and hold before activate and after deactivate raise
   HardwareError (nothing moves outside the active state).
+* ``estop_input`` -- the hardware e-stop input (``estop_input()``, read every tick): None or
+  a non-empty reason, answered at once (each call well under a period); with the chain
+  closed, None on every tick.  Where the suite can press the button (``press_estop``, by
+  default a simulation's own ``press_estop`` / ``release_estop``), pressed gives a reason on
+  the next tick and the hold still keeps the arm still, released gives None again.
+* ``set_limits`` -- new limits (``set_limits(torque, tension)``) are taken or refused as a
+  whole: refused with LimitsRefused and the old limits kept (a command at the old limit is
+  still applied); or taken, and a command beyond the new torque limit is refused or applied
+  no further than it while one at it is applied.
 
 Timing: a step-driven backend (the simulation) is read back to back; pass ``realtime=True``
 for a clock-driven one (a real fieldbus), and the suite reads on a ``period`` schedule.
@@ -44,10 +53,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdsm_core.config import CONTROL_PERIOD
-from cdsm_core.runtime.hardware_interface import CommandRejected, HardwareError, Measurement, motor_names
+from cdsm_core.runtime.hardware_interface import (CommandRejected, HardwareError, LimitsRefused, Measurement,
+                                                  estop_input_of, motor_names, set_limits_of)
 
 RULES = ('stamps_advance_by_period', 'names_match_robot', 'names_map_channels', 'hold_keeps_still',
-         'limits_respected', 'bad_command_refused', 'lifecycle')
+         'limits_respected', 'bad_command_refused', 'lifecycle', 'estop_input', 'set_limits')
 
 
 @dataclass(frozen=True)
@@ -103,14 +113,17 @@ class _Session:
 def check_backend(make_backend: Callable[[], object], robot, q0=None, *, period: float = CONTROL_PERIOD,
                   realtime: bool = False, stamp_tolerance: float | None = None,
                   hold_tolerance: float = 1e-3, torque_tolerance: float = 1e-9,
-                  rules: tuple[str, ...] = RULES) -> list[Failure]:
+                  rules: tuple[str, ...] = RULES, press_estop: Callable | None = None) -> list[Failure]:
     """Run ``rules`` on fresh backends from ``make_backend()`` (configured for ``robot`` and
     ``period``, not active); return the failures, each naming its rule.
 
     ``q0`` [rad]: the pose to activate at (None: the backend's own); ``stamp_tolerance`` [s]:
     allowed deviation of a stamp step from the period (default 1 us, a quarter period with
     ``realtime``); ``hold_tolerance`` [rad]: the largest joint motion while held;
-    ``torque_tolerance`` [N m]: reported vs written torque."""
+    ``torque_tolerance`` [N m]: reported vs written torque; ``press_estop(backend, pressed)``:
+    opens (True) or closes (False) the backend's wired e-stop chain for the ``estop_input``
+    rule (default: the backend's own ``press_estop()`` / ``release_estop()`` if it has them, a
+    simulation's; else that rule checks the closed chain only)."""
     unknown = [rule for rule in rules if rule not in RULES]
     if unknown:
         raise ValueError(f'unknown conformance rules {unknown}; known: {", ".join(RULES)}')
@@ -121,7 +134,7 @@ def check_backend(make_backend: Callable[[], object], robot, q0=None, *, period:
         session = _Session(backend, robot, period, realtime)
         try:
             _RULES[rule](session, q0, {'stamp': tolerance, 'hold': hold_tolerance,
-                                       'torque': torque_tolerance})
+                                       'torque': torque_tolerance, 'press_estop': press_estop})
         except _Broken as broken:
             failures.append(Failure(rule, str(broken)))
         except Exception as exc:     # noqa: BLE001 -- the backend broke the rule by raising
@@ -302,6 +315,90 @@ def _lifecycle(session: _Session, q0, tol) -> None:
         raise _Broken(f'{what} after deactivate did not raise HardwareError')
 
 
+def _presser(session: _Session, tol):
+    """press(pressed: bool), or None when the suite cannot press this backend's button."""
+    backend = session.backend
+    if tol['press_estop'] is not None:
+        return lambda pressed: tol['press_estop'](backend, pressed)
+    press, release = getattr(backend, 'press_estop', None), getattr(backend, 'release_estop', None)
+    if callable(press) and callable(release):
+        return lambda pressed: press() if pressed else release()
+    return None
+
+
+def _estop_input(session: _Session, q0, tol) -> None:
+    backend = session.backend
+    estop = estop_input_of(backend)
+    session.activate(q0)
+    session.backend.hold()
+    took = []
+    for k in range(50):
+        session.read()
+        start = time.perf_counter()
+        value = estop()
+        took.append(time.perf_counter() - start)
+        _check(value is None, f'estop_input gave {value!r} after read {k} with the e-stop chain closed '
+                              '(expected None)')
+    slow = float(np.median(took))
+    _check(slow < 0.05 * session.period, f'estop_input took {slow * 1e6:.0f} us (median of 50), over 5 % '
+                                         f'of the period {session.period * 1e3:g} ms: it must answer at once')
+    press = _presser(session, tol)
+    if press is None:
+        return
+    press(True)
+    session.read()
+    value = estop()
+    _check(isinstance(value, str) and value.strip() != '',
+           f'estop_input gave {value!r} on the tick after the button was pressed (expected a non-empty reason)')
+    _still(session, q0, tol, 'with the e-stop pressed')
+    _check(isinstance(estop(), str) and estop(), 'estop_input lost the reason while the button stayed pressed')
+    press(False)
+    session.read()
+    value = estop()
+    _check(value is None, f'estop_input gave {value!r} after the button was released (expected None)')
+
+
+def _set_limits(session: _Session, q0, tol) -> None:
+    first = session.activate(q0)
+    rated = _limit(session)
+    lower = 0.8 * rated
+    tension = 1.25 * session.robot.cables.tension_max
+    static = np.clip(_static_torque(session, first), -0.5 * lower, 0.5 * lower)
+    try:
+        set_limits_of(session.backend, lower, tension)
+    except LimitsRefused:
+        # refused: the old limits stay -- a command at the rated torque is still applied
+        command = static.copy()
+        command[0] = rated[0]
+        session.backend.write(command)
+        got = session.aligned(session.read()).motor_torque[0]
+        _check(abs(got - rated[0]) <= tol['torque'],
+               f'set_limits refused new limits, but a command at the old limit {rated[0]:.6g} N m was '
+               f'applied as {got:.6g} N m: the old limits were not kept')
+        return
+    beyond = static.copy()
+    beyond[0] = 0.9 * rated[0]                 # within the old limit, beyond the new one
+    try:
+        session.backend.write(beyond)
+    except CommandRejected:
+        pass
+    for _ in range(3):
+        got = session.aligned(session.read()).motor_torque
+        _check(abs(got[0]) <= lower[0] + tol['torque'],
+               f'after set_limits({lower[0]:.6g} N m, ...) motor_1 applied {got[0]:.6g} N m: the new '
+               'torque limit was not taken')
+    at = static.copy()
+    at[0] = lower[0]
+    session.backend.write(at)
+    got = session.aligned(session.read()).motor_torque[0]
+    _check(abs(got - lower[0]) <= tol['torque'],
+           f'a command at the new limit {lower[0]:.6g} N m was applied as {got:.6g} N m')
+    session.backend.hold()
+    for _ in range(5):
+        session.read()
+
+
 _RULES = {'stamps_advance_by_period': _stamps, 'names_match_robot': _names,
           'names_map_channels': _mapping, 'hold_keeps_still': _hold, 'limits_respected': _limits,
-          'bad_command_refused': _bad_command, 'lifecycle': _lifecycle}
+          'bad_command_refused': _bad_command, 'lifecycle': _lifecycle, 'estop_input': _estop_input,
+          'set_limits': _set_limits}

@@ -14,7 +14,24 @@ Life cycle::
     backend.configure(robot, period, settings)     # unconfigured -> inactive
     first = backend.activate(q0)                   # inactive -> active, drives holding
     loop every period:  backend.write(tau_m) or backend.hold();  sample = backend.read()
+                        backend.estop_input()      # None, or why the wired e-stop chain is open
+    backend.set_limits(torque, tension)            # a safety change while inactive (or refused)
     backend.deactivate()                           # active -> inactive, drives off
+
+Two optional methods have defaults here (a class that only has the six life-cycle methods
+gets them through :func:`estop_input_of` and :func:`set_limits_of`):
+
+* :meth:`HardwareInterface.estop_input`, read every tick after :meth:`read`: the drives'
+  hardware e-stop (a wired chain the drives read, their safe-torque-off input).  When it
+  gives a reason, the hardware node trips its supervisor to ``estop`` with that reason --
+  the same latch as the software e-stop (the ``~/estop`` service, ``cdsm estop``): the
+  drives quick-stop and hold, commands are ignored, and a reset is refused while the chain
+  is still open.  After a reset the drives wait, holding, for a fresh command: releasing
+  the button never resumes motion by itself.  Default: no such input (always None).
+* :meth:`HardwareInterface.set_limits`: new torque and tension limits (an accepted change
+  of the node's safety settings while it is inactive), taken together with the supervisor's
+  or not at all.  Default: refused (:class:`LimitsRefused`), so a backend that cannot take
+  them keeps the node's settings and its own in agreement.
 
 Units are SI throughout: rad, rad/s, N m, N, s; stamps are integer nanoseconds.  Names are
 the robot config's (``robot.joint_names``, ``robot.cable_names``) and :func:`motor_names`
@@ -50,6 +67,10 @@ class CommandRejected(ValueError):
     def __init__(self, reason: str, detail: str):
         self.reason = reason
         super().__init__(detail)
+
+
+class LimitsRefused(HardwareError):
+    """``set_limits`` refused new limits; the backend keeps the ones it had."""
 
 
 class BackendError(ValueError):
@@ -165,6 +186,23 @@ def offers_truth(backend) -> bool:
     return callable(getattr(backend, 'truth', None))
 
 
+def estop_input_of(backend):
+    """The backend's :meth:`HardwareInterface.estop_input` (a duck-typed backend without one:
+    a function that always says the chain is closed)."""
+    method = getattr(backend, 'estop_input', None)
+    return method if callable(method) else (lambda: None)
+
+
+def set_limits_of(backend, torque_limit, tension_limit) -> None:
+    """``backend.set_limits(torque_limit, tension_limit)``; :class:`LimitsRefused` if the
+    backend has no such method (a duck-typed one)."""
+    method = getattr(backend, 'set_limits', None)
+    if not callable(method):
+        raise LimitsRefused(f'{type(backend).__name__} cannot take new limits while configured (no '
+                            'set_limits): cleanup and configure the node again to change them')
+    method(torque_limit, tension_limit)
+
+
 def check_command(motor_torques, m: int, torque_limit) -> np.ndarray:
     """A motor command as a fresh float array of m finite values within +-torque_limit, or
     :class:`CommandRejected` naming the first bad entry (what every ``write`` must enforce)."""
@@ -249,6 +287,27 @@ class HardwareInterface(abc.ABC):
     def deactivate(self) -> None:
         """Drives off (hold first if the hardware has brakes); read and write then raise
         :class:`HardwareError`.  Safe to call twice."""
+
+    def estop_input(self) -> str | None:
+        """The hardware e-stop, read once per tick after :meth:`read`: None while the wired
+        e-stop chain is closed, else a short reason naming what opened it (``'e-stop chain
+        open at drive 3'``).  It must answer at once (the latest state the drives reported,
+        never a bus transaction of its own).  While it gives a reason the hardware node keeps
+        its supervisor in ``estop`` (the drives hold; commands are ignored) and refuses a
+        reset; the drives' own reaction to the chain (their safe torque off) is theirs.
+        Default: no hardware e-stop (None)."""
+        return None
+
+    def set_limits(self, torque_limit, tension_limit: float) -> None:
+        """Take new limits from now on: ``torque_limit`` [N m] per motor (motor_names order)
+        for :meth:`write`'s check and the hold's clip, ``tension_limit`` [N] (the hold clipped
+        upwards to D tension_limit, as the supervisor clips).  Called while configured, not
+        moving (the node inactive), after the node checked them against the robot config
+        (cdsm_core.runtime.drive_supervisor.SupervisorSettings.check_bounds).  Raise
+        :class:`LimitsRefused` saying why when the drives cannot take them; they then keep
+        the limits they had, and the node keeps its settings.  Default: refused."""
+        raise LimitsRefused(f'{type(self).__name__} cannot take new limits while configured: cleanup '
+                            'and configure the node again to change them')
 
 
 def load_backend(spec: str) -> type:

@@ -31,6 +31,11 @@ before anything moves.
 Truth, for analysis only: :meth:`PlantBackend.truth` returns the exact (noise-free) joint
 state and input tensions of the latest sample (cdsm_core.runtime.hardware_interface.Truth);
 the hardware node publishes it on ``~/truth`` and ``~/truth_tensions`` (docs/INTERFACES.md).
+
+The simulated e-stop button: :meth:`PlantBackend.press_estop` opens the drives' wired e-stop
+chain (:meth:`PlantBackend.estop_input` then gives its reason every tick, as a real driver's
+would), :meth:`PlantBackend.release_estop` closes it again; the plant itself does not react
+(a real drive's safe torque off is the drive's), the hardware node's supervisor does.
 """
 from __future__ import annotations
 
@@ -41,8 +46,8 @@ from pathlib import Path
 import numpy as np
 
 from cdsm_core.config import ConfigError, Fields, load_yaml, parse, setting
-from cdsm_core.runtime.hardware_interface import (HardwareError, HardwareInterface, Measurement, Truth,
-                                                  check_command, motor_names)
+from cdsm_core.runtime.hardware_interface import (HardwareError, HardwareInterface, LimitsRefused, Measurement,
+                                                  Truth, check_command, motor_names)
 from cdsm_core.sim.plant import Plant
 
 
@@ -114,6 +119,7 @@ class PlantBackend(HardwareInterface):
         self._command = None
         self._last: Measurement | None = None
         self.realisation = None    # cdsm_core.sim.uncertainty.Realisation, when hardware_config names one
+        self._estop: str | None = None     # the simulated e-stop chain: None closed, else why open
 
     # ------------------------------------------------------------------ life cycle
     def configure(self, robot, period: float, settings: Mapping[str, object]) -> None:
@@ -142,11 +148,8 @@ class PlantBackend(HardwareInterface):
             self.plant = Plant.from_config(real.robot_data, real.plant_data, plant_path=plant_path,
                                            nominal=robot)
         self.lead = np.asarray(robot.drive.lead, float)
-        self.torque_limit = np.broadcast_to(np.asarray(settings.get('torque_limit', robot.drive.torque_limit),
-                                                       float), (self.m,)).copy()
-        tension_limit = float(settings.get('tension_limit', 1.25 * robot.cables.tension_max))
-        # the supervisor's clip of a hold torque: +-torque_limit and, upwards, D tension_limit
-        self.upper = np.minimum(self.torque_limit, self.lead * tension_limit)
+        self._take_limits(settings.get('torque_limit', robot.drive.torque_limit),
+                          settings.get('tension_limit', 1.25 * robot.cables.tension_max))
         self.hold_stiffness = float(settings.get('hold_stiffness', 0.05))
         self.hold_damping = float(settings.get('hold_damping', 5.0e-3))
         self.active = False
@@ -199,6 +202,33 @@ class PlantBackend(HardwareInterface):
 
     def deactivate(self) -> None:
         self.active = False
+
+    def set_limits(self, torque_limit, tension_limit: float) -> None:
+        """New limits for write's check and the hold's clip from the next write or read
+        (refused, keeping the old ones, unless every torque limit and the tension limit are
+        positive and finite)."""
+        self._take_limits(torque_limit, tension_limit)
+
+    def _take_limits(self, torque_limit, tension_limit) -> None:
+        torque = np.broadcast_to(np.asarray(torque_limit, float), (self.m,)).copy()
+        tension = float(tension_limit)
+        if not (np.all(np.isfinite(torque)) and np.all(torque > 0.0) and np.isfinite(tension) and tension > 0.0):
+            raise LimitsRefused(f'PlantBackend: limits must be positive and finite, got torque '
+                                f'{torque.tolist()} N m, tension {tension} N')
+        self.torque_limit, self.tension_limit = torque, tension
+        # the supervisor's clip of a hold torque: +-torque_limit and, upwards, D tension_limit
+        self.upper = np.minimum(self.torque_limit, self.lead * tension)
+
+    def estop_input(self) -> str | None:
+        return self._estop
+
+    def press_estop(self, reason: str = 'simulated e-stop button pressed') -> None:
+        """Open the simulated wired e-stop chain (a test's or a bench's button)."""
+        self._estop = str(reason) or 'simulated e-stop button pressed'
+
+    def release_estop(self) -> None:
+        """Close the chain again (the drives stay latched until the node's reset)."""
+        self._estop = None
 
     def truth(self) -> Truth:
         """The plant's exact state at the latest sample (analysis only: never a controller's)."""

@@ -12,7 +12,8 @@ from cdsm_core.model.robot import robot_from_dict
 from cdsm_core.runtime.conformance import RULES, check_backend
 from cdsm_core.runtime.drive_supervisor import ESTOP, RUNNING, SAFE, WAITING, Supervisor
 from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected, HardwareInterface,
-                                                  Measurement, check_command, load_backend, motor_names)
+                                                  LimitsRefused, Measurement, check_command, estop_input_of,
+                                                  load_backend, motor_names, set_limits_of)
 from cdsm_core.runtime.input_checks import Rejected
 from cdsm_core.sim.plant import Plant
 from cdsm_core.sim.plant_backend import PlantBackend
@@ -239,6 +240,23 @@ class ReadsWhenInactive(PlantBackend):
         pass
 
 
+class DeafEstop(PlantBackend):
+    """The button is pressed, but estop_input never says so."""
+    def estop_input(self):
+        return None
+
+
+class KeepsOldLimits(PlantBackend):
+    """set_limits says yes and keeps its old limits."""
+    def set_limits(self, torque_limit, tension_limit):
+        pass
+
+
+class NoSetLimits(PlantBackend):
+    """A backend that cannot take new limits (the interface's default: refused)."""
+    set_limits = HardwareInterface.set_limits
+
+
 @pytest.mark.parametrize('cls, rule', [
     (WrongStamps, 'stamps_advance_by_period'),
     (WrongNames, 'names_match_robot'),
@@ -247,6 +265,8 @@ class ReadsWhenInactive(PlantBackend):
     (ClipsBadCommands, 'bad_command_refused'),
     (ExceedsLimit, 'limits_respected'),
     (ReadsWhenInactive, 'lifecycle'),
+    (DeafEstop, 'estop_input'),
+    (KeepsOldLimits, 'set_limits'),
 ])
 def test_a_broken_backend_fails_naming_the_rule(cls, rule, robot, q0):
     failures = check_backend(factory(cls, robot), robot, q0)
@@ -267,3 +287,54 @@ def test_unknown_rules_are_refused(robot):
                           'limits_respected', 'bad_command_refused', 'names_map_channels'}
     assert motor_names(robot) == tuple(f'motor_{i + 1}' for i in range(robot.m))
     assert issubclass(PlantBackend, HardwareInterface)
+
+
+def test_a_backend_refusing_new_limits_conforms_and_keeps_its_own(robot, q0):
+    """The interface's default set_limits refuses (LimitsRefused): the rule accepts a refusal
+    that keeps the old limits."""
+    assert check_backend(factory(NoSetLimits, robot), robot, q0, rules=('set_limits',)) == []
+    backend = factory(NoSetLimits, robot)()
+    with pytest.raises(LimitsRefused, match='cannot take new limits'):
+        backend.set_limits(np.full(robot.m, 1.0), 900.0)
+    assert np.allclose(backend.torque_limit, robot.drive.torque_limit)
+
+
+def test_the_plant_backends_estop_button_and_new_limits(robot, q0):
+    """The simulated button: pressed, estop_input names it every tick until released; new
+    limits go to write's check and the hold's clip at once, bad ones are refused whole."""
+    backend = factory(PlantBackend, robot)()
+    backend.activate(q0)
+    assert backend.estop_input() is None
+    backend.press_estop('chain opened by the test')
+    backend.read()
+    assert backend.estop_input() == 'chain opened by the test'
+    backend.release_estop()
+    assert backend.estop_input() is None
+    backend.set_limits(np.full(robot.m, 0.9), 950.0)
+    assert np.allclose(backend.torque_limit, 0.9) and backend.tension_limit == 950.0
+    assert np.allclose(backend.upper, np.minimum(0.9, robot.drive.lead * 950.0))
+    with pytest.raises(CommandRejected, match='drive limit'):
+        backend.write(np.full(robot.m, 0.95))
+    for torque, tension in ((np.full(robot.m, np.nan), 900.0), (np.full(robot.m, 1.0), -1.0),
+                            (np.zeros(robot.m), 900.0)):
+        with pytest.raises(LimitsRefused):
+            backend.set_limits(torque, tension)
+        assert np.allclose(backend.torque_limit, 0.9) and backend.tension_limit == 950.0
+    # a duck-typed backend (the six methods only) refuses through set_limits_of, and has no
+    # hardware e-stop
+    assert estop_input_of(object())() is None
+    with pytest.raises(LimitsRefused, match='no set_limits'):
+        set_limits_of(object(), 1.0, 900.0)
+
+
+def test_the_estop_rule_presses_through_the_given_hook(robot, q0):
+    """press_estop= reaches a backend whose button the suite cannot find by itself."""
+    class Wired(PlantBackend):
+        press_estop = release_estop = None          # hidden: the hook must be used
+    pressed = []
+
+    def hook(backend, down):
+        pressed.append(down)
+        backend._estop = 'wired chain' if down else None
+    assert check_backend(factory(Wired, robot), robot, q0, rules=('estop_input',), press_estop=hook) == []
+    assert pressed == [True, False]
