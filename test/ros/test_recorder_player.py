@@ -1,7 +1,9 @@
 """recorder and player nodes with real processes (each test its own ROS_DOMAIN_ID, the ros_domain fixture).
 
 Every process a test starts is stopped by its PID in a finally block."""
+import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -258,6 +260,202 @@ def test_player_republishes_with_original_spacing(tmp_path, ros_domain):
     assert np.mean(np.abs(spacing_error) < 0.010) >= 0.75, spacing_error
     total = recv[-1] - recv[0]
     assert total == pytest.approx((t[-1] - t[0]) / rate, abs=0.03)
+
+
+LISTENER = r"""
+import json, signal, struct, sys, time
+from functools import partial
+import rclpy
+from rclpy.experimental import EventsExecutor
+from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
+from cdsm_core.io.bag_reader import open_reader
+from cdsm_ros.player import publisher_qos
+from cdsm_ros.recorder import message_class
+bag, samples, out = sys.argv[1], sys.argv[2].split(','), sys.argv[3]
+reader = open_reader(bag)
+conns = list(reader.connections)
+reader.close()
+stop = []
+signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+node = rclpy.create_node('replay_listener')
+executor = EventsExecutor()
+executor.add_node(node)
+heard = {}
+times = {t: [] for t in samples}      # topic -> [(receive ns, header stamp ns)]
+def on(topic, data):
+    heard[topic] = heard.get(topic, 0) + 1
+    if topic in times:
+        assert data[1] == 1, 'not little-endian CDR'      # the header stamp follows the encapsulation
+        sec, nsec = struct.unpack_from('<iI', data, 4)
+        times[topic].append((time.time_ns(), sec * 10**9 + nsec))
+for c in conns:
+    try:
+        cls = message_class(c.msgtype)
+    except ImportError:
+        continue                              # the player cannot publish it either
+    offered = list(c.ext.offered_qos_profiles)
+    qos = publisher_qos(offered[0]) if offered else QoSProfile(depth=10)   # the player's offer matches
+    if c.topic in times:
+        qos.depth = 5000                      # rides out a stall of this process
+    node.create_subscription(cls, c.topic, partial(on, c.topic), qos, raw=True)
+print('ready', flush=True)
+advertised, looked = set(), 0.0
+while not stop:
+    executor.spin_once(timeout_sec=0.05)
+    if heard and time.monotonic() - looked > 0.5:        # what the player advertises while it plays
+        looked = time.monotonic()
+        try:
+            advertised |= {name for name, _ in node.get_publisher_names_and_types_by_node('player', '/')}
+        except Exception:                     # the player's node not discovered yet
+            pass
+while True:                                   # drain what arrived before the stop
+    before = sum(heard.values())
+    executor.spin_once(timeout_sec=0.2)
+    if sum(heard.values()) == before:
+        break
+with open(out, 'w') as f:
+    json.dump({'heard': heard, 'times': times, 'advertised': sorted(advertised)}, f)
+print('done', flush=True)
+"""
+
+SAMPLE_TOPICS = ('/joint_states', '/cable_tensions')
+REFERENCE_BAGS = sorted(p for p in (ROOT / 'bags' / 'reference').iterdir() if (p / 'metadata.yaml').is_file())
+
+
+def replay_and_listen(bag: Path, procs: Procs, tmp: Path) -> tuple[dict, str]:
+    """The player on ``bag`` with its defaults (rate 1, every topic it can publish), heard by
+    a listener process subscribed to every topic of the bag whose type imports here (so the
+    player's wait_for_subscribers waits for all of them); returns what the listener heard
+    and the player's log."""
+    out = tmp / f'heard_{bag.name}.json'
+    listener = procs.start(f'listener_{bag.name}', ['-c', LISTENER, str(bag), ','.join(SAMPLE_TOPICS), str(out)],
+                           pipe=True)
+    wait_for_line(listener, 'ready', timeout=60)
+    player = procs.start(f'player_{bag.name}', ['-m', 'cdsm_ros.player', '--ros-args', '-p', f'bag:={bag}',
+                                                '-p', 'wait_for_subscribers:=60.0'])
+    with AnyReader([bag]) as reader:
+        span = (reader.end_time - reader.start_time) * 1e-9
+    assert player.wait(timeout=span + 120) == 0, player.log_path.read_text()
+    listener.send_signal(signal.SIGTERM)
+    wait_for_line(listener, 'done', timeout=60)
+    return json.loads(out.read_text()), player.log_path.read_text()
+
+
+def check_replay(bag: Path, heard: dict, log: str) -> None:
+    """Against the bag read independently (rosbags' AnyReader): every topic whose type imports
+    here replayed and advertised, the others (tf2_msgs: no wheel) skipped and named in one log
+    line; the player's own count of messages published is the bag's; the sample topics arrive
+    with their recorded stamps, in order, at the recorded 250 Hz by their receive spacing."""
+    from cdsm_ros.recorder import message_class
+    recorded = {}
+    skipped, publishable = set(), set()
+    with AnyReader([bag]) as reader:
+        for conn in reader.connections:
+            try:
+                message_class(conn.msgtype)
+                publishable.add(conn.topic)
+            except ImportError:
+                skipped.add(conn.topic)
+        count = sum(c.msgcount for c in reader.connections if c.topic in publishable)
+        for conn, log_time, raw in reader.messages([c for c in reader.connections if c.topic in SAMPLE_TOPICS]):
+            stamp = reader.deserialize(raw, conn.msgtype).header.stamp
+            recorded.setdefault(conn.topic, []).append((log_time, stamp.sec * 10**9 + stamp.nanosec))
+    assert skipped == {'/tf', '/tf_static'}, skipped          # what every bag here holds that cannot import
+    lines = [line for line in log.splitlines() if 'not replaying' in line]
+    assert len(lines) == 1, log
+    assert all(t in lines[0] for t in skipped) and 'tf2_msgs/msg/TFMessage' in lines[0], lines[0]
+    assert not any(re.search(re.escape(t) + r'\b', lines[0]) for t in publishable), lines[0]
+    assert 'starting without subscribers' not in log, log
+    assert f'published {count} messages' in log, (count, log)           # the player's own count
+    assert publishable <= set(heard['advertised']) and not skipped & set(heard['advertised']), heard['advertised']
+    assert all(heard['heard'].get(t, 0) > 0 for t in publishable), (publishable, heard['heard'])
+    for topic in SAMPLE_TOPICS:
+        log_ns = np.array([t for t, _ in recorded[topic]])
+        stamps = np.array([s for _, s in recorded[topic]])
+        got = np.array(heard['times'][topic], dtype=np.int64).reshape(-1, 2)
+        index = {s: i for i, s in enumerate(stamps.tolist())}
+        # every stamp heard is a recorded one, in the recorded order; best effort: nearly all arrive
+        assert all(s in index for s in got[:, 1].tolist()), topic
+        at = np.array([index[s] for s in got[:, 1].tolist()])
+        assert np.all(np.diff(at) > 0), topic
+        assert len(at) >= 0.9 * len(stamps), (topic, len(at), len(stamps))
+        # the recorded samples are 4 ms apart by their stamps; heard, they come ~4 ms apart too
+        assert np.median(np.diff(stamps)) == 4_000_000, topic
+        recv = got[:, 0]
+        spacing = np.median(np.diff(recv)) * 1e-9
+        # the replay's pace over 1 s spans (robust to a burst after a stall of the listener):
+        # receive time against recorded receive time and against the stamps
+        k = int(round(1.0 / 0.004))
+        pace_log = np.median((recv[k:] - recv[:-k]) / (log_ns[at[k:]] - log_ns[at[:-k]]))
+        pace_stamp = np.median((recv[k:] - recv[:-k]) / (stamps[at[k:]] - stamps[at[:-k]]))
+        print(f'\n{bag.name} {topic}: heard {len(at)} of {len(stamps)}, median spacing {spacing * 1e3:.2f} ms, '
+              f'pace {pace_log:.4f} of the recorded receive times, {pace_stamp:.4f} of the stamps')
+        assert 0.003 < spacing < 0.005, (topic, spacing)
+        assert pace_log == pytest.approx(1.0, abs=0.03) and pace_stamp == pytest.approx(1.0, abs=0.03), (
+            topic, pace_log, pace_stamp)
+
+
+@pytest.mark.parametrize('bag', REFERENCE_BAGS, ids=[p.name for p in REFERENCE_BAGS])
+def test_player_replays_a_reference_bag_skipping_what_cannot_be_published(bag, tmp_path, ros_domain):
+    """bags/reference/<law> (recorded through the graph) with the player's defaults: /tf and
+    /tf_static (tf2_msgs, no wheel) skipped and said so; everything else at the recorded pace."""
+    procs = Procs(ros_domain, tmp_path)
+    try:
+        heard, log = replay_and_listen(bag, procs, tmp_path)
+    finally:
+        procs.stop_all()
+    check_replay(bag, heard, log)
+
+
+def test_player_replays_a_fresh_headless_bag(tmp_path, ros_domain):
+    """A bag cdsm sim's writer has just written (cdsm_core/io/bag_writer.py, with /tf and
+    /tf_static as every run has them), replayed with the player's defaults."""
+    from cdsm_core.sim import experiment
+    config = ROOT / 'config'
+    files = experiment.ExperimentFiles(config / 'robot.yaml', config / 'experiment.yaml',
+                                       config / 'controllers.yaml', config / 'plant.yaml')
+    bag = experiment.write_bag(experiment.run_law('theorem1', files, duration=2.0), tmp_path / 'headless')
+    procs = Procs(ros_domain, tmp_path)
+    try:
+        heard, log = replay_and_listen(bag, procs, tmp_path)
+    finally:
+        procs.stop_all()
+    check_replay(bag, heard, log)
+
+
+def test_player_refuses_a_named_topic_it_cannot_publish(tmp_path, ros_domain):
+    """Named in topics: /tf (tf2_msgs has no wheel) is an error, not a silent skip; so is a
+    topic the bag does not have."""
+    bag = REFERENCE_BAGS[0]
+    procs = Procs(ros_domain, tmp_path)
+    try:
+        tf = procs.start('player_tf', ['-m', 'cdsm_ros.player', '--ros-args', '-p', f'bag:={bag}',
+                                       '-p', 'topics:=[/joint_states, /tf]'])
+        absent = procs.start('player_absent', ['-m', 'cdsm_ros.player', '--ros-args', '-p', f'bag:={bag}',
+                                               '-p', 'topics:=[/joint_states, /no_such_topic]'])
+        assert tf.wait(timeout=30) == 2 and absent.wait(timeout=30) == 2
+    finally:
+        procs.stop_all()
+    log = tf.log_path.read_text()
+    assert "parameter 'topics'" in log and 'cannot publish /tf' in log and 'tf2_msgs/msg/TFMessage' in log, log
+    log = absent.log_path.read_text()
+    assert "parameter 'topics'" in log and 'no topic /no_such_topic' in log and '/joint_states' in log, log
+
+
+def test_player_with_nothing_it_can_publish_says_so(tmp_path, ros_domain):
+    bag = tmp_path / 'only_tf'
+    with BagWriter(bag) as writer:
+        writer.static_transforms(0.0, [('base', 'anchor', [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])])
+    procs = Procs(ros_domain, tmp_path)
+    try:
+        player = procs.start('player', ['-m', 'cdsm_ros.player', '--ros-args', '-p', f'bag:={bag}'])
+        assert player.wait(timeout=30) == 2
+    finally:
+        procs.stop_all()
+    log = player.log_path.read_text()
+    assert 'no topic of' in log and 'can be published here' in log and '/tf_static' in log, log
 
 
 def test_player_rejects_a_path_that_is_not_a_bag(tmp_path, ros_domain):
