@@ -129,25 +129,43 @@ def test_recorder_names_the_run_from_the_nodes_parameters(tmp_path, ros_domain):
 
 def test_a_recorded_run_carries_tf_and_the_robot_description(tmp_path, ros_domain):
     """No node publishes /tf here (no tf2_msgs wheel): the recorder writes it from /joint_states,
-    and its plug is where the robot-state node's /end_effector says, to 1e-9 m, stamp by stamp."""
+    and its plug is where the robot-state node's /end_effector says, to 1e-9 m, stamp by stamp.
+    The recording runs until the bag itself holds more than 100 stamps with both (read from its
+    flushed chunks while it records), however slowly the machine lets the graph start."""
     import numpy as np
     import pinocchio as pin
     from rosbags.highlevel import AnyReader
 
+    from bag_progress import flushed_messages
     from cdsm_core import load_robot
     from cdsm_core.model import urdf as U
 
+    def stamp_ns(header) -> int:
+        return header.stamp.sec * 10**9 + header.stamp.nanosec
+
+    def both_so_far() -> int:
+        got = flushed_messages(out, {T.TF, T.END_EFFECTOR})
+        tf = {stamp_ns(m.transforms[0].header) for m in got.get(T.TF, [])}
+        return len(tf & {stamp_ns(m.header) for m in got.get(T.END_EFFECTOR, [])})
+
     procs = Procs(ros_domain, tmp_path)
     out = tmp_path / 'frames'
+    wanted = 150
     try:
         procs.start('hardware_node', ['-m', 'cdsm_ros.hardware_node'])
         procs.start('robot_state_node', ['-m', 'cdsm_ros.robot_state_node'])
         procs.start('high_level_controller', ['-m', 'cdsm_ros.high_level_controller'])
         rec = procs.start('recorder', recorder_argv(
-            out, 'discovery_period:=0.1', "topics:=['/joint_states','/end_effector','/robot_description']"))
+            out, 'discovery_period:=0.1', 'flush_period:=0.25',
+            "topics:=['/joint_states','/end_effector','/robot_description']"))
         wait_for_log(rec.log_path, 'custom data: law', timeout=90)
         wait_for_log(rec.log_path, 'recording /end_effector', timeout=60)
-        time.sleep(2.0)
+        deadline = time.monotonic() + 120
+        while (found := both_so_far()) < wanted:
+            assert rec.poll() is None, rec.log_path.read_text()
+            assert time.monotonic() < deadline, (f'after 120 s the bag holds {found} stamps with both /tf '
+                                                 f'and /end_effector', rec.log_path.read_text()[-3000:])
+            time.sleep(0.25)
         rec.send_signal(signal.SIGINT)
         assert rec.wait(timeout=20) == 0, rec.log_path.read_text()
     finally:
