@@ -35,7 +35,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'cdsm = cdsm_core.cli:main',
+            # estop / reset are served in cdsm_ros.ctl before anything heavy is imported (the
+            # cdsm_core package's __init__ loads the robot model); the rest goes to cdsm_core.cli
+            'cdsm = cdsm_ros.ctl:console',
         ],
     },
 )

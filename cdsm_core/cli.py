@@ -1,7 +1,11 @@
 """`cdsm` command line: report | sim | analyze | run | recover.
 
 `run` drives the ROS graph; it starts processes (cdsm_ros.bringup) and never
-imports ROS here, so cdsm_core stays ROS-free.
+imports ROS here, so cdsm_core stays ROS-free.  The commands on the running graph
+(GRAPH_COMMANDS) run in cdsm_ros.ctl, a process of their own.  The ``cdsm`` console
+script enters at cdsm_ros.ctl:console, which serves ``estop`` and ``reset`` itself
+before importing anything heavy (this package's ``__init__`` loads the robot model)
+and hands every other command to :func:`main`.
 """
 from __future__ import annotations
 
@@ -15,8 +19,9 @@ from cdsm_core.config import ConfigError, config_file
 from cdsm_core.control import registry
 
 
-#: commands on the running graph (cdsm_ros/ctl.py), over the standard services
-GRAPH_COMMANDS = {'estop': "latch the drives' safe state", 'reset': "leave the drives' safe state",
+#: commands on the running graph (cdsm_ros/ctl.py): its local control socket and standard services
+GRAPH_COMMANDS = {'estop': "latch the drives' e-stop (local control socket, else the ROS service)",
+                  'reset': "leave the drives' latched state (local control socket, else the ROS service)",
                   'status': 'lifecycle states, diagnostics, live rate, last trip',
                   'param': 'get or set a node parameter', 'lifecycle': "a managed node's lifecycle state"}
 

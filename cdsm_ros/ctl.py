@@ -1,7 +1,13 @@
 """`cdsm estop | reset | status | param | lifecycle`: the running graph from a shell, for
-users without the `ros2` CLI (pip-only installs), over the standard services only:
+users without the `ros2` CLI (pip-only installs):
 
-* ``cdsm estop`` / ``cdsm reset``: std_srvs/Trigger ``/hardware_node/estop`` / ``~/reset``;
+* ``cdsm estop`` / ``cdsm reset``: first the hardware node's local control socket
+  (cdsm_core/runtime/local_control.py: same machine, same user, no DDS discovery, answered
+  within a tick or two), else std_srvs/Trigger ``/hardware_node/estop`` / ``~/reset`` (a new
+  DDS participant must discover the graph first: seconds beside the SCHED_FIFO graph on 2
+  cores); the line printed says which path was taken, and the drives' state after the
+  command.  ``--service`` takes the ROS service only.  Exit 0 done, 1 refused or no hardware
+  node reached;
 * ``cdsm status``: each node's lifecycle state (lifecycle_msgs GetState), its /diagnostics
   (level, message, the drives' state and last trip reason) and the rate of joint_states by
   its stamps; it waits (``--timeout``) until every running node has reported, and exits 1
@@ -15,6 +21,11 @@ users without the `ros2` CLI (pip-only installs), over the standard services onl
 
 Each runs in the ROS domain and discovery range of its environment (ROS_DOMAIN_ID,
 ROS_AUTOMATIC_DISCOVERY_RANGE; unset range: LOCALHOST, as ``cdsm run`` uses).
+
+The ``cdsm`` console script enters at :func:`console`: ``estop`` and ``reset`` are served
+here before anything heavy is imported (no rclpy, numpy or cdsm_core package: the package's
+``__init__`` loads the robot model, ~1.3 s of imports), every other command goes to
+cdsm_core.cli.
 """
 from __future__ import annotations
 
@@ -22,8 +33,6 @@ import argparse
 import os
 import sys
 import time
-
-from . import common as c
 
 MANAGED = ('hardware_node', 'low_level_controller', 'high_level_controller')
 NODES = ('trajectory_publisher', *MANAGED, 'robot_state_node', 'recorder')
@@ -36,6 +45,7 @@ class Ctl:
 
     def __init__(self):
         import rclpy
+        from . import common as c
         os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         c.init_rclpy()
         self.rclpy = rclpy
@@ -118,6 +128,7 @@ class Ctl:
         heard here is reported beside it."""
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
+        from . import common as c
         qos = c.qos_profiles()
         statuses: dict[str, object] = {}
         samples: list[tuple[int, int]] = []     # (stamp ns, receive ns)
@@ -193,11 +204,84 @@ def _parse_value(text: str):
     return yaml.load(text, Loader=_Loader)
 
 
+def local_control():
+    """cdsm_core.runtime.local_control (standard library only), loaded from its file when the
+    cdsm_core package is not imported yet: importing it as usual runs the package's
+    ``__init__``, which loads the robot model (numpy, pinocchio, numba: ~1.3 s here).  Kept
+    in sys.modules under its own name, so a later import of the package finds this one."""
+    name = 'cdsm_core.runtime.local_control'
+    if name in sys.modules:
+        return sys.modules[name]
+    import importlib
+    if 'cdsm_core' in sys.modules:
+        return importlib.import_module(name)
+    import importlib.util
+    from pathlib import Path
+    package = importlib.util.find_spec('cdsm_core')
+    path = Path(next(iter(package.submodule_search_locations))) / 'runtime' / 'local_control.py'
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def drive_command(command: str, node: str = 'hardware_node', service_only: bool = False,
+                  timeout: float = 10.0) -> int:
+    """``cdsm estop`` / ``cdsm reset``: the local control socket first, else the ROS service
+    (waiting up to ``timeout`` for it to be discovered).  Prints what was done, the drives'
+    state and the path taken; 0 done, 1 refused or no hardware node reached."""
+    lc = local_control()
+    why = 'not tried (--service)'
+    if not service_only:
+        name = lc.socket_name('/' + node)
+        try:
+            reply = lc.request(command, '/' + node, timeout=2.0)
+        except lc.LocalControlUnavailable as exc:
+            why = exc.strerror or str(exc)
+            print(f'cdsm {command}: local control: {why}; trying the ROS service /{node}/{command}',
+                  file=sys.stderr, flush=True)
+        else:
+            print(f'{command}: {reply.text} [{reply.result}; via the local control socket @{name}]')
+            return 0 if reply.ok else 1
+    from std_srvs.srv import Trigger
+    ctl = Ctl()
+    try:
+        response = ctl.call(Trigger, f'/{node}/{command}', Trigger.Request(), timeout, quiet=True)
+    finally:
+        ctl.close()
+    if response is None:
+        print(f'cdsm {command}: no hardware node reached: local control: {why}; ROS service /{node}/{command}: '
+              f'not available or no answer within {timeout:g} s (is the node running, in this '
+              f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}?)', file=sys.stderr)
+        return 1
+    print(f'{command}: {response.message} [{"ok" if response.success else "refused"}; via the ROS service '
+          f'/{node}/{command}]')
+    return 0 if response.success else 1
+
+
+def console(argv=None) -> int:
+    """The ``cdsm`` console script: ``estop`` / ``reset`` here, at once; the rest in cdsm_core.cli."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ('estop', 'reset'):
+        return main(argv)
+    from cdsm_core.cli import main as cli_main
+    return cli_main(argv)
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog='cdsm', description='the running graph, over the standard services')
+    parser = argparse.ArgumentParser(prog='cdsm', description='the running graph: its local control socket '
+                                     'and its standard services')
     sub = parser.add_subparsers(dest='command', required=True)
-    sub.add_parser('estop', help='latch the drives in the safe state (hardware_node ~/estop)')
-    sub.add_parser('reset', help='leave the safe state (hardware_node ~/reset)')
+    for name, what in (('estop', 'latch the drives in the e-stop (quick stop and hold)'),
+                       ('reset', "leave the drives' latched state: they then hold, waiting for a fresh command")):
+        command = sub.add_parser(name, help=f'{what}: the hardware node\'s local control socket, else its '
+                                            f'~/{name} service')
+        command.add_argument('--service', action='store_true', help='the ROS service only')
+        command.add_argument('--node', default='hardware_node', help='the hardware node (fully qualified '
+                             'name without the leading /)')
+        command.add_argument('--timeout', type=float, default=10.0,
+                             help='longest to wait for the ROS service to be discovered and answer [s]')
     status = sub.add_parser('status', help='lifecycle states, diagnostics, live rate, last trip')
     status.add_argument('--seconds', type=float, default=2.0,
                         help='how long to hear joint_states for its rate [s]')
@@ -215,6 +299,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.command == 'param' and args.action == 'set' and args.value is None:
         parser.error('param set needs a VALUE')
+    if args.command in ('estop', 'reset'):
+        return drive_command(args.command, args.node.strip('/'), args.service, args.timeout)
     ctl = Ctl()
     try:
         return _run(ctl, args)
@@ -223,13 +309,6 @@ def main(argv=None) -> int:
 
 
 def _run(ctl: Ctl, args) -> int:
-    from std_srvs.srv import Trigger
-    if args.command in ('estop', 'reset'):
-        response = ctl.call(Trigger, f'/hardware_node/{args.command}', Trigger.Request(), 5.0)
-        if response is None:
-            return 1
-        print(f'{args.command}: {response.message}')
-        return 0 if response.success else 1
     if args.command == 'lifecycle':
         if args.transition == 'get':
             state = ctl.lifecycle_state(args.node)

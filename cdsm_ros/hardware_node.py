@@ -20,6 +20,25 @@ Safety (cdsm_ros.common.Supervisor): watchdog, torque and tension limits, ~/esto
 change of the supervisor's state (a trip, the e-stop, a reset, entering or leaving the
 stale-command hold) is logged the moment it happens and /diagnostics goes out at once.
 
+The e-stop has three ways in, one latch (the supervisor's ``estop``; a reset only ever goes
+to ``waiting``, holding until a fresh motor command):
+
+* the local control socket (cdsm_core/runtime/local_control.py: ``cdsm estop`` / ``cdsm
+  reset`` on this machine, no DDS discovery), polled without blocking at the start of every
+  tick (every 50 ms before the drives' cycle runs): a request acts on that tick's decision
+  and is answered after the tick with the drives' state;
+* ~/estop and ~/reset (std_srvs/Trigger), for remote callers;
+* the backend's hardware e-stop (``estop_input()``, read every tick after the sample: a
+  wired e-stop chain): while it gives a reason the drives stay in ``estop`` with it, and a
+  reset is refused until the chain is closed again.
+
+Safety settings (``changes: inactive``, cdsm_core/node_parameters.py) change only while the
+node is inactive, only inside what the robot config allows (SupervisorSettings.check_bounds:
+the tension limit between the planning maximum and the cables' breaking load over its safety
+factor, the torque limit between what that maximum needs and the rated torque, the stale
+timeout below the watchdog), and are taken by the backend (``set_limits``) and the
+supervisor together, or refused with the reason, changing nothing.
+
 ~/command_receipts, every tick: the motor commands that reached the drives since the
 previous tick, as the drives saw them -- one entry per command: position = latency [s]
 (arrival here - its sample's stamp), velocity = age of its sample at this tick [s] (one
@@ -41,14 +60,16 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from cdsm_core.config import load_yaml
+from cdsm_core.config import ConfigError, load_yaml
 from cdsm_core.io import topics as T
 from cdsm_core.control.trajectory import load_path
 from cdsm_core.model.robot import robot_from_dict
 from cdsm_core.node_parameters import HardwareParameters
 from cdsm_core.runtime.device_status import DeviceMonitor
-from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected, HardwareError,
-                                                  load_backend, motor_names, offers_truth)
+from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected, HardwareError, LimitsRefused,
+                                                  estop_input_of, load_backend, motor_names, offers_truth,
+                                                  set_limits_of)
+from cdsm_core.runtime.local_control import LocalControlError, LocalControlServer
 
 from . import common as c
 from .command_guard import CommandGuard
@@ -79,6 +100,13 @@ class HardwareNode(ManagedNode):
             raise c.ParameterError(f'{where}: {exc}') from None
         self.backend = self.supervisor = None
         self.ticking = False        # the drives' cycle runs: from the first activate to cleanup
+        self.estop_input = lambda: None     # the backend's hardware e-stop (configure)
+        self.hardware_estop = None          # its reason while the wired chain is open
+        self.local_answers = []             # local-control requests acted on, answered after the tick
+        try:
+            self.local = LocalControlServer(self.get_fully_qualified_name(), self.context.get_domain_id())
+        except LocalControlError as exc:
+            raise c.ParameterError(f'{self.get_fully_qualified_name()}: {exc}') from None
 
     def configure(self) -> None:
         p = self.p
@@ -86,6 +114,7 @@ class HardwareNode(ManagedNode):
         self.robot = robot_from_dict(robot_data, p.robot_config)
         trajectory = load_path(p.experiment_config, self.robot)
         self.q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
+        p.check_bounds(self.robot, f'{self.get_fully_qualified_name()} parameters')
         torque_limits, tension_limit = p.limits(self.robot)
         self.backend_name = p.hardware_backend
         self.backend = self.backend_class()
@@ -93,6 +122,7 @@ class HardwareNode(ManagedNode):
             'robot_config': p.robot_config, 'hardware_config': p.hardware_config, 'plant_config': p.plant_config,
             'seed': None if p.seed < 0 else p.seed, 'torque_limit': torque_limits,
             'tension_limit': tension_limit, 'hold_stiffness': p.hold_stiffness, 'hold_damping': p.hold_damping})
+        self.estop_input = estop_input_of(self.backend)
         self.joints = list(self.robot.joint_names)
         self.motors = list(motor_names(self.robot))
         self.cables = list(self.robot.cable_names)
@@ -183,14 +213,37 @@ class HardwareNode(ManagedNode):
                 self.get_logger().warning('command guard: one publisher again; commands accepted')
             self.diag.publish()
 
-    def safety_changed(self) -> None:
-        """A safety setting changed while inactive: the supervisor takes it now (the backend's
-        own limits at its next configure)."""
-        if self.supervisor is not None:
-            self.p.apply(self.supervisor, self.robot)
-        self.get_logger().info(f'safety settings now: watchdog {self.p.watchdog_timeout * 1e3:.0f} ms, '
-                               f'stale {self.p.stale_timeout * 1e3:.0f} ms, torque limit {self.p.torque_limit} N m, '
-                               f'tension limit {self.p.tension_limit} N')
+    def take_safety(self, settings) -> str | None:
+        """New safety settings while inactive: checked against the robot config
+        (SupervisorSettings.check_bounds), then the backend's limits (``set_limits``) and the
+        supervisor's, together -- or refused, changing nothing.  The refusal's reason, or None
+        (taken).  Unconfigured: only the ranges are checked now, the bounds at configure."""
+        if self.backend is not None:
+            try:
+                settings.check_bounds(self.robot)
+            except ConfigError as exc:
+                return f'{exc.field}: {exc.message}'
+            torque, tension = settings.limits(self.robot)
+            try:
+                set_limits_of(self.backend, torque, tension)
+            except LimitsRefused as exc:
+                return f'the hardware backend ({self.backend_name}) refused the new limits: {exc}'
+            if self.supervisor is not None:
+                settings.apply(self.supervisor, self.robot)
+            self.device_monitor.torque_limit = np.array(torque, float)
+        self.p = settings
+        self.get_logger().info(f'safety settings now: watchdog {settings.watchdog_timeout * 1e3:.0f} ms, '
+                               f'stale {settings.stale_timeout * 1e3:.0f} ms, torque limit {settings.torque_limit} N m, '
+                               f'tension limit {settings.tension_limit} N (backend and supervisor)')
+        return None
+
+    def backend_limits(self):
+        """(torque limit per motor [N m], tension limit [N]) the backend holds now, where it
+        says (the plant backend does): what a test compares with the supervisor's."""
+        torque = getattr(self.backend, 'torque_limit', None)
+        tension = getattr(self.backend, 'tension_limit', None)
+        return (None if torque is None else np.asarray(torque, float).tolist(),
+                None if tension is None else float(tension))
 
     def cleanup(self) -> None:
         """Drives off (the backend's deactivate): the cycle stops."""
@@ -234,23 +287,57 @@ class HardwareNode(ManagedNode):
             self.stats.extra.append(self.latency)
             self.receipts.append((self.latency, stamp))
 
-    def on_estop(self, request, response):
-        if self.supervisor is None:
-            response.success, response.message = False, 'the drives are not active (nothing to stop)'
-            return response
+    def drive_command(self, command: str, who: str) -> tuple[str, str, str]:
+        """``estop``, ``reset`` or ``state`` from ``who`` (the ROS service, a local peer):
+        (result 'ok' / 'refused', the drives' state after it, text) -- the local-control
+        reply's fields (cdsm_core/runtime/local_control.py), the services' too."""
+        sup = self.supervisor
+        if sup is None:
+            state = 'configured' if self.backend is not None else 'unconfigured'
+            if command == 'state':
+                return 'ok', state, f'drives {state}: not started'
+            return 'refused', state, ('the drives are not active (nothing to stop)' if command == 'estop'
+                                      else 'the drives are not active')
         m = self.measurement
-        self.supervisor.trip(c.ESTOP, 'e-stop service', m.motor_position, m.cable_tension)
-        response.success, response.message = True, 'e-stop: drives quick-stopped and holding'
+        if command == 'estop':
+            sup.trip(c.ESTOP, f'e-stop ({who})', m.motor_position, m.cable_tension)
+            return 'ok', sup.state, f'drives {sup.state} (quick stop and hold)'
+        if command == 'reset':
+            pressed = self.estop_input()
+            if pressed and sup.state == c.ESTOP:
+                message = f'the hardware e-stop is still pressed ({pressed}): reset refused, drives holding'
+                self.get_logger().warning(message)
+                return 'refused', sup.state, message
+            ok, message = sup.reset()
+            if not ok:
+                self.get_logger().warning(message)
+            return ('ok' if ok else 'refused'), sup.state, f'drives {sup.state}: {message}'
+        return 'ok', sup.state, f'drives {sup.state}: {sup.reason}'
+
+    def on_estop(self, request, response):
+        result, state, text = self.drive_command('estop', 'e-stop service')
+        response.success, response.message = result == 'ok', text
         return response
 
     def on_reset(self, request, response):
-        if self.supervisor is None:
-            response.success, response.message = False, 'the drives are not active'
-            return response
-        response.success, response.message = self.supervisor.reset()
-        if not response.success:
-            self.get_logger().warning(response.message)
+        result, state, text = self.drive_command('reset', 'reset service')
+        response.success, response.message = result == 'ok', text
         return response
+
+    def local_control(self) -> None:
+        """The local control socket, polled without blocking (one accept: a few us): each
+        request acts now; it is answered by :meth:`answer_local` after the tick."""
+        for request in self.local.poll():
+            self.local_answers.append((request, self.drive_command(request.command,
+                                                                   f'local control, {request.who}')))
+
+    def answer_local(self) -> None:
+        """Answer the requests acted on, with the drives' state now (after the tick held)."""
+        answers, self.local_answers = self.local_answers, []
+        for request, (result, _, text) in answers:
+            state = self.supervisor.state if self.supervisor is not None else (
+                'configured' if self.backend is not None else 'unconfigured')
+            request.answer(result, state, text)
 
     # ------------------------------------------------------------------ the 4 ms tick
     def tick(self, stamp: int, late_ns: int = 0) -> None:
@@ -258,6 +345,8 @@ class HardwareNode(ManagedNode):
         parts = self.parts
         parts.start()
         self.tick_ns = stamp
+        self.local_control()            # a local e-stop acts on this tick's decision
+        parts.mark('local_control')
         sup = self.supervisor
         m = self.measurement
         if sup.guard_hold != self.command_guard.holding:
@@ -286,8 +375,20 @@ class HardwareNode(ManagedNode):
             self.backend.hold()
             if (sup.state, sup.stale) != self.last_state:
                 self.state_changed(stamp)
+            self.answer_local()
             return
         parts.mark('read')
+        pressed = self.estop_input()    # the wired e-stop chain, as the drives reported it
+        if pressed != self.hardware_estop:
+            self.hardware_estop = pressed
+            if pressed:
+                self.get_logger().error(f'hardware e-stop: {pressed}')
+            else:
+                self.get_logger().warning('hardware e-stop released: the drives stay latched until a reset')
+        if pressed and sup.state != c.ESTOP:
+            sup.trip(c.ESTOP, f'hardware e-stop: {pressed}', m.motor_position, m.cable_tension)
+            self.backend.hold()
+        parts.mark('estop_input')
         self.device_monitor.sample(stamp, m.joint_position, m.joint_velocity, m.cable_tension, m.motor_torque)
         self.sample_ns = stamp
         self.pending[stamp] = self.published
@@ -316,6 +417,9 @@ class HardwareNode(ManagedNode):
         if self.truth_pubs is not None:
             self.publish_truth(stamp)
             parts.mark('truth')
+        if self.local_answers:
+            self.answer_local()
+            parts.mark('local_answers')
         elapsed = parts.total()
         self.stats.compute(elapsed)
         if elapsed > self.period:
@@ -367,7 +471,8 @@ class HardwareNode(ManagedNode):
     def diag_values(self):
         sup = self.supervisor
         if sup is None:
-            return {'state': 'configured', 'backend': self.backend_name}, 0, 'configured: drives not started'
+            return ({'state': 'configured', 'backend': self.backend_name, 'local_control': '@' + self.local.name},
+                    0, 'configured: drives not started')
         values = {'state': sup.state, 'reason': sup.reason, 'trips': sup.trips,
                   'torque_clipped': sup.torque_clipped, 'samples': self.samples_since_commanded(),
                   'commanded': self.commanded, 'in_time': self.in_time,
@@ -376,6 +481,13 @@ class HardwareNode(ManagedNode):
                   'command_source': self.command_guard.expected_name or 'not seen yet',
                   'command_guard': self.command_guard.describe() or 'one publisher',
                   'guard_hold_ticks': sup.guard_ticks,
+                  'hardware_estop': self.hardware_estop or 'closed',
+                  # the limits in force, the supervisor's and the backend's (they change together)
+                  'torque_limit': np.round(sup.torque_limit, 6).tolist(), 'tension_limit': sup.tension_limit,
+                  'backend_torque_limit': self.backend_limits()[0] or 'not reported',
+                  'backend_tension_limit': self.backend_limits()[1] or 'not reported',
+                  'local_control': '@' + self.local.name,
+                  'local_requests': self.local.served, 'local_refused_peers': self.local.refused,
                   'note': 'latency_* = sample stamp -> motor_command received here'}
         if self.publish_delay:
             values['publish_delay_p99_ms'] = 1e3 * float(np.percentile(self.publish_delay, 99))
@@ -384,12 +496,20 @@ class HardwareNode(ManagedNode):
             return values, 2, f'{sup.state}, holding: {self.command_guard.describe() or "foreign command sequence"}'
         return values, level, f'{sup.state}: {sup.reason}'
 
+    def destroy_node(self):
+        try:
+            return super().destroy_node()
+        finally:
+            self.local.close()
+
     def run(self, executor) -> None:
         period_ns = int(self.period * 1e9)
         deadline = time.monotonic_ns()
         while c.running():
             if not self.ticking:         # unconfigured, or configured and never activated
                 executor.spin_once(timeout_sec=0.05)
+                self.local_control()
+                self.answer_local()
                 deadline = time.monotonic_ns()
                 continue
             c.spin_until(executor, self, deadline)

@@ -27,6 +27,9 @@ Parameters change at run time by their schema's ``changes`` (cdsm_core/config.py
   changes nothing; every accepted set goes out on ``~/gains`` (reliable, transient local:
   the bag records it);
 * ``inactive`` settings (the drives' safety settings) are refused while the node is active;
+  while it is not, the node takes them all or refuses them with the reason (:meth:`take_safety`:
+  the hardware node checks them against the robot config and hands the limits to its
+  backend), changing nothing when refused;
 * everything else is read once (read-only; rclpy refuses a set).
 
 Transitions come over the standard lifecycle_msgs services (``~/change_state``,
@@ -103,6 +106,12 @@ class ManagedNode(LifecycleNode):
             return SetParametersResult(successful=False, reason=(
                 f'{", ".join(safety)}: a safety setting changes only while the node is inactive '
                 f'(cdsm lifecycle {self.get_name()} deactivate)'))
+        if safety:                      # all of them taken, or none (the reason said)
+            refused = self.take_safety(dataclasses.replace(self.p, **{p.name: p.value for p in parameters
+                                                                      if p.name in self._inactive_only}))
+            if refused is not None:
+                self.get_logger().warning(f'safety setting refused: {refused}')
+                return SetParametersResult(successful=False, reason=refused)
         if gains and not self._declaring:
             if self.gains_law is None:
                 return SetParametersResult(successful=False, reason='no law configured yet')
@@ -113,14 +122,13 @@ class ManagedNode(LifecycleNode):
             self.get_logger().info(f'gains changed: {", ".join(f"{k} = {v}" for k, v in gains.items())} '
                                    '(from the next sample)')
             self.publish_gains()
-        if safety:
-            self.p = dataclasses.replace(self.p, **{p.name: p.value for p in parameters
-                                                    if p.name in self._inactive_only})
-            self.safety_changed()
         return SetParametersResult(successful=True)
 
-    def safety_changed(self) -> None:
-        """The node's ``inactive`` settings changed (in ``self.p``) while it was not active."""
+    def take_safety(self, settings) -> str | None:
+        """Take ``settings`` (``self.p`` with the ``inactive`` settings changed) while not active:
+        all of them (``self.p = settings``) and None, or none and the reason they are refused."""
+        self.p = settings
+        return None
 
     # ------------------------------------------------------------------ what subclasses do
     def configure(self) -> None:
