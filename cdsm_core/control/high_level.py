@@ -251,6 +251,9 @@ class HighLevelController(Controller):
         self.max_dt = float(max_dt)
         self.t = None
         self._state: HighLevelState | None = None
+        # False: the integrals (adaptation, bound estimate, PID integral) stand still -- while
+        # the drives do not apply commands (cdsm_core.control.resume)
+        self.integrating = True
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -303,7 +306,7 @@ class HighLevelController(Controller):
         q_d = check_vector(reference.q_d, n, 'q_d')
         dq_d = check_vector(reference.dq_d, n, 'dq_d')
         ddq_d = check_vector(reference.ddq_d, n, 'ddq_d')
-        dt_int = min(dt, self.max_dt)
+        dt_int = min(dt, self.max_dt) if self.integrating else 0.0
         self.t = t
 
         mu, law_state = self._joint_torque(dt_int, q, dq, q_d, dq_d, ddq_d)

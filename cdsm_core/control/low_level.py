@@ -247,6 +247,9 @@ class TensionController(Controller):
         return self.D ** 2 * self.slider_damping * dtheta
 
 
+SLEW_RATE = 1000.0   # [N/s] DriveHoldBridge's default: see there
+
+
 class DriveHoldBridge:
     """Starts a low-level law (Theorem 3, (58)-(59)) only against drives that apply it.
 
@@ -258,13 +261,25 @@ class DriveHoldBridge:
     resets the law on its sample (tau_m(0) = D tau0(0), the integrators of (58)-(59) at 0), so
     the first command the drives apply is the bumpless one and the integration starts with it
     (module docstring).  ``holds`` counts holds that began after the law had run; ``restarts``
-    the samples computed from a fresh reset."""
+    the samples computed from a fresh reset.
 
-    def __init__(self):
+    After a hold that interrupted the law (not at the first start), the set-point the law
+    tracks is *slewed* from the measured tensions: it starts at the tensions the drives held
+    and moves toward the high level's set-point at ``slew_rate`` per cable at most, until it
+    reaches it (``slews`` counts them).  The tension distribution (17) may pick other
+    tensions for the held pose than the ones the hold kept; a step of that difference would
+    ring the slider-cable mode (5.6 Hz, period 0.18 s), a ramp over a period or more barely
+    does: 1000 N/s takes a 180 N difference in one period."""
+
+    def __init__(self, slew_rate: float = SLEW_RATE):
+        self.slew_rate = float(slew_rate)
         self.applying = False        # no drive state heard yet: the drives may not apply
         self.started = False
+        self.ran = False             # the law has computed for drives that apply it
+        self.slewed: np.ndarray | None = None   # the slewed set-point (None: the high level's)
         self.holds = 0
         self.restarts = 0
+        self.slews = 0
 
     def start(self) -> None:
         """The law starts afresh on the next sample (a node's activate)."""
@@ -282,6 +297,23 @@ class DriveHoldBridge:
             law.reset(t, sample)
             self.started = True
             self.restarts += 1
+            if self.ran:                             # a resume: slew from what the drives hold
+                if self.slewed is None:
+                    self.slews += 1
+                self.slewed = np.array(sample.tau0, float)
+                return law.update(t, dt, sample, TensionSetpoint(self.slewed.copy(), np.zeros_like(self.slewed)))
+            return law.update(t, dt, sample, setpoint)
+        self.ran = True
+        if self.slewed is not None:
+            step = self.slew_rate * max(dt, 0.0)
+            gap = np.asarray(setpoint.tau0_d, float) - self.slewed
+            if float(np.max(np.abs(gap))) <= step:
+                self.slewed = None                   # caught up: the high level's set-point again
+            else:
+                move = np.clip(gap, -step, step)
+                self.slewed = self.slewed + move
+                rate = move / dt if dt > 0.0 else np.zeros_like(move)
+                return law.update(t, dt, sample, TensionSetpoint(self.slewed.copy(), rate))
         return law.update(t, dt, sample, setpoint)
 
 

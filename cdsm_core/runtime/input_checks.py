@@ -146,6 +146,22 @@ def parse_tension_setpoint(ns: int, names, points: list, expected: list[str], lo
     return out
 
 
+def parse_drive_state(ns: int, names, values, last_ns: int | None) -> dict:
+    """The hardware's ~/state (named values in ``position``): the drives' ``state`` code
+    (cdsm_core.runtime.drive_supervisor.STATE_CODES) and ``guard_hold`` flag, both required."""
+    from cdsm_core.runtime.drive_supervisor import STATE_CODES
+    check_stamp(ns, last_ns)
+    names = list(names)
+    out = {'stamp': ns}
+    for key in ('state', 'guard_hold'):
+        if key not in names or names.index(key) >= len(values):
+            raise Rejected('names', f'no {key!r} among the drive state names')
+        out[key] = check_scalar(values[names.index(key)], key)
+    if out['state'] not in STATE_CODES.values():
+        raise Rejected('range', f'state {out["state"]}: not a drive state code {sorted(STATE_CODES.values())}')
+    return out
+
+
 def joint_state_fields(msg) -> tuple[int, list, dict]:
     """(stamp ns, names, {position, velocity, effort}) of a sensor_msgs/JointState."""
     return (stamp_ns(msg.header.stamp), msg.name,

@@ -23,6 +23,7 @@ import numpy as np
 from cdsm_core.config import CONTROL_PERIOD, load_yaml
 from cdsm_core.control import registry
 from cdsm_core.control.low_level import DriveHoldBridge
+from cdsm_core.control.resume import HoldResume
 from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
 from cdsm_core.runtime.named_values import flatten_state, state_values
 from cdsm_core.model.robot import load_robot, robot_from_dict
@@ -80,6 +81,10 @@ class Recording:
     receipt_age: list = field(default_factory=list)
     commands_sent: int = 0
     drive_holds_bridged: int = 0   # holds the low level restarted its law through
+    holds: int = 0                 # holds that interrupted the trajectory (cdsm_core.control.resume)
+    resumes: int = 0               # re-entries begun after them
+    events: tuple = ()             # (kind, stamp ns, what) of the holds and resumes
+    phase: list = field(default_factory=list)   # the reference's phase per sample (resume.PHASE_NAMES)
     commands_lost: int = 0
     wall_time: float = 0.0
     compute_time: list = field(default_factory=list)  # controller wall time per cycle [s] (0: skipped)
@@ -194,6 +199,19 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     out = tau_m = high_state = low_state = None
     last_ns = -period_ns        # as if the sample before the first one had been controlled
     bridge = DriveHoldBridge()
+    # as the high-level node: the reference clock runs while the drives apply, a resume
+    # re-enters from where the arm is (cdsm_core.control.resume)
+    gate = HoldResume(limits=getattr(robot, 'joint_position_limits', None))
+    last_row = len(reference['t']) - 1
+
+    def evaluate(trajectory_ns: int):
+        row = trajectory_ns // period_ns
+        if row < 0:
+            return None
+        if row >= last_row:
+            zero = np.zeros_like(reference['q'][last_row])
+            return 2, row * dt, reference['q'][last_row], zero, zero
+        return 1, row * dt, reference['q'][row], reference['dq'][row], reference['ddq'][row]
     start = time.perf_counter()
     # No cyclic garbage is made in the loop; the collector would only pause it (as the
     # nodes do with gc.freeze()).
@@ -204,7 +222,9 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
             t = k * dt
             stamp_ns = k * period_ns
             measurement = drives.measurement
-            q_d, dq_d, ddq_d = reference['q'][k], reference['dq'][k], reference['ddq'][k]
+            gate.drive_state(drives.status.state)
+            ref = gate.reference(stamp_ns, measurement.q, evaluate)
+            q_d, dq_d, ddq_d = ref.q_d, ref.dq_d, ref.ddq_d
             controlled = not loop.stalled(stamp_ns)
             if not controlled and k == 0:
                 raise ValueError('loop: a controller stall cannot cover the first sample (t = 0)')
@@ -214,6 +234,7 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
                 dt_k = (stamp_ns - last_ns) / 1e9
                 last_ns = stamp_ns
                 tic = time.perf_counter()
+                high.integrating = ref.integrate
                 out = high.update(t, dt_k, JointSample(measurement.q, measurement.dq),
                                   JointReference(q_d, dq_d, ddq_d))
                 cable_rate = robot.cable_rate(measurement.q, measurement.dq)   # J(q; 0)^T q' = -l'
@@ -237,6 +258,7 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
             rec.motor_velocity.append(measurement.motor_velocity)
             rec.motor_effort.append(measurement.motor_effort)
             rec.q_d.append(q_d)
+            rec.phase.append(ref.phase)
             if truth:
                 x = plant._x
                 n = plant.n
@@ -267,6 +289,8 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
             gc.enable()
     rec.commands_sent, rec.commands_lost = drives.sent, drives.lost
     rec.drive_holds_bridged = bridge.holds
+    rec.holds, rec.resumes = gate.holds, gate.resumes
+    rec.events = tuple(gate.events)
     # The poses are for the record only: computed after the loop, still inside the timing.
     if poses:
         rec.ee_pose = list(robot.end_effector_poses(np.array(rec.q)))

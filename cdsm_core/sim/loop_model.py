@@ -47,6 +47,14 @@ class Stall:
 
 
 @dataclass(frozen=True)
+class EStop:
+    """The drives e-stopped at ``at`` and reset ``hold`` later (the operator's own actions)."""
+
+    at: float = setting('e-stop time', 's', nonnegative=True)
+    hold: float = setting('reset this long after the e-stop', 's', positive=True)
+
+
+@dataclass(frozen=True)
 class LoopModel:
     """Command delay, jitter, loss and controller stalls (see the module docstring).
 
@@ -66,6 +74,8 @@ class LoopModel:
                                         kind='sections', schema=Stall, default=())
     seed: int | None = setting("seed of the latency/loss stream; null = derived from the run's seed",
                                kind='integer', lo=0, default=None)
+    estops: tuple[EStop, ...] = setting('e-stops of the drives, each reset after its hold (as `cdsm estop` '
+                                        'then `cdsm reset`)', kind='sections', schema=EStop, default=())
 
     def __post_init__(self):
         if not (math.isfinite(self.delay) and self.delay >= 0.0):
@@ -79,6 +89,8 @@ class LoopModel:
         object.__setattr__(self, 'stalls', tuple(Stall(float(s.start), float(s.duration))
                                                  if isinstance(s, Stall) else Stall(*map(float, s))
                                                  for s in self.stalls))
+        object.__setattr__(self, 'estops', tuple(e if isinstance(e, EStop) else EStop(*map(float, e))
+                                                 for e in self.estops))
 
     @classmethod
     def from_config(cls, plant_cfg: dict, path: str | Path | None = None) -> 'LoopModel':
@@ -95,7 +107,7 @@ class LoopModel:
 
     @property
     def ideal(self) -> bool:
-        return self.delay == 0.0 and self.jitter == 0.0 and self.loss == 0.0 and not self.stalls
+        return self.delay == 0.0 and self.jitter == 0.0 and self.loss == 0.0 and not self.stalls and not self.estops
 
     def stalled(self, stamp_ns: int) -> bool:
         """True if the controllers skip the sample stamped ``stamp_ns``."""
@@ -198,6 +210,11 @@ class ModelledDrives:
         tick = end                  # the node's tick that integrates this period
         m = self.measurement
         receipts: list[Receipt] = []
+        for estop in self.model.estops:     # the operator, judged on the period's sample
+            if start <= _ns(estop.at) < end:
+                sup.trip('estop', 'e-stop (loop model)', m.motor_position, m.tau0)
+            if start <= _ns(estop.at + estop.hold) < end:
+                sup.reset()
 
         def deliver(now: int) -> None:
             while self.queue and self.queue[0][0] <= now:
