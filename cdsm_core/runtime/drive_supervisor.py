@@ -11,6 +11,7 @@ from cdsm_core.config import CONTROL_PERIOD, safety_setting
 
 
 RUNNING, WAITING, SAFE, ESTOP, INACTIVE = 'running', 'waiting', 'safe', 'estop', 'inactive'
+SLACK_REACTIONS = ('quick_stop', 'warn')
 STATE_CODES = {WAITING: 0, RUNNING: 1, SAFE: 2, ESTOP: 3, INACTIVE: 4}
 
 
@@ -61,6 +62,20 @@ class SupervisorSettings:
                                     default=0.05)
     hold_damping: float = safety_setting('quick-stop hold: motor damping', 'N m s/rad', lo=0.0, hi=1.0,
                                   default=0.005, reason='B dt / J_rotor = 1.2 < 2: a stable explicit step')
+    slack_floor: float = safety_setting(
+        'a measured tension below this is a slack cable', 'N', lo=0.0, hi=1e4, default=5.0,
+        reason='a quarter of the prototype\'s 20 N tension_bounds.min, which keeps every cable taut over '
+               'the load cells\' noise: a cable this low no longer holds the joints it pulls')
+    slack_time: float = safety_setting(
+        'a cable below slack_floor for this long while running is a slack-cable fault', 's',
+        lo=CONTROL_PERIOD, hi=10.0, default=0.04,
+        reason='ten samples: not one noisy sample, well inside a quarter of the 5.6 Hz slider-cable period '
+               'that a slack cable needs to snap taut again')
+    slack_reaction: str = safety_setting(
+        'what a slack-cable fault does: quick_stop = the safe state (quick stop and hold, latched until '
+        'reset); warn = counted and logged only', kind='string', choices=SLACK_REACTIONS, default='quick_stop',
+        reason='a fully constrained arm with a slack cable is not held in every direction; no "hold the '
+               'tensions" reaction is offered: it would hold the slack cable slack')
 
     def check_bounds(self, robot, where: str = 'safety settings') -> None:
         """These settings against what ``robot``'s config physically allows, across fields;
@@ -134,14 +149,17 @@ class SupervisorSettings:
         supervisor.tension_limit = float(tension_limit)
         supervisor.upper = np.minimum(supervisor.torque_limit, supervisor.lead * supervisor.tension_limit)
         supervisor.hold_stiffness, supervisor.hold_damping = self.hold_stiffness, self.hold_damping
+        supervisor.set_slack(self.slack_floor, self.slack_time, self.slack_reaction, robot.cable_names)
 
     def supervisor(self, robot, motor_position, tension) -> 'Supervisor':
         """The supervisor of ``robot``'s drives, holding ``motor_position`` at ``tension`` until
         the first command."""
         torque, tension_limit = self.limits(robot)
-        return Supervisor(self.watchdog_timeout, torque, tension_limit, robot.drive.lead,
-                          self.hold_stiffness, self.hold_damping, motor_position, tension,
-                          self.stale_timeout, self.stale_damping)
+        supervisor = Supervisor(self.watchdog_timeout, torque, tension_limit, robot.drive.lead,
+                                self.hold_stiffness, self.hold_damping, motor_position, tension,
+                                self.stale_timeout, self.stale_damping)
+        supervisor.set_slack(self.slack_floor, self.slack_time, self.slack_reaction, robot.cable_names)
+        return supervisor
 
 
 TENSION_LIMIT_FACTOR = 1.25   # the default tension trip: 1.25 x cables.tension_max
@@ -215,6 +233,41 @@ class Supervisor:
         # hold while it lasts, the watchdog paused, nothing latched (cdsm_ros/command_guard.py)
         self.guard_hold = False
         self.guard_ticks = 0
+        # slack cables (set_slack): a tension below the floor for slack_ns while running
+        self.slack_floor, self.slack_ns, self.slack_reaction = 0.0, 0, 'warn'
+        self.cable_names: tuple = ()
+        self.slack_since: dict[int, int] = {}    # cable index -> tick it went below the floor
+        self.slack_events = 0
+        self.slack_reason = ''
+
+    def set_slack(self, floor: float, duration: float, reaction: str, cable_names=()) -> None:
+        """The slack-cable fault: a measured tension below ``floor`` [N] for ``duration`` [s]
+        while running -> ``reaction`` (SLACK_REACTIONS).  0 N floor: off."""
+        if reaction not in SLACK_REACTIONS:
+            raise ValueError(f'slack reaction must be one of {SLACK_REACTIONS}, got {reaction!r}')
+        self.slack_floor, self.slack_ns, self.slack_reaction = float(floor), int(duration * 1e9), reaction
+        self.cable_names = tuple(cable_names)
+
+    def _slack(self, tick_ns: int, tension, motor_position) -> None:
+        """Count (and react to) cables below the floor for longer than slack_ns (running only:
+        in a hold the drives already stand still)."""
+        values = np.asarray(tension, float).tolist()
+        if min(values) >= self.slack_floor:
+            self.slack_since.clear()
+            return
+        for k, value in enumerate(values):
+            if value >= self.slack_floor:
+                self.slack_since.pop(k, None)
+                continue
+            since = self.slack_since.setdefault(k, tick_ns)
+            if tick_ns - since >= self.slack_ns and since >= 0:
+                name = self.cable_names[k] if k < len(self.cable_names) else f'cable_{k + 1}'
+                self.slack_events += 1
+                self.slack_since[k] = -1          # counted once until it is taut again
+                self.slack_reason = (f'slack cable {name}: {value:.1f} N, below {self.slack_floor:g} N for '
+                                     f'{(tick_ns - since) * 1e-6:.0f} ms')
+                if self.slack_reaction == 'quick_stop':
+                    self.trip(SAFE, self.slack_reason, motor_position, tension)
 
     def command_received(self, tau_m: np.ndarray, tick_ns: int, stamp_ns: int | None = None) -> bool:
         """A validated command for the sample stamped ``stamp_ns`` (None: the current tick's);
@@ -235,6 +288,7 @@ class Supervisor:
             self.hold = (np.array(motor_position, float), np.array(tension, float))
         self.trips += 1
         self.state, self.reason = state, reason
+        self.slack_since.clear()
 
     def deactivate(self, motor_position, tension) -> None:
         """The quick-stop hold, asked for (not a trip): where the drives are now."""
@@ -271,6 +325,8 @@ class Supervisor:
                 self.trip(SAFE, f'watchdog: no motor command for '
                                 f'{(tick_ns - self.command_tick_ns) * 1e-6:.0f} ms',
                           motor_position, tension)
+            elif self.slack_floor > 0.0:
+                self._slack(tick_ns, tension, motor_position)
         if self.state == RUNNING and self.guard_hold:
             if not self.stale:               # hold the tensions of this moment, as a stale hold
                 self.stale = True

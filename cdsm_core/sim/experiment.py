@@ -343,7 +343,9 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
         bag.poses(T.END_EFFECTOR, t, a['ee_pose'][:, :3], a['ee_pose'][:, 3:], frame_id=FRAME)
         bag.poses(T.END_EFFECTOR_REFERENCE, t, a['ee_reference'][:, :3], a['ee_reference'][:, 3:],
                   frame_id=FRAME)
-        bag.joint_states(T.HIGH_STATE, tc, rec.high_state_names, a['high_state'][ran])
+        # the high level's state as the node publishes it: the law's, then the reference's phase
+        bag.joint_states(T.HIGH_STATE, tc, rec.high_state_names + ['phase'],
+                         np.column_stack([a['high_state'], a['phase']])[ran])
         bag.joint_states(T.LOW_STATE, tc, rec.low_state_names, a['low_state'][ran])
         bag.joint_states(T.HARDWARE_STATE, t, rec.drive_state_names, a['drive_state'])
         # variable length per message: one by one

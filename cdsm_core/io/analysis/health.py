@@ -27,11 +27,12 @@ import numpy as np
 from cdsm_core.config import CONTROL_PERIOD
 from cdsm_core.io.analysis.run import NAN, Run, _in_window_ns, _t, _window
 from cdsm_core.io.bag_reader import TopicData
-from cdsm_core.io.topics import COMMAND_RECEIPTS, DIAGNOSTICS, HARDWARE_STATE, HIGH_STATE, JOINT_STATES, MOTOR_COMMAND
+from cdsm_core.io.topics import (CABLE_TENSIONS, COMMAND_RECEIPTS, DIAGNOSTICS, HARDWARE_STATE, HIGH_STATE,
+                                 JOINT_STATES, MOTOR_COMMAND)
 from cdsm_core.runtime.drive_supervisor import ESTOP, RUNNING, SAFE, STATE_CODES
 
 __all__ = ['command_receipts', 'hardware_health', 'hardware_period_ns', 'health_spans', 'latency',
-           'recorder_latency', 'sample_stamps', 'topic_rates']
+           'recorder_latency', 'resumes', 'sample_stamps', 'topic_rates']
 
 #: hardware period [s] when a bag has too few ticks to measure it
 DEFAULT_PERIOD = CONTROL_PERIOD
@@ -260,6 +261,40 @@ def hardware_health(run: Run) -> dict:
                 out[key] = _count(values[key])
         if 'trajectory_publisher' in values:
             out['trajectory_publisher'] = values['trajectory_publisher']
+    return out
+
+
+#: the window after a resume whose peak tension the table reports [s]
+RESUME_WINDOW = 1.0
+
+
+def resumes(run: Run) -> list[dict]:
+    """The holds that interrupted the trajectory and what followed each, from the high
+    level's ``phase`` (cdsm_core.control.resume: HELD while the drives do not apply): per hold
+    't_hold' and 't_resume' [s from t0; NaN: never resumed], and 'peak_tension' [N], the
+    largest measured tension (/cable_tensions) in the RESUME_WINDOW after the resume."""
+    high = run.get(HIGH_STATE)
+    if high is None or high.position is None or 'phase' not in high.names:
+        return []
+    from cdsm_core.control.resume import HELD
+    stamps, named = _sorted(high)
+    held = np.nan_to_num(named['phase'], nan=0.0) == HELD
+    if not held.any():
+        return []
+    edges = np.diff(np.concatenate([[0], held.astype(int), [0]]))
+    begins, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    tensions = run.get(CABLE_TENSIONS)
+    out = []
+    for begin, end in zip(begins, ends):
+        resumed = end < len(stamps)
+        entry = {'t_hold': float(_t(run, int(stamps[begin]))),
+                 't_resume': float(_t(run, int(stamps[end]))) if resumed else NAN, 'peak_tension': NAN}
+        if resumed and tensions is not None and tensions.effort is not None:
+            start = int(stamps[end])
+            window = (tensions.stamp_ns >= start) & (tensions.stamp_ns < start + int(RESUME_WINDOW * 1e9))
+            if window.any():
+                entry['peak_tension'] = float(np.nanmax(tensions.effort[window]))
+        out.append(entry)
     return out
 
 

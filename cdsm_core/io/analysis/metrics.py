@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdsm_core.io.analysis.health import hardware_health, latency, sample_stamps, topic_rates
+from cdsm_core.io.analysis.health import RESUME_WINDOW, hardware_health, latency, resumes, sample_stamps, topic_rates
 from cdsm_core.io.analysis.run import DEFAULT_SWITCH_TIME, NAN, PLUG_PATH, Run, _t, _window, load_run
 from cdsm_core.io.analysis.tracking import _true_parameters, joint_error, path_error, tension_error
 from cdsm_core.io.topics import COMMAND_RECEIPTS, HARDWARE_STATE, HIGH_STATE
@@ -94,6 +94,10 @@ class RunMetrics:
     setpoint_stale: int | None = None
     setpoint_late: int | None = None
     trajectory_publisher: str | None = None
+    # holds that interrupted the trajectory (the high level's phase; cdsm_core.control.resume)
+    holds: int = 0
+    peak_after_resume: float = NAN        # largest tension in the RESUME_WINDOW after any resume [N]
+    resumes: list = field(default_factory=list)   # per hold: t_hold, t_resume, peak_tension
     health: list = field(default_factory=list)   # one-line events, see health_events
     rates: dict = field(default_factory=dict)
 
@@ -166,6 +170,10 @@ def compute_metrics(run: Run, switch_time: float | None = None, robot=None) -> R
         m.stale_time = float(sum(b - a for a, b in h['stale']))
     for key in ('no_reference', 'setpoint_stale', 'setpoint_late', 'trajectory_publisher'):
         setattr(m, key, h[key])
+    m.resumes = resumes(run)
+    m.holds = len(m.resumes)
+    peaks = [r['peak_tension'] for r in m.resumes if not math.isnan(r['peak_tension'])]
+    m.peak_after_resume = max(peaks) if peaks else NAN
     m.health = health_events(m)
     m.rates = topic_rates(run)
     return m
@@ -192,6 +200,11 @@ def health_events(m: RunMetrics, *, min_commanded: float = MIN_COMMANDED) -> lis
         events.append(f'drives held stale commands {_times(m.stale_holds)} ({m.stale_time:.2f} s in all)')
     if m.infeasible:
         events.append(f'{m.infeasible} infeasible tension-distribution cycles')
+    for r in m.resumes:
+        resumed = ('never resumed' if math.isnan(r['t_resume']) else
+                   f'resumed at t = {r["t_resume"]:.2f} s, peak tension {r["peak_tension"]:.1f} N in the '
+                   f'{RESUME_WINDOW:g} s after')
+        events.append(f'held from t = {r["t_hold"]:.2f} s (drives not applying): {resumed}')
     if not m.receipts_recorded:
         seen = (f'; the recorder saw a command for {_pct(m.command_fraction)} of samples'
                 if not math.isnan(m.command_fraction) else '')

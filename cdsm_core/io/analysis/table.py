@@ -44,6 +44,8 @@ _ROWS = [
     ('hardware trip at t [s]', 'trip_time', 1.0, '{:.3f}'),
     ('stale-command holds', 'stale_holds', None, '{}'),
     ('stale-command hold time [s]', 'stale_time', 1.0, '{:.3f}'),
+    ('holds (drives not applying) mid-path', 'holds', None, '{}'),
+    ('peak tension 1 s after a resume [N]', 'peak_after_resume', 1.0, '{:.1f}'),
     ('hardware samples', 'samples', None, '{}'),
     ('run duration [s]', 'duration', 1.0, '{:.3f}'),
 ]
@@ -54,6 +56,8 @@ def _value(m: RunMetrics, title: str, attr: str):
     if attr.startswith('latency_'):
         source = 'recorder' if 'recorder' in title else 'drive'
         return getattr(m, attr) if m.latency_source == source else None
+    if attr == 'holds':               # a row only for runs that were held
+        return m.holds or None
     if attr == 'commanded' and not m.receipts_recorded:
         return _NOT_RECORDED          # unknown, not 100 %
     return getattr(m, attr)
