@@ -131,6 +131,7 @@ class HoldResume:
         self.holds = 0
         self.resumes = 0
         self.last_duration = math.nan
+        self.t = 0.0                 # the trajectory time of the last reference [s from its start]
         self.events: list[tuple[str, int, str]] = []   # (kind, stamp ns, what), for the node to log
 
     # ------------------------------------------------------------------ inputs
@@ -173,6 +174,12 @@ class HoldResume:
     def reference(self, stamp: int, q, evaluate) -> Reference | None:
         """The reference for the sample stamped ``stamp`` with measured joints ``q``; None
         before the trajectory's first start (no set-point: the drives hold the initial pose)."""
+        ref = self._reference(stamp, q, evaluate)
+        if ref is not None:
+            self.t = ref.t
+        return ref
+
+    def _reference(self, stamp: int, q, evaluate) -> Reference | None:
         applying = self.applying and not self.interrupted
         zero = np.zeros(len(q))
         if not self.engaged:
@@ -188,15 +195,17 @@ class HoldResume:
             value = evaluate(self._trajectory_ns(stamp))
             return Reference(*value, True)
         if not applying:
+            self._freeze(stamp)
+            frozen = evaluate(self._trajectory_ns(stamp))
+            if frozen is not None:
+                self.t = frozen[1]
             if self.mode != HELD:
                 self.holds += 1
                 self.events.append(('hold', stamp, 'drives not applying: reference clock stopped at '
-                                    f't = {self._trajectory_ns(stamp) * 1e-9:.3f} s, adaptation frozen, '
-                                    'holding the measured pose'))
+                                    f't = {self.t:.3f} s, adaptation frozen, holding the measured pose'))
                 self.mode = HELD
                 self.segment = None
-            self._freeze(stamp)
-            return Reference(HELD, self._trajectory_ns(stamp) * 1e-9, np.array(q, float), zero, zero.copy(), False)
+            return Reference(HELD, self.t, np.array(q, float), zero, zero.copy(), False)
         if self.mode == HELD:                      # the drives apply again: resume
             if self.settings.resume == HOLD:
                 self.mode, self.pose = PARKED, np.array(q, float)
@@ -205,24 +214,24 @@ class HoldResume:
             else:
                 self.mode, self.pose = PENDING, np.array(q, float)
         if self.mode == PARKED:
-            return Reference(PARKED, self._trajectory_ns(stamp) * 1e-9, self.pose.copy(), zero, zero.copy(), True)
+            return Reference(PARKED, self.t, self.pose.copy(), zero, zero.copy(), True)
         if self.mode == PENDING:
             if self.pose is None:
                 self.pose = np.array(q, float)
             self._run_clock(stamp)
             if evaluate(self._trajectory_ns(stamp)) is None:     # a new trajectory not started yet
-                return Reference(PENDING, self._trajectory_ns(stamp) * 1e-9, self.pose.copy(), zero,
-                                 zero.copy(), True)
+                return Reference(PENDING, self.t, self.pose.copy(), zero, zero.copy(), True)
             self._plan(stamp, np.array(q, float), evaluate)
         if self.mode == REENTRY:
             start, duration, coefficients = self.segment
             s = (stamp - start) * 1e-9
+            value = evaluate(self._trajectory_ns(stamp))
             if s < duration:
                 q_d, dq_d, ddq_d = quintic_at(coefficients, s)
-                return Reference(REENTRY, self._trajectory_ns(stamp) * 1e-9, q_d, dq_d, ddq_d, True)
+                return Reference(REENTRY, value[1], q_d, dq_d, ddq_d, True)
             self.mode, self.segment = None, None
-            self.events.append(('rejoined', stamp, f'on the trajectory again at t = '
-                                f'{self._trajectory_ns(stamp) * 1e-9:.3f} s'))
+            self.events.append(('rejoined', stamp, f'on the trajectory again at t = {value[1]:.3f} s'))
+            return Reference(*value, True)
         value = evaluate(self._trajectory_ns(stamp))
         return Reference(*value, True)
 
@@ -246,7 +255,7 @@ class HoldResume:
         self.mode = REENTRY
         self.resumes += 1
         self.last_duration = duration
-        distance = float(np.max(np.abs(q1 - q0)))
-        self.events.append(('resume', stamp, f're-entering the trajectory at t = '
-                            f'{self._trajectory_ns(stamp) * 1e-9:.3f} s from the measured pose: '
-                            f'{distance:.3f} rad at most, over {duration:.2f} s'))
+        now = evaluate(self._trajectory_ns(stamp))
+        distance = float(np.max(np.abs(now[2] - q0)))
+        self.events.append(('resume', stamp, f're-entering the trajectory at t = {now[1]:.3f} s from the '
+                            f'measured pose, {distance:.3f} rad from it at most, over {duration:.2f} s'))
