@@ -224,10 +224,12 @@ class HardwareNode(ManagedNode):
             except ConfigError as exc:
                 return f'{exc.field}: {exc.message}'
             torque, tension = settings.limits(self.robot)
-            try:
-                set_limits_of(self.backend, torque, tension)
-            except LimitsRefused as exc:
-                return f'the hardware backend ({self.backend_name}) refused the new limits: {exc}'
+            old_torque, old_tension = self.p.limits(self.robot)
+            if tension != old_tension or not np.array_equal(torque, old_torque):
+                try:
+                    set_limits_of(self.backend, torque, tension)
+                except LimitsRefused as exc:
+                    return f'the hardware backend ({self.backend_name}) refused the new limits: {exc}'
             if self.supervisor is not None:
                 settings.apply(self.supervisor, self.robot)
             self.device_monitor.torque_limit = np.array(torque, float)

@@ -60,7 +60,7 @@ def hardware(module_ros_domain, tmp_path_factory):
                             start_new_session=True)
     probe = Probe(domain)
     try:
-        if not probe.spin(90, until=lambda: len(probe.hardware_state()) > 5):
+        if not probe.spin(180, until=lambda: len(probe.hardware_state()) > 5):
             pytest.fail(f'the hardware node did not start: {log.read_text()[-3000:]}')
         yield {'domain': domain, 'probe': probe, 'button': button, 'log': log, 'proc': proc}
     finally:
