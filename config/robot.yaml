@@ -9,21 +9,48 @@
 robot:
   name: cdsm_3dof_ev_charger
   gravity: [0.0, 0.0, -9.81]
+  # Joint limits (links[].joint.limits; the paper gives none), each derived from this arm:
+  # * lower/upper: the experiment path's range with its 0.15 rad initial offset (q1 0.10 ...
+  #   1.10, q2 -1.13 ... -0.86, q3 -1.25 ... -0.75 rad; config/experiment.yaml), widened by
+  #   0.25 rad each way (room for tracking transients on top of the initial error) and rounded
+  #   out to 0.05 rad.  That stays >= 0.21 rad short of where a joint's two guides meet (its
+  #   mid-range angle +- 2 atan(0.6) = +-1.08 rad, cables: routing: there a cable's arm flips
+  #   sign), and the arm held still anywhere in the box stays force-closed with `cdsm report`'s
+  #   torque box (10, 5, 2) N m to spare (least tension margin 44 N, at the stretched-out
+  #   corner (-0.15, -0.60, -0.45)).
+  # * velocity 0.4 rad/s each: cables 5-6 cross all three joints with arms up to 0.24 m, so no
+  #   cable runs faster than 0.095 m/s: under half the slider speed at the motor's rated speed
+  #   (assumed 3000 rpm, a 400 W servo: 1.27 N m x 314 rad/s; x D = 0.2 m/s), the rest left to
+  #   the tension loop.  1.7x the path's fastest joint (0.23 rad/s).
+  # * acceleration: ~80 % of what the cables give one joint alone (4.8, 8.2, 50 rad/s^2), at
+  #   rest anywhere in the box, within [20, 800] N and with the torque box above to spare (all
+  #   three worst at that corner); the path needs <= 0.23 rad/s^2.  Joints accelerating
+  #   together are not covered: the trajectory acceptance checks every sample's tensions.
+  # test/model/test_joint_limits.py checks each of these claims.
   links:
     - name: link_1
-      joint: {axis: y, origin: {xyz: [0.0, 0.0, 0.0]}}       # joint 1 at the base origin
+      joint:
+        axis: y
+        origin: {xyz: [0.0, 0.0, 0.0]}                     # joint 1 at the base origin
+        limits: {lower: -0.15, upper: 1.40, velocity: 0.4, acceleration: 3.8}   # path 0.10 ... 1.10 rad
       mass: 5.0581                                          # [T2]
       com: [0.069546, 0.0, -0.15156]                        # [T2] r_{1,C1}
       # I_yy [T2]; I_xx = I_yy and I_zz = 0.15 I_yy assumed for a long link (they do not act
       # in planar motion, only need to be physical).
       inertia: {ixx: 0.067485, iyy: 0.067485, izz: 0.0101228}
     - name: link_2
-      joint: {axis: y, origin: {xyz: [0.0, 0.0, -0.40]}}     # link 1 length 0.40 m (assumed)
+      joint:
+        axis: y
+        origin: {xyz: [0.0, 0.0, -0.40]}                   # link 1 length 0.40 m (assumed)
+        limits: {lower: -1.40, upper: -0.60, velocity: 0.4, acceleration: 6.5}  # path -1.13 ... -0.86 rad
       mass: 4.7451                                          # [T2]
       com: [-0.073136, 0.0010443, -0.15226]                 # [T2]
       inertia: {ixx: 0.074783, iyy: 0.074783, izz: 0.0112175}
     - name: link_3
-      joint: {axis: y, origin: {xyz: [0.0, 0.0, -0.40]}}     # link 2 length 0.40 m (assumed)
+      joint:
+        axis: y
+        origin: {xyz: [0.0, 0.0, -0.40]}                   # link 2 length 0.40 m (assumed)
+        limits: {lower: -1.55, upper: -0.45, velocity: 0.4, acceleration: 40.0} # path -1.25 ... -0.75 rad
       mass: 3.4377                                          # [T2]
       com: [0.055926, -0.0044049, -0.037974]                # [T2]
       inertia: {ixx: 0.025347, iyy: 0.025347, izz: 0.0038021}

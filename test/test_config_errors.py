@@ -56,6 +56,14 @@ CASES = {
     'misspelt key of a cable point': (lambda d: d['cables']['routing'][0]['points'][0].__setitem__('xzy', [0, 0, 0]),
                                       'cables.routing[0].points[0].xzy'),
     'unknown section': (lambda d: d.__setitem__('drives', {}), 'drives'),
+    # joint limits are required: every robot states what its arm may do
+    'missing joint limits': (lambda d: pop(d['robot']['links'][0]['joint'], 'limits'), 'robot.links[0].joint.limits'),
+    'missing acceleration limit': (lambda d: pop(d['robot']['links'][1]['joint']['limits'], 'acceleration'),
+                                   'robot.links[1].joint.limits.acceleration'),
+    'joint range reversed': (lambda d: d['robot']['links'][2]['joint']['limits'].__setitem__('upper', -2.0),
+                             'robot.links[2].joint.limits.upper'),
+    'non-positive velocity limit': (lambda d: d['robot']['links'][1]['joint']['limits'].__setitem__('velocity', 0.0),
+                                    'robot.links[1].joint.limits.velocity'),
 }
 
 

@@ -56,11 +56,13 @@ def _rotation_from_rpy(rpy: np.ndarray) -> np.ndarray:
 
 
 class Robot:
-    """An n-DOF, m-cable CDSM: rigid-body dynamics (1), cables (3)-(5), drives (8)-(9)."""
+    """An n-DOF, m-cable CDSM: rigid-body dynamics (1), cables (3)-(5), drives (8)-(9), and
+    the joint limits its config states (:attr:`joint_limits`, :class:`JointLimits`)."""
 
     def __init__(self, links: list[LinkSpec], gravity: np.ndarray, viscous_friction: np.ndarray,
                  friction_parameters: str, cables: CableModel, drive: BallScrewDrive,
-                 end_effector: EndEffector, name: str = 'cdsm', source: str | None = None):
+                 end_effector: EndEffector, name: str = 'cdsm', source: str | None = None, *,
+                 joint_limits: JointLimits):
         self.name = name
         self.source = source
         self.links = list(links)
@@ -74,6 +76,9 @@ class Robot:
         self.cable_names = cables.names
         self.drive = drive
         self.end_effector = end_effector
+        if joint_limits.lower.shape != (self.n,):
+            raise ValueError(f'joint limits for {joint_limits.lower.shape[0]} joints, the robot has {self.n}')
+        self.joint_limits = joint_limits
 
         model = pin.Model()
         model.name = name
@@ -395,10 +400,53 @@ class OriginSettings:
 
 
 @dataclass(frozen=True, kw_only=True)
+class JointLimitSettings:
+    """A joint's range and rate limits: required, so every robot states what its arm may do
+    (the trajectory acceptance, cdsm_core/runtime/trajectory_acceptance.py, and the URDF)."""
+
+    lower: float = setting('lowest joint angle', 'rad')
+    upper: float = setting('highest joint angle', 'rad')
+    velocity: float = setting("largest |q'| in either direction", 'rad/s', positive=True)
+    acceleration: float = setting("largest |q''| in either direction", 'rad/s^2', positive=True)
+
+    def check(self, fields: Fields) -> None:
+        if self.upper <= self.lower:
+            raise fields.error('upper', f'must exceed lower ({self.lower}), got {self.upper}')
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Every joint's limits as arrays (n,), in joint order: ``Robot.joint_limits``."""
+
+    lower: np.ndarray         # [rad]
+    upper: np.ndarray         # [rad]
+    velocity: np.ndarray      # |q'| bound [rad/s]
+    acceleration: np.ndarray  # |q''| bound [rad/s^2]
+
+    def __post_init__(self):
+        for name in ('lower', 'upper', 'velocity', 'acceleration'):
+            array = np.array(getattr(self, name), dtype=float)
+            array.setflags(write=False)
+            object.__setattr__(self, name, array)
+        if not (self.lower.shape == self.upper.shape == self.velocity.shape == self.acceleration.shape
+                and self.lower.ndim == 1):
+            raise ValueError('joint limits need one lower, upper, velocity and acceleration per joint')
+        if np.any(self.upper <= self.lower) or np.any(self.velocity <= 0) or np.any(self.acceleration <= 0):
+            raise ValueError('joint limits need lower < upper and positive velocity and acceleration')
+
+    @property
+    def middle(self) -> np.ndarray:
+        """The middle of every joint's range [rad]."""
+        return 0.5 * (self.lower + self.upper)
+
+
+@dataclass(frozen=True, kw_only=True)
 class JointSettings:
     axis: str = setting('revolute axis of the joint frame', kind='string', choices=tuple(AXES))
     origin: OriginSettings = setting('the joint frame', kind='section', schema=OriginSettings,
                                      default=OriginSettings())
+    limits: JointLimitSettings = setting('range and rate limits of the joint', kind='section',
+                                         schema=JointLimitSettings)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -483,8 +531,11 @@ def robot_from_dict(data: dict, source: str | Path | None = None) -> Robot:
     end_effector = EndEffector(names.index(ee.link) + 1, ee.xyz,
                                ee.approach_axis / np.linalg.norm(ee.approach_axis))
     cables = CableModel.from_settings(settings.cables, root.section('cables'), ['base'] + names, n)
+    limits = JointLimits(*(np.array([getattr(link.joint.limits, key) for link in robot.links])
+                           for key in ('lower', 'upper', 'velocity', 'acceleration')))
     return Robot(links, robot.gravity, robot.viscous_friction.coefficients, robot.viscous_friction.parameters,
-                 cables, settings.drive, end_effector, name=robot.name, source=str(source) if source else None)
+                 cables, settings.drive, end_effector, name=robot.name, source=str(source) if source else None,
+                 joint_limits=limits)
 
 
 def load_robot(path: str | Path) -> Robot:

@@ -8,9 +8,25 @@
 robot:
   name: planar_2dof_4cable
   gravity: [0.0, 0.0, -9.81]
+  # Joint limits (links[].joint.limits), derived as the prototype's (config/robot.yaml):
+  # * lower/upper: the path's range with its 0.15 rad initial offset (q1 -0.41 ... 0.55, q2
+  #   -0.60 ... 0.84 rad; experiment.yaml) widened by 0.25 rad and rounded out to 0.05 rad,
+  #   except q2's upper end: 0.95, 0.13 rad short of where joint 2's guides meet (+- 2 atan(0.6)
+  #   = +-1.08 rad about q = 0, cables: routing), 0.11 rad over the path.  Held still anywhere
+  #   in the box the arm stays force-closed with experiment.yaml's torque box (2, 1) N m to
+  #   spare (least tension margin 130 N).
+  # * velocity: cables 3-4 cross both joints with arms up to 0.069 and 0.058 m, so 0.6 and
+  #   1.0 rad/s keep every cable under 0.1 m/s, half the slider speed at the (prototype's)
+  #   motor's rated speed; 2.0x and 1.5x the path's fastest (0.30, 0.67 rad/s).
+  # * acceleration: ~80 % of what the cables give one joint alone (22, 79 rad/s^2), at rest
+  #   anywhere in the box, within [20, 500] N and the torque box above; the path needs
+  #   <= 0.44 and 0.63 rad/s^2.  test/model/test_joint_limits.py checks these claims.
   links:
     - name: link_1
-      joint: {axis: y, origin: {xyz: [0.0, 0.0, 0.0]}}       # joint 1 at the base origin
+      joint:
+        axis: y
+        origin: {xyz: [0.0, 0.0, 0.0]}                     # joint 1 at the base origin
+        limits: {lower: -0.70, upper: 0.80, velocity: 0.6, acceleration: 17.0}  # path -0.41 ... 0.55 rad
       # A 0.40 m aluminium tube of 2.5 kg, centre of mass half way down.
       mass: 2.5
       com: [0.0, 0.0, -0.20]
@@ -18,7 +34,10 @@ robot:
       # I_zz small (a tube about its axis); only I_yy acts in planar motion.
       inertia: {ixx: 0.03333, iyy: 0.03333, izz: 0.005}
     - name: link_2
-      joint: {axis: y, origin: {xyz: [0.0, 0.0, -0.40]}}     # link 1 is 0.40 m long
+      joint:
+        axis: y
+        origin: {xyz: [0.0, 0.0, -0.40]}                   # link 1 is 0.40 m long
+        limits: {lower: -0.85, upper: 0.95, velocity: 1.0, acceleration: 62.0}  # path -0.60 ... 0.84 rad
       # A 0.30 m, 1.0 kg tube (centre at 0.15 m) plus a 0.5 kg tool at 0.24 m: 1.5 kg with
       # the centre of mass at (1.0 x 0.15 + 0.5 x 0.24) / 1.5 = 0.18 m.
       mass: 1.5
