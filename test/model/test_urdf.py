@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from scipy.optimize import linprog
 
 from cdsm_core import generated_robot, load_robot
 from cdsm_core.model import urdf as U
@@ -60,6 +61,25 @@ def test_pinocchio_from_the_urdf_has_the_robots_mass_matrix_and_frames(name):
         points = robot.cable_geometry(q).points
         got = np.array([data.oMf[model.getFrameId(frame)].translation for frame, _, _ in frames])
         np.testing.assert_allclose(got, points, atol=1e-12)
+
+
+@pytest.mark.parametrize('name', sorted(ROBOTS))
+def test_the_urdf_carries_the_joint_limits_and_what_the_cables_can_exert(name):
+    """<limit> holds robot.yaml's joint limits (as Pinocchio's URDF parser reads them back),
+    and effort equals an independent LP: the largest torque on joint k, either way, over
+    input tensions within the bounds at the middle of the limits."""
+    robot = ROBOTS[name]()
+    model = pin.buildModelFromXML(U.urdf(robot))
+    limits = robot.joint_limits
+    np.testing.assert_array_equal(model.lowerPositionLimit, limits.lower)
+    np.testing.assert_array_equal(model.upperPositionLimit, limits.upper)
+    np.testing.assert_array_equal(model.velocityLimit, limits.velocity)
+    J = robot.structure_matrix(limits.middle)
+    bounds = [(robot.cables.tension_min, robot.cables.tension_max)] * robot.m
+    for k in range(robot.n):
+        both = [-linprog(-sign * J[k], bounds=bounds, method='highs').fun for sign in (1.0, -1.0)]
+        assert min(both) > 0.0
+        assert model.effortLimit[k] == pytest.approx(min(both), rel=1e-9, abs=1e-9)
 
 
 def _compose(rows):
