@@ -105,6 +105,22 @@ def cable_terms(q, placements, axes, parents, support, point_body, point_local, 
     return True
 
 
+@njit(cache=True)
+def structure_matrices(Q, placements, axes, parents, support, point_body, point_local, segment_a,
+                       segment_cable, segment_has_bend, mu, m, out):
+    """J_mu(q) of :func:`cable_terms` for every row of Q into out (N, n, m), in one call (a
+    whole trajectory checked without a Python call per sample).  Returns the index of the
+    first row where a segment has zero length, or -1."""
+    n = Q.shape[1]
+    lengths = np.empty(m)
+    dl = np.empty((m, n))
+    J = np.empty((n, m))
+    for i in range(Q.shape[0]):
+        if not cable_terms(Q[i], placements, axes, parents, support, point_body, point_local,
+                           segment_a, segment_cable, segment_has_bend, mu, lengths, dl, J):
+            return i
+        out[i] = J
+    return -1
 
 
 def chain_arrays(model):

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from cdsm_core.model._cable_kernel import cable_terms, chain_arrays, support_matrix
+from cdsm_core.model._cable_kernel import cable_terms, chain_arrays, structure_matrices, support_matrix
 from cdsm_core.config import Fields, parse, setting
 
 
@@ -196,6 +196,22 @@ class CableModel:
                          mu: float | None = None) -> np.ndarray:
         """J = -(V W)^T L (3), compiled (no V, W formed; see :meth:`geometry` for those)."""
         return self.cable_terms(q, mu)[2]
+
+    def structure_matrices(self, Q: np.ndarray, mu: float | None = None,
+                           out: np.ndarray | None = None) -> np.ndarray:
+        """J(q) of :meth:`structure_matrix` for every row of Q (N, n): (N, n, m), one compiled
+        call for all rows (into ``out`` if given)."""
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
+        mu = float(self.mu if mu is None else mu)
+        if out is None:
+            out = np.empty((Q.shape[0], Q.shape[1], self.m))
+        bad = structure_matrices(Q, self._placements, self._axes, self._parents, self._support,
+                                 self.point_body, self.point_local, self.segment_a, self.segment_cable,
+                                 self.segment_has_bend, mu, self.m, out)
+        if bad >= 0:
+            raise ValueError(f'a cable segment has zero length at row {bad}: two consecutive attachment '
+                             'points coincide')
+        return out
 
     def _structure_from_data(self, data: pin.Data, mu: float):
         points = self._points(data)

@@ -267,6 +267,10 @@ class Robot:
         ``mu`` overrides the capstan friction coefficient of the config (A4)."""
         return self.cables.structure_matrix(self.model, self.data, np.asarray(q, float), mu)
 
+    def structure_matrices(self, Q, mu: float | None = None, out: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`structure_matrix` of every row of Q (N, n) in one compiled call: (N, n, m)."""
+        return self.cables.structure_matrices(Q, mu, out)
+
     def cable_terms(self, q, mu: float | None = None):
         """(l(q), dl/dq, J(q)) in one pass: lengths (m,), their Jacobian (m x n) and J (n x m).
 

@@ -123,6 +123,17 @@ def test_structure_matrix_equals_vwl(robot, generated):
             assert np.abs(model.structure_matrix(q, mu=0.35) + (other.V @ other.W).T @ other.L).max() < 1e-12
 
 
+def test_structure_matrices_of_many_configurations_in_one_call(robot, generated):
+    """The batched J (one compiled call for a whole trajectory) equals J row by row, for any mu."""
+    for model in (robot, generated):
+        Q = np.array([q for q, *_ in states(model.n, count=7, seed=4)])
+        for mu in (None, 0.0, 0.35):
+            batch = model.structure_matrices(Q, mu)
+            assert batch.shape == (7, model.n, model.m)
+            for q, J in zip(Q, batch):
+                np.testing.assert_array_equal(J, model.structure_matrix(q, mu))
+
+
 def test_segment_tensions_fall_by_capstan_law(robot):
     """T_ij = T_i(j-1) exp(-mu phi_ij), phi from (A4) recomputed here from the points."""
     mu = robot.cables.mu
