@@ -29,7 +29,6 @@ cdsm_core.cli.
 """
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -260,16 +259,43 @@ def drive_command(command: str, node: str = 'hardware_node', service_only: bool 
     return 0 if response.success else 1
 
 
+def _drive_arguments(argv: list[str]):
+    """``estop|reset [--service] [--node NAME] [--timeout S]`` read without argparse (whose
+    import is a noticeable part of the start-up), or None for anything else (help, a typo:
+    argparse then says it)."""
+    options = {'service': False, 'node': 'hardware_node', 'timeout': 10.0}
+    rest = list(argv[1:])
+    try:
+        while rest:
+            word = rest.pop(0)
+            if word == '--service':
+                options['service'] = True
+            elif word in ('--node', '--timeout') and rest:
+                options[word[2:]] = rest.pop(0) if word == '--node' else float(rest.pop(0))
+            elif word.startswith(('--node=', '--timeout=')):
+                key, value = word[2:].split('=', 1)
+                options[key] = value if key == 'node' else float(value)
+            else:
+                return None
+    except ValueError:
+        return None
+    return options
+
+
 def console(argv=None) -> int:
     """The ``cdsm`` console script: ``estop`` / ``reset`` here, at once; the rest in cdsm_core.cli."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in ('estop', 'reset'):
+        options = _drive_arguments(argv)
+        if options is not None:
+            return drive_command(argv[0], options['node'].strip('/'), options['service'], options['timeout'])
         return main(argv)
     from cdsm_core.cli import main as cli_main
     return cli_main(argv)
 
 
 def main(argv=None) -> int:
+    import argparse
     parser = argparse.ArgumentParser(prog='cdsm', description='the running graph: its local control socket '
                                      'and its standard services')
     sub = parser.add_subparsers(dest='command', required=True)

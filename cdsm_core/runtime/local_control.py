@@ -40,18 +40,18 @@ Protocol (version 1):
   taken at ``connect()``/``listen()``, not anything the peer says; a datagram socket has no
   peer to ask.
 
-Serving costs the hardware node's loop one non-blocking ``accept`` per tick (a few
-microseconds, :meth:`LocalControlServer.poll`); nothing in it ever blocks.
+Serving costs the hardware node's loop one ``poll(2)`` with a zero timeout per tick
+(:meth:`LocalControlServer.poll`: ~2 us with nothing waiting; bench/estop.py measures it);
+nothing in it ever blocks.
 """
 from __future__ import annotations
 
 import errno
-import hashlib
 import os
+import select
 import socket
 import struct
 import time
-from dataclasses import dataclass
 
 PROTOCOL = 1
 COMMANDS = ('estop', 'reset', 'state')
@@ -84,6 +84,7 @@ def socket_name(node: str = '/hardware_node', domain: int | None = None) -> str:
     node = node if node.startswith('/') else '/' + node
     name = f'{PREFIX}/{domain}{node}'
     if len(name.encode()) > _MAX_NAME:
+        import hashlib                 # only here: it loads OpenSSL (tens of ms)
         name = f'{PREFIX}/{domain}/#{hashlib.sha1(node.encode()).hexdigest()}'
     return name
 
@@ -97,11 +98,22 @@ def peer_credentials(sock: socket.socket) -> tuple[int, int, int]:
     return _UCRED.unpack(sock.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED, _UCRED.size))
 
 
-@dataclass(frozen=True)
 class Reply:
-    result: str          # ok, refused, error
-    state: str           # the drives' state after the command ('-': none read)
-    text: str
+    """One reply: ``result`` (ok, refused, error), ``state`` (the drives' state after the
+    command; '-': none read), ``text``.  A plain class: dataclasses would import inspect and
+    re, tens of ms of the client's start-up."""
+
+    __slots__ = ('result', 'state', 'text')
+
+    def __init__(self, result: str, state: str, text: str):
+        self.result, self.state, self.text = result, state, text
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Reply) and (self.result, self.state, self.text) == (other.result, other.state,
+                                                                                     other.text)
+
+    def __repr__(self) -> str:
+        return f'Reply({self.result!r}, {self.state!r}, {self.text!r})'
 
     @classmethod
     def parse(cls, data: bytes) -> 'Reply':
@@ -206,6 +218,8 @@ class LocalControlServer:
             raise LocalControlError(f'local control socket @{self.name}: {exc}') from None
         self.sock = sock
         self.peers: dict[socket.socket, tuple[tuple[int, int, int], float]] = {}   # conn -> (cred, since)
+        self._poller = select.poll()     # the listening socket and the peers: one syscall a tick
+        self._poller.register(sock.fileno(), select.POLLIN)
         self.refused = 0            # peers of another user
         self.served = 0             # requests read
 
@@ -218,7 +232,11 @@ class LocalControlServer:
         ``refused`` and dropped here."""
         if self.sock is None:
             return []
-        while True:
+        ready = {fd for fd, _ in self._poller.poll(0)}
+        if not ready and not self.peers:
+            return []
+        new = set()
+        while self.sock.fileno() in ready:
             try:
                 conn, _ = self.sock.accept()
             except (BlockingIOError, InterruptedError):
@@ -226,6 +244,7 @@ class LocalControlServer:
             except OSError:
                 break
             conn.setblocking(False)
+            new.add(conn)
             cred = peer_credentials(conn)
             foreign = cred[1] != self.uid
             if foreign:
@@ -234,15 +253,22 @@ class LocalControlServer:
                 self.refused += 1
                 self._send(conn, Reply('refused', '-', f'peer pid {cred[0]} runs as uid {cred[1]}, not this '
                                                        f'process\'s user (uid {self.uid})'))
+                if conn.fileno() < 0:          # already gone (the send failed and closed it)
+                    continue
             if len(self.peers) >= self.max_peers:
                 oldest = min(self.peers, key=lambda c: self.peers[c][1])
                 self._drop(oldest)
             self.peers[conn] = (cred, time.monotonic())
+            self._poller.register(conn.fileno(), select.POLLIN)
         if not self.peers:
             return []
         requests = []
         now = time.monotonic()
         for conn, (cred, since) in list(self.peers.items()):
+            if conn not in new and conn.fileno() not in ready:
+                if now - since > self.idle_timeout:
+                    self._drop(conn)
+                continue
             try:
                 data = conn.recv(MAX_MESSAGE)
             except (BlockingIOError, InterruptedError):
@@ -272,7 +298,11 @@ class LocalControlServer:
             self._drop(conn)
 
     def _drop(self, conn: socket.socket) -> None:
-        self.peers.pop(conn, None)
+        if self.peers.pop(conn, None) is not None:
+            try:
+                self._poller.unregister(conn.fileno())
+            except (KeyError, ValueError, OSError):
+                pass
         try:
             conn.close()
         except OSError:
