@@ -225,11 +225,31 @@ def local_control():
     return module
 
 
+#: cdsm estop / reset run at this SCHED_FIFO priority where allowed: above every normal
+#: process, below every real-time node of the graph (cdsm_ros/bringup.py PRIORITIES: the
+#: lowest, the recorder, at 40), so they never delay a tick
+CLIENT_PRIORITY = 1
+
+
+def above_normal_processes() -> bool:
+    """This short-lived process on SCHED_FIFO :data:`CLIENT_PRIORITY` (with reset-on-fork: a
+    child starts on the normal scheduler), if it may (root or CAP_SYS_NICE): a loaded machine
+    otherwise leaves it only what the graph's SCHED_FIFO nodes and every other process leave
+    (bench/estop.py).  The interpreter's start before this call stays on the normal scheduler
+    (`chrt -f 1 cdsm estop` covers that too)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(CLIENT_PRIORITY))
+        return True
+    except (AttributeError, OSError):
+        return False
+
+
 def drive_command(command: str, node: str = 'hardware_node', service_only: bool = False,
                   timeout: float = 10.0) -> int:
     """``cdsm estop`` / ``cdsm reset``: the local control socket first, else the ROS service
     (waiting up to ``timeout`` for it to be discovered).  Prints what was done, the drives'
     state and the path taken; 0 done, 1 refused or no hardware node reached."""
+    above_normal_processes()
     lc = local_control()
     why = 'not tried (--service)'
     if not service_only:
