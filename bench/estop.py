@@ -7,7 +7,8 @@
    server in this process (it answers at once), each ``--startup`` times, with the ROS
    wheels' re-execution of every Python process (the ``ros_wheels_bootstrapper.pth`` that
    sets LD_LIBRARY_PATH and execs the interpreter again) and without it
-   (_ROS_WHEELS_BOOTSTRAP_COMPLETE=1 set beforehand, as a wrapper could); a bare
+   (_ROS_WHEELS_BOOTSTRAP_COMPLETE=1 and CDSM_SKIPPED_BOOTSTRAP=1 set beforehand, as a
+   wrapper would: cdsm_ros/ctl.py re-executes itself with the bootstrap before it needs ROS); a bare
    ``python -c pass`` both ways for scale; and the server's ``poll()`` with nothing waiting
    (what the hardware node pays every tick).
 2. Starts the graph (`cdsm run --law LAW --no-analysis`, the bring-up, SCHED_FIFO as it
@@ -115,7 +116,7 @@ def startup(command: str, repeats: int) -> list[str]:
                          Path(tempfile.mkdtemp(prefix='bench_estop_pyc_')))
         env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
         env.pop('LD_LIBRARY_PATH', None)
-        fast = dict(env, _ROS_WHEELS_BOOTSTRAP_COMPLETE='1')
+        fast = dict(env, _ROS_WHEELS_BOOTSTRAP_COMPLETE='1', CDSM_SKIPPED_BOOTSTRAP='1')   # as a wrapper would
         times = {}
         subprocess.run(shlex.split(command) + ['estop'], env=env, capture_output=True)   # writes the .pyc
         for label, cmd, environ in (

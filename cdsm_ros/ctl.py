@@ -244,6 +244,27 @@ def above_normal_processes() -> bool:
         return False
 
 
+#: set (with _ROS_WHEELS_BOOTSTRAP_COMPLETE=1) by a wrapper that starts `cdsm` without the ROS
+#: wheels' re-execution of the interpreter (ros_wheels_bootstrapper.pth: it sets LD_LIBRARY_PATH
+#: for the ROS libraries and execs again, ~50 ms of every start): the local path needs no ROS
+#: library; anything that does re-executes itself first, with the bootstrap (:func:`with_ros`)
+SKIPPED_BOOTSTRAP = 'CDSM_SKIPPED_BOOTSTRAP'
+
+
+def with_ros(argv: list[str], **extra_env) -> None:
+    """Return if this process started with the ROS wheels' bootstrap; else exec ``cdsm ARGV``
+    again with it (never returns): rclpy, and every process `cdsm run` starts, need the
+    library path it sets."""
+    if os.environ.get(SKIPPED_BOOTSTRAP) != '1':
+        return
+    env = {k: v for k, v in os.environ.items() if k not in (SKIPPED_BOOTSTRAP, '_ROS_WHEELS_BOOTSTRAP_COMPLETE')}
+    env.update(extra_env)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execve(sys.executable, [sys.executable, '-c', 'import sys; from cdsm_ros.ctl import console; '
+                               'sys.exit(console())', *argv], env)
+
+
 def drive_command(command: str, node: str = 'hardware_node', service_only: bool = False,
                   timeout: float = 10.0) -> int:
     """``cdsm estop`` / ``cdsm reset``: the local control socket first, else the ROS service
@@ -251,7 +272,7 @@ def drive_command(command: str, node: str = 'hardware_node', service_only: bool 
     state and the path taken; 0 done, 1 refused or no hardware node reached."""
     above_normal_processes()
     lc = local_control()
-    why = 'not tried (--service)'
+    why = os.environ.pop('CDSM_LOCAL_CONTROL', 'not tried (--service)')
     if not service_only:
         name = lc.socket_name('/' + node)
         try:
@@ -263,6 +284,7 @@ def drive_command(command: str, node: str = 'hardware_node', service_only: bool 
         else:
             print(f'{command}: {reply.text} [{reply.result}; via the local control socket @{name}]')
             return 0 if reply.ok else 1
+    with_ros([command, '--service', '--node', node, '--timeout', str(timeout)], CDSM_LOCAL_CONTROL=why)
     from std_srvs.srv import Trigger
     ctl = Ctl()
     try:
@@ -309,6 +331,8 @@ def console(argv=None) -> int:
         options = _drive_arguments(argv)
         if options is not None:
             return drive_command(argv[0], options['node'].strip('/'), options['service'], options['timeout'])
+    with_ros(argv)
+    if argv and argv[0] in ('estop', 'reset'):
         return main(argv)
     from cdsm_core.cli import main as cli_main
     return cli_main(argv)

@@ -159,8 +159,27 @@ def test_the_hardware_button_trips_and_holds_the_reset_until_released(hardware):
     assert state_after(probe, sent, WAITING)
 
 
+def without_bootstrap(domain: int) -> dict:
+    """The environment of a wrapper that starts cdsm without the ROS wheels' re-exec."""
+    env = {k: v for k, v in ros_env(domain).items() if k != 'LD_LIBRARY_PATH'}
+    return dict(env, _ROS_WHEELS_BOOTSTRAP_COMPLETE='1', CDSM_SKIPPED_BOOTSTRAP='1')
+
+
+def test_started_without_the_ros_bootstrap_the_local_path_works(hardware):
+    done = subprocess.run([sys.executable, '-c', 'import sys; from cdsm_ros.ctl import console; '
+                           'sys.exit(console())', 'reset'], env=without_bootstrap(hardware['domain']), cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1 and 'via the local control socket' in done.stdout, done.stdout + done.stderr
+
+
 def test_cdsm_estop_with_no_hardware_node_says_so_and_exits_1(ros_domain):
     done = console(ros_domain, 'estop', '--timeout', '2')
     assert done.returncode == 1, done.stdout + done.stderr
     assert 'no hardware node reached' in done.stderr and 'no process serves' in done.stderr, done.stderr
     assert f'ROS_DOMAIN_ID={ros_domain}' in done.stderr
+    # started without the ROS wheels' bootstrap, it execs itself with it before rclpy
+    done = subprocess.run([sys.executable, '-c', 'import sys; from cdsm_ros.ctl import console; '
+                           'sys.exit(console())', 'estop', '--timeout', '2'], env=without_bootstrap(ros_domain),
+                          cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1 and 'no hardware node reached' in done.stderr, done.stderr
+    assert 'no process serves' in done.stderr and 'Error' not in done.stderr, done.stderr
