@@ -9,7 +9,10 @@ topics at the recorded 250 Hz with the default rate 1).  Each topic's publisher 
 its original publisher offered (first offered profile), or reliable keep-last 10 when the
 bag has none.  ``wait_for_subscribers`` waits until every replayed topic has a subscriber,
 then ``start_delay`` leaves time for the reliable handshake before the first message;
-``loop`` replays until stopped.
+``loop`` replays until stopped.  ``realtime_priority`` / ``cpu_affinity`` schedule it as
+every node (default the normal scheduler): on a loaded machine a normal-priority player falls
+behind its schedule, and its last line says by how much (``late`` counts the messages sent
+more than 10 ms after their time).
 
 By default every topic of the bag whose message type imports here is replayed; the others
 are skipped and named once, in one log line with the reason (every bag the project writes
@@ -28,8 +31,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 
 from cdsm_core.io.bag_format import BagError
 from cdsm_core.io.bag_reader import open_reader
-from cdsm_ros.common import ParameterError, close_node, declare, init_with_stop_flag
+from cdsm_ros.common import (ParameterError, close_node, declare, declare_realtime, init_with_stop_flag,
+                             prepare_loop)
 from cdsm_ros.recorder import message_class
+
+LATE = 0.010     # [s] a message sent later than this after its time counts as late
 
 
 def _duration(qos_time) -> Duration:
@@ -73,6 +79,7 @@ class Player(Node):
             self, 'wait_for_subscribers', 0.0, 'seconds to wait (at most) until every replayed topic has a '
             'subscriber before start_delay begins; 0: do not wait', 0.0, 3600.0)
         self.loop = declare(self, 'loop', False, 'replay again from the start when the bag ends')
+        declare_realtime(self)   # realtime_priority, cpu_affinity: checked before the bag is opened
         where = f'{self.get_fully_qualified_name()}: parameter \'bag\''
         where_topics = f'{self.get_fully_qualified_name()}: parameter \'topics\''
         if not bag:
@@ -128,7 +135,7 @@ class Player(Node):
                 self.get_logger().warning(f'starting without subscribers on {", ".join(missing)}')
         start = time.monotonic() + self.start_delay
         first = None
-        count = 0
+        count = late = 0
         worst = 0.0
         while not stop and time.monotonic() < start:
             time.sleep(min(0.05, max(start - time.monotonic(), 0.0)))
@@ -144,9 +151,11 @@ class Player(Node):
                 time.sleep(min(wait, 0.1))
                 wait = due - time.monotonic()
             worst = max(worst, -wait)
+            late += wait < -LATE
             self.publishers_by_id[conn.id].publish(bytes(raw))
             count += 1
-        self.get_logger().info(f'published {count} messages; latest {worst * 1e3:.1f} ms behind schedule')
+        self.get_logger().info(f'published {count} messages; late {late} (more than {LATE * 1e3:.0f} ms behind '
+                               f'schedule), the latest {worst * 1e3:.1f} ms behind')
         return count
 
     def close(self) -> None:
@@ -160,6 +169,7 @@ def main(args=None) -> int:
     code = 0
     try:
         node = Player()
+        prepare_loop(node)       # realtime_priority, cpu_affinity (default: the normal scheduler)
         while True:
             node.play(stop)
             if stop or not node.loop:
