@@ -36,6 +36,18 @@ tension_distribution:
   rate_filter_time_constant: 0.01
   # capstan_mu: null  # null = the robot's mu (0.2, the paper's model); 0 ignores pulley friction
 
+trajectory_acceptance:
+  # What the high level accepts as a trajectory (cdsm_core/control/trajectory_acceptance.py):
+  # every 4 ms sample inside robot.yaml's joint limits, and producible by input tensions this
+  # far inside the tension distribution's bounds above ([40, 800] N: [140, 700] N).  100 N:
+  # along the experiment path `cdsm report`'s torque box (10, 5, 2) N m, the room left for
+  # feedback and model error, takes at most 99 N of tension either way (LP per sample), so an
+  # accepted plan near that path leaves the feedback that box; the path keeps >= 266 N.
+  tension_margin: 100.0
+  # The trajectory publisher's largest start_delay (10 s): any delay it can be set to passes;
+  # a start further ahead of the arrival is a clock mistake, refused.
+  max_start_ahead: 10.0
+
 theorem1:
   # `cdsm campaign`'s tuning scales these (one multiplier each, per-joint ratios kept): the
   # error dynamics, the damping, the adaptation speed (K_pi^-1) and the robust term's size and layer.

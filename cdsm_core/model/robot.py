@@ -406,7 +406,7 @@ class OriginSettings:
 @dataclass(frozen=True, kw_only=True)
 class JointLimitSettings:
     """A joint's range and rate limits: required, so every robot states what its arm may do
-    (the trajectory acceptance, cdsm_core/runtime/trajectory_acceptance.py, and the URDF)."""
+    (the trajectory acceptance, cdsm_core/control/trajectory_acceptance.py, and the URDF)."""
 
     lower: float = setting('lowest joint angle', 'rad')
     upper: float = setting('highest joint angle', 'rad')

@@ -14,6 +14,13 @@ tension_distribution:
   tension_min: 40.0
   rate_filter_time_constant: 0.01
 
+trajectory_acceptance:
+  # As the prototype's (config/controllers.yaml): the tension experiment.yaml's torque box
+  # (2, 1) N m takes either way along this arm's path, at most 29 N (LP per sample), rounded
+  # up; the path keeps >= 154 N within [40, 500] N.
+  tension_margin: 30.0
+  max_start_ahead: 10.0            # the trajectory publisher's largest start_delay, as the prototype's
+
 theorem1:
   Lambda: [5.0, 5.0]           # q~ time constant 0.2 s, below the velocity loop (as the prototype)
   # Velocity loops (K_D + F) / M_ii = (4 + 0.3) / 0.6 = 7 rad/s and (0.9 + 0.3) / 0.059 =
