@@ -46,10 +46,9 @@ def main() -> None:
     for _ in range(args.repeats):
         job = acceptance.start(parsed, arrival)
         began = time.perf_counter()
-        job._setup(float('inf'))
-        job._evaluate(float('inf'))
+        while job._stage != job._check_tensions:          # the points, then the samples (at + limits)
+            job._stage(float('inf'))
         evaluated = time.perf_counter()
-        job._check_limits(float('inf'))
         job._check_tensions(float('inf'))
         assert job.accepted is parsed
         evaluate.append(evaluated - began)
@@ -60,8 +59,8 @@ def main() -> None:
     samples = job.samples
     best = min(whole)
     print(f'{len(ns)} points, {samples} samples; one call (best of {args.repeats}): {best * 1e3:.1f} ms, '
-          f'{best / samples * 1e6:.1f} us a sample (evaluation {min(evaluate) / samples * 1e6:.1f} us, '
-          f'limits and tensions {min(tensions) / samples * 1e6:.1f} us)')
+          f'{best / samples * 1e6:.1f} us a sample (evaluation and limits {min(evaluate) / samples * 1e6:.1f} us, '
+          f'tensions {min(tensions) / samples * 1e6:.1f} us)')
 
     period = CONTROL_PERIOD
     job = acceptance.start(parsed, arrival)

@@ -29,7 +29,8 @@ check that fails):
    sampled only at its points, where the interpolation adds nothing -- a position jump
    between two points, or positions sent with zero velocities, would pass unseen.  Every
    point and every sample must lie inside the position range and the velocity and
-   acceleration bounds (one numpy pass over all the points, one over all the samples).
+   acceleration bounds (numpy passes over blocks of points, and over the samples each slice
+   evaluated; the details only for the first offending row).
 
 3. **Tensions** (``'infeasible'``): at every sample some input tensions within
    [tau_min + margin, tau_max - margin] must produce the nominal inverse-dynamics torque
@@ -125,7 +126,15 @@ class TrajectoryAcceptance:
         self.period_ns = int(round(period * 1e9))
         if self.period_ns <= 0:
             raise ValueError(f'period must be positive, got {period}')
-        self.limits = robot.joint_limits
+        self.limits = limits = robot.joint_limits
+        # the limit tests as |x - middle| <= half range, |x'| <= bound: a relative 1e-9 for the
+        # rounding of a value given exactly at its limit
+        tolerance = 1e-9
+        self.position_middle = limits.middle
+        self.position_half = 0.5 * (limits.upper - limits.lower) + tolerance * np.maximum(
+            1.0, np.maximum(np.abs(limits.lower), np.abs(limits.upper)))
+        self.velocity_bound = limits.velocity * (1.0 + tolerance)
+        self.acceleration_bound = limits.acceleration * (1.0 + tolerance)
         self.capstan_mu = tension.capstan_mu
         t_min = robot.cables.tension_min if tension.tension_min is None else tension.tension_min
         t_max = robot.cables.tension_max if tension.tension_max is None else tension.tension_max
@@ -146,6 +155,7 @@ class TrajectoryAcceptance:
         q = self.limits.middle[None]
         J = robot.structure_matrices(q, self.capstan_mu)[0]
         self.qp.solve(J, robot.inverse_dynamics(q[0], np.zeros(robot.n), np.zeros(robot.n)))
+        self._calibrate()
 
     @classmethod
     def from_config(cls, robot, data: dict, path=None, law: str | None = None,
@@ -166,6 +176,46 @@ class TrajectoryAcceptance:
         fields = Fields(data.get(SECTION) or {}, path, SECTION)
         return cls(robot, tension, parse(TrajectoryAcceptanceSettings, fields), period, fields)
 
+    def prove(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """For samples (rows of q, dq, ddq): True where the tensions nearest the middle of the
+        narrowed bounds that produce the nominal torque lie inside them (feasible for sure);
+        False leaves the sample to the QP.  ``out``: scratch for J, (rows, n, m)."""
+        robot = self.robot
+        count = len(q)
+        try:
+            J = robot.structure_matrices(q, self.capstan_mu, out)
+        except ValueError:                                          # the QP, sample by sample, names it
+            return np.zeros(count, bool)
+        mu = np.empty((count, robot.n))
+        for k in range(count):
+            mu[k] = robot.inverse_dynamics(q[k], dq[k], ddq[k])
+        gap = mu - J @ self.reference                               # (count, n)
+        Jt = J.transpose(0, 2, 1)
+        try:
+            y = np.linalg.solve(J @ Jt, gap[:, :, None])
+        except np.linalg.LinAlgError:
+            return np.zeros(count, bool)
+        tau = self.reference + (Jt @ y)[:, :, 0]
+        return np.all((tau >= self.lower) & (tau <= self.upper), axis=1)     # NaN: False
+
+    def _calibrate(self) -> None:
+        """The cost of :meth:`prove` as fixed + per sample [s] (best of three, a middle pose),
+        so a job sizes its batches to a slice's budget from the first one."""
+        n, m = self.robot.n, self.robot.m
+        q = np.tile(self.limits.middle, (_CHUNK, 1))
+        zero = np.zeros((_CHUNK, n))
+        out = np.empty((_CHUNK, n, m))
+        cost = {}
+        for count in (1, 32):
+            best = math.inf
+            for _ in range(3):
+                began = time.perf_counter()
+                self.prove(q[:count], zero[:count], zero[:count], out[:count])
+                best = min(best, time.perf_counter() - began)
+            cost[count] = best
+        self.sample_cost = max((cost[32] - cost[1]) / 31, 1e-7)
+        self.fixed_cost = max(cost[1] - self.sample_cost, 0.0)
+
     def start(self, parsed: dict, arrival_ns: int, held: HeldTrajectory | None = None) -> 'AcceptanceJob':
         """A job checking ``parsed`` (what parse_trajectory_cdr returns) that arrived at
         ``arrival_ns`` (the node's clock, the one the stamps use).  ``held``: what the high level
@@ -181,7 +231,7 @@ class TrajectoryAcceptance:
 # the kinds of limit, in the order a sample's are reported
 _KINDS = (('position', 'rad'), ('velocity', 'rad/s'), ('acceleration', 'rad/s^2'))
 _CHUNK = 128          # most samples per vectorised tension batch
-_FIRST_GUESS = 20e-6  # per-sample cost of a tension batch [s] before one is measured
+_BLOCK = 512          # points per limit test of the message's points
 
 
 class AcceptanceJob:
@@ -214,7 +264,7 @@ class AcceptanceJob:
         self._stage = self._setup
         self._next = 0                 # next sample of the current stage
         self._pending: list[int] = []  # samples of the current batch left for the QP
-        self._batch_cost = _FIRST_GUESS
+        self._sample_cost = acceptance.sample_cost   # of a tension batch, refined as it goes [s]
 
     # ---------------------------------------------------------------- driving
     def advance(self, budget_s: float) -> dict | None:
@@ -246,8 +296,8 @@ class AcceptanceJob:
         a, parsed = self.acceptance, self.parsed
         times = np.asarray(parsed['time_from_start'], float)
         start_ns = int(parsed['stamp'])
-        point_ns = np.round(times * 1e9).astype(np.int64)
-        end_ns = start_ns + int(point_ns[-1])
+        last_ns = int(round(float(times[-1]) * 1e9))
+        end_ns = start_ns + last_ns
         ahead = start_ns - self.arrival_ns
         if ahead > a.max_start_ahead_ns:
             raise Rejected('stamp', f'the trajectory starts {ahead * 1e-9:.3f} s after it arrived, more than '
@@ -255,16 +305,41 @@ class AcceptanceJob:
         if end_ns <= self.arrival_ns:
             raise Rejected('stamp', f'the whole trajectory lies in the past: it ended '
                                     f'{(self.arrival_ns - end_ns) * 1e-9:.3f} s before it arrived '
-                                    f'(start {-ahead * 1e-9:.3f} s before, {point_ns[-1] * 1e-9:.3f} s long)')
-        violation = self._first_violation(np.asarray(parsed['positions']), np.asarray(parsed['velocities']),
-                                          np.asarray(parsed['accelerations']))
-        if violation is not None:                                   # the points as sent, before any sample
-            raise Rejected('limit', self._limit_message(self._where_point(violation[0]), *violation[1:]))
+                                    f'(start {-ahead * 1e-9:.3f} s before, {last_ns * 1e-9:.3f} s long)')
+        self._start_ns, self._end_ns = start_ns, end_ns
+        self._points = (np.asarray(parsed['positions']), np.asarray(parsed['velocities']),
+                        np.asarray(parsed['accelerations']))
+        self._stage = self._check_points
+        return True
+
+    def _check_points(self, deadline: float) -> bool:
+        """The message's points as sent, a block at a time."""
+        q, dq, ddq = self._points
+        i, P = self._next, len(q)
+        clock = time.perf_counter
+        while i < P:
+            rows = slice(i, min(i + _BLOCK, P))
+            violation = self._first_violation(q[rows], dq[rows], ddq[rows])
+            if violation is not None:
+                raise Rejected('limit', self._limit_message(self._where_point(i + violation[0]), *violation[1:]))
+            i = rows.stop
+            if clock() >= deadline:
+                break
+        self._next = i
+        if i < P:
+            return False
+        self._stage, self._next = self._prepare, 0
+        return True
+
+    def _prepare(self, deadline: float) -> bool:
+        """The trajectory as the high level will hold it, and the sample stamps."""
+        a, parsed = self.acceptance, self.parsed
+        start_ns, end_ns = self._start_ns, self._end_ns
         trajectory = HeldTrajectory()
         held = self._held
         self._offset = 0                       # points of the evaluated trajectory before the message's
-        first_ns = start_ns + int(point_ns[0])
-        if held is not None:
+        first_ns = start_ns + int(round(float(parsed['time_from_start'][0]) * 1e9))
+        if held is not None and held['stamp'] == start_ns:            # (load appends only to the same start)
             trajectory.load(held)
             if trajectory.load(parsed) == 'appended':
                 held_times = held['time_from_start']
@@ -280,16 +355,17 @@ class AcceptanceJob:
         # the first point, every period half a period after it up to the end, and the end
         span = end_ns - first_ns - period // 2
         count = -(-span // period) if span > 0 else 0
-        self._ns = np.empty(count + 2, np.int64)
-        self._ns[0] = first_ns
-        self._ns[1:-1] = first_ns + period // 2 + period * np.arange(count, dtype=np.int64)
-        self._ns[-1] = end_ns
+        ns = np.empty(count + 2, np.int64)
+        ns[0] = first_ns
+        ns[1:-1] = first_ns + period // 2 + period * np.arange(count, dtype=np.int64)
+        ns[-1] = end_ns
         if end_ns == first_ns:                                      # one point: its hold
-            self._ns = self._ns[-1:]
-        self._start_ns = start_ns
+            ns = ns[-1:]
+        self._ns = ns
+        self._stamps = ns.tolist()
         self._all_point_ns = np.round(trajectory.t * 1e9).astype(np.int64)
         n = a.robot.n
-        N = len(self._ns)
+        N = len(ns)
         self.samples = N
         self.q, self.dq, self.ddq = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
         self._J = np.empty((min(_CHUNK, N), n, a.robot.m))
@@ -297,27 +373,24 @@ class AcceptanceJob:
         return True
 
     def _evaluate(self, deadline: float) -> bool:
-        at, ns = self.trajectory.at, self._ns
+        """Samples by HeldTrajectory.at, then the limits of those this slice evaluated."""
+        at, stamps = self.trajectory.at, self._stamps
         q, dq, ddq = self.q, self.dq, self.ddq
-        i, N = self._next, len(ns)
+        first = i = self._next
+        N = len(stamps)
         clock = time.perf_counter
         while i < N:
-            _, _, q[i], dq[i], ddq[i] = at(int(ns[i]))
+            _, _, q[i], dq[i], ddq[i] = at(stamps[i])
             i += 1
             if clock() >= deadline:
                 break
-        self._next = i
-        self.evaluated = i
+        violation = self._first_violation(q[first:i], dq[first:i], ddq[first:i])
+        if violation is not None:
+            raise Rejected('limit', self._limit_message(self._where_sample(first + violation[0]), *violation[1:]))
+        self._next = self.evaluated = i
         if i < N:
             return False
-        self._stage, self._next = self._check_limits, 0
-        return True
-
-    def _check_limits(self, deadline: float) -> bool:
-        violation = self._first_violation(self.q, self.dq, self.ddq)
-        if violation is not None:
-            raise Rejected('limit', self._limit_message(self._where_sample(violation[0]), *violation[1:]))
-        self._stage = self._check_tensions
+        self._stage, self._next = self._check_tensions, 0
         return True
 
     def _check_tensions(self, deadline: float) -> bool:
@@ -345,14 +418,18 @@ class AcceptanceJob:
             i = self._next
             if i >= N:
                 break
-            left = deadline - clock()
-            if left <= 0.0 and progressed:
+            left = deadline - clock() - a.fixed_cost
+            if left < self._sample_cost and progressed:
                 return False
             progressed = True
-            count = int(min(_CHUNK, N - i, max(1.0, 0.8 * left / self._batch_cost)))
+            count = int(min(_CHUNK, N - i, max(1.0, 0.9 * left / self._sample_cost)))
             began = clock()
-            self._pending = self._batch(i, count)
-            self._batch_cost = max((clock() - began) / count, 1e-7)
+            rows = slice(i, i + count)
+            proven = a.prove(self.q[rows], self.dq[rows], self.ddq[rows], self._J[:count])
+            if count >= 16:
+                spent = (clock() - began - a.fixed_cost) / count
+                self._sample_cost = max(0.7 * self._sample_cost + 0.3 * spent, 1e-7)
+            self._pending = [i + k for k in np.flatnonzero(~proven).tolist()]
             self._next = i + count
             self.checked = self._next - len(self._pending)
         self.checked = N
@@ -360,43 +437,23 @@ class AcceptanceJob:
         return True
 
     # ---------------------------------------------------------------- pieces
-    def _batch(self, first: int, count: int) -> list[int]:
-        """Samples first .. first + count - 1: the ones the no-active-bound answer of (TD) does
-        not prove feasible (for the QP), in order."""
-        a = self.acceptance
-        robot = a.robot
-        rows = slice(first, first + count)
-        Q = self.q[rows]
-        try:
-            J = robot.structure_matrices(Q, a.capstan_mu, self._J[:count])
-        except ValueError:
-            return list(range(first, first + count))                # each to the QP, which names it
-        mu = np.empty((count, robot.n))
-        for k in range(count):
-            mu[k] = robot.inverse_dynamics(Q[k], self.dq[first + k], self.ddq[first + k])
-        gap = mu - J @ a.reference                                   # (count, n)
-        try:
-            y = np.linalg.solve(J @ J.transpose(0, 2, 1), gap[:, :, None])
-        except np.linalg.LinAlgError:
-            return list(range(first, first + count))
-        tau = a.reference + (J.transpose(0, 2, 1) @ y)[:, :, 0]
-        inside = np.all((tau >= a.lower) & (tau <= a.upper), axis=1) & np.all(np.isfinite(tau), axis=1)
-        return [first + k for k in np.flatnonzero(~inside)]
-
     def _first_violation(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray):
-        """(row, kind, joint, value) of the first row outside the limits, or None."""
-        limits = self.acceptance.limits
-        tolerance = 1e-9
-        bad = np.stack([(q > limits.upper + tolerance * np.maximum(1.0, np.abs(limits.upper)))
-                        | (q < limits.lower - tolerance * np.maximum(1.0, np.abs(limits.lower))),
-                        np.abs(dq) > limits.velocity * (1.0 + tolerance),
-                        np.abs(ddq) > limits.acceleration * (1.0 + tolerance)], axis=1)     # (rows, 3, n)
-        rows = np.flatnonzero(bad.any(axis=(1, 2)))
-        if not len(rows):
+        """(row, kind, joint, value) of the first row outside the limits, or None: whole-array
+        tests for the rows, the details for the first bad row only."""
+        a = self.acceptance
+        bad = ((np.abs(q - a.position_middle) > a.position_half).any(axis=1)
+               | (np.abs(dq) > a.velocity_bound).any(axis=1) | (np.abs(ddq) > a.acceleration_bound).any(axis=1))
+        if not bad.any():
             return None
-        row = int(rows[0])
-        which, joint = (int(v) for v in np.argwhere(bad[row])[0])
-        return row, which, joint, float((q, dq, ddq)[which][row, joint])
+        row = int(np.argmax(bad))
+        for which, (values, over) in enumerate((
+                (q[row], np.abs(q[row] - a.position_middle) > a.position_half),
+                (dq[row], np.abs(dq[row]) > a.velocity_bound),
+                (ddq[row], np.abs(ddq[row]) > a.acceleration_bound))):
+            if over.any():
+                joint = int(np.argmax(over))
+                return row, which, joint, float(values[joint])
+        raise AssertionError('unreachable')
 
     def _limit_message(self, where: str, which: int, joint: int, value: float) -> str:
         a = self.acceptance
