@@ -413,6 +413,7 @@ class AcceptanceJob:
                 if result.status != TensionStatus.OK:
                     raise Rejected('infeasible', self._infeasible_message(i, mu, result))
                 progressed = True
+                self.checked = self._pending[0] if self._pending else self._next
                 if clock() >= deadline:
                     return False
             i = self._next
@@ -431,7 +432,7 @@ class AcceptanceJob:
                 self._sample_cost = max(0.7 * self._sample_cost + 0.3 * spent, 1e-7)
             self._pending = [i + k for k in np.flatnonzero(~proven).tolist()]
             self._next = i + count
-            self.checked = self._next - len(self._pending)
+            self.checked = self._pending[0] if self._pending else self._next
         self.checked = N
         self.accepted, self.done = self.parsed, True
         return True

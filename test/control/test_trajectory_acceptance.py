@@ -213,12 +213,8 @@ def infeasible(robot, acceptance):
 def test_tensions_no_bounded_set_can_give_are_refused_naming_the_point(robot, acceptance, infeasible):
     """At rest for 0.5 s (feasible), then that acceleration for 8 ms (a consistent trajectory:
     q, q', q'' of a constant acceleration, inside every limit)."""
-    q, a = infeasible
-    hold = 125
-    t = np.arange(hold + 3) * CONTROL_PERIOD
-    moving = np.clip(t - t[hold], 0.0, None)[:, None]
-    table = {'t': t, 'q': q + 0.5 * a * moving ** 2, 'dq': a * moving,
-             'ddq': np.where(t[:, None] >= t[hold], a, 0.0)}
+    table = accelerating_after_a_hold(*infeasible)
+    t = table['t']
     parsed = published(robot, table)
     # the first sample the closure LP finds short of the margin, evaluated as the high level will
     held = HeldTrajectory()
@@ -300,14 +296,23 @@ def test_the_start_time_rule(acceptance, paper):
         assert error.reason == 'stamp' and 'the whole trajectory lies in the past' in str(error)
 
 
+def accelerating_after_a_hold(q, a, hold=125):
+    """At rest at q for hold samples, then the constant acceleration a for 8 ms."""
+    t = np.arange(hold + 3) * CONTROL_PERIOD
+    moving = np.clip(t - t[hold], 0.0, None)[:, None]
+    return {'t': t, 'q': q + 0.5 * a * moving ** 2, 'dq': a * moving, 'ddq': np.where(t[:, None] >= t[hold], a, 0.0)}
+
+
 def test_slices_give_the_verdict_of_one_call(robot, acceptance, paper, infeasible):
+    """The paper's path; a point past a limit; a position jump of 10 mrad at points[2400]
+    (inside the limits: the sample on the way there is too fast); tensions running out at 0.5 s."""
     table, parsed = paper
-    late_limit = changed(parsed, 'accelerations', 2400, 2, -41.0)
-    q, a = infeasible
-    t = np.arange(4) * CONTROL_PERIOD
-    unheld = published(robot, {'t': t, 'q': q + 0.5 * a * t[:, None] ** 2, 'dq': a * t[:, None],
-                               'ddq': np.tile(a, (4, 1))})
-    for case in (parsed, late_limit, unheld):
+    point_limit = changed(parsed, 'accelerations', 2400, 2, -41.0)
+    sample_limit = changed(parsed, 'positions', 2400, 0, parsed['positions'][2400, 0] + 0.01)
+    late_infeasible = published(robot, accelerating_after_a_hold(*infeasible))
+    verdicts = {}
+    for name, case in (('path', parsed), ('point', point_limit), ('sample', sample_limit),
+                       ('tensions', late_infeasible)):
         outcomes = []
         for budget in (float('inf'), 1e-3, 0.0):
             job = acceptance.start(case, ARRIVAL)
@@ -322,6 +327,11 @@ def test_slices_give_the_verdict_of_one_call(robot, acceptance, paper, infeasibl
             if budget == 0.0:                               # one sample's work a slice at most
                 assert job.slices >= job.evaluated
         assert outcomes[0] == outcomes[1] == outcomes[2], outcomes
+        verdicts[name] = outcomes[0]
+    assert verdicts['path'] == ('accepted', True)
+    assert verdicts['point'][0] == 'limit' and verdicts['point'][1].startswith('points[2400] ')
+    assert verdicts['sample'][0] == 'limit' and 'between points[2399] and points[2400]' in verdicts['sample'][1]
+    assert verdicts['tensions'][0] == 'infeasible'
 
 
 def test_a_chunk_is_checked_joined_to_what_is_held(robot, acceptance, paper):
