@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from cdsm_core.config import CONTROL_PERIOD, settings, setting
 from cdsm_core.control import registry
+from cdsm_core.control.resume import ResumeSettings
 from cdsm_core.runtime.drive_supervisor import SupervisorSettings
 
 DEFAULT_BACKEND = 'cdsm_core.sim.plant_backend:PlantBackend'
@@ -76,7 +77,10 @@ class TrajectoryPublisherParameters(Common):
     experiment_config: str = _config('experiment.yaml', 'experiment: the path, its timing, the initial offset')
     period: float = _period('spacing of the trajectory points')
     start_delay: float = setting('experiment time 0 is this long after the graph is ready and the '
-                                 'trajectory is sent', 's', lo=0.0, hi=10.0, default=0.5)
+                                 'trajectory is sent', 's', lo=0.0, hi=10.0, default=1.0,
+                                 reason='the high level checks a trajectory before it takes it (the paper\'s '
+                                        '2501 points: ~0.26 s of work in 1 ms slices between samples, 0.7 s '
+                                        'on a loaded machine); one taken late is re-timed to begin then')
     wait_for_nodes: list = setting('nodes (names) that must be in the graph before the start',
                                    kind='strings',
                                    default=['hardware_node', 'high_level_controller', 'low_level_controller'])
@@ -99,8 +103,13 @@ class TrajectoryPublisherParameters(Common):
         lo=0, hi=98, default=0, reason='not in the 4 ms cycle: the normal scheduler is right')
 
 
+def _source(description: str, default: str):
+    return setting(f'the node whose publisher alone is taken on {description} (others are refused and named '
+                   'on /diagnostics; cdsm_core/runtime/source_guard.py)', kind='string', default=default)
+
+
 @dataclass(frozen=True, kw_only=True)
-class HighLevelParameters(Managed):
+class HighLevelParameters(Managed, ResumeSettings):
     law: str = setting('high-level law: a name of cdsm_core/control/registry.py (HIGH)', kind='string',
                        choices=registry.names(registry.HIGH), default=registry.DEFAULTS[registry.HIGH])
     robot_config: str = _config('robot.yaml', 'nominal robot model')
@@ -111,6 +120,15 @@ class HighLevelParameters(Managed):
         '~/state, joint_reference and end_effector_reference go out this long after the set-point',
         's', lo=0.0, hi=0.1, default=0.0015,
         reason='off the cycle the low level and the hardware are finishing')
+    hardware_source: str = _source('joint_states and hardware_node/state', 'hardware_node')
+    acceptance_slice: float = setting(
+        'a new trajectory is checked (joint limits, tensions; cdsm_core/control/trajectory_acceptance.py) in '
+        'slices of at most this much work between samples before it is taken', 's', lo=0.0001, hi=0.004,
+        default=0.001, reason="a quarter of the 4 ms period, after the sample's own work")
+    trajectory_source: list = setting(
+        'the nodes whose publishers alone are taken on joint_trajectory (a publisher of any other node '
+        'listed: every trajectory refused, the held one goes on; cdsm_core/runtime/source_guard.py)',
+        kind='strings', default=['trajectory_publisher'], reason='add the node of your own planner')
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -125,6 +143,14 @@ class LowLevelParameters(Managed):
     setpoint_max_age: float = setting(
         'a set-point (or joint/motor state) older than this, relative to the sample, is not '
         'extrapolated: no command, and the hardware\'s watchdog acts', 's', lo=0.0, hi=1.0, default=0.05)
+    setpoint_slew_rate: float = setting(
+        'after a hold, the set-point is slewed from the measured tensions toward the high level\'s at '
+        'most this fast per cable (cdsm_core.control.low_level.DriveHoldBridge)', 'N/s', lo=1.0, hi=1e6,
+        default=1000.0, reason='a ramp over one period (0.18 s) of the 5.6 Hz slider-cable mode for a 180 N '
+                               'difference: the mode barely rings')
+    hardware_source: str = _source('cable_tensions, joint_states, motor_states and hardware_node/state',
+                                   'hardware_node')
+    setpoint_source: str = _source('tension_setpoint', 'high_level_controller')
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -218,14 +218,15 @@ def cpu_seconds(pid: int) -> float:
         return math.nan
 
 
-def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
+def run_law(law: str, bag: Path, args, monitor: Monitor, inject=None) -> LawRun:
     """Start the graph for ``law``, run the experiment, stop it in order.
 
     A dead process is reported, never hidden: the trajectory publisher after it sent the
     trajectory is not fatal (the high level holds it; the run goes on and the loss is
     noted); a dead controller is left for the hardware's watchdog to catch (the run goes
     on ``--grace`` seconds so the trip is recorded), then everything stops; a dead hardware
-    node or recorder stops the run at once."""
+    node or recorder stops the run at once.  ``inject(t, procs, monitor)``, if given, is
+    called on every pass of the loop once the experiment has started (bench/faults.py)."""
     result = LawRun(law, bag)
     logs = Path(args.out) / 'logs' / law
     logs.mkdir(parents=True, exist_ok=True)
@@ -279,6 +280,8 @@ def run_law(law: str, bag: Path, args, monitor: Monitor) -> LawRun:
                 print(f'[{law}] interrupted', flush=True)
                 break
             t = monitor.t
+            if inject is not None and t is not None and t >= 0.0:
+                inject(t, procs, monitor)
             for name, proc in procs.items():
                 if name in deaths or proc.poll() is None:
                     continue

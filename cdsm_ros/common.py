@@ -23,7 +23,7 @@ from cdsm_core.config import PACKAGE, config_candidates, config_file
 # The ROS-free logic of the nodes, re-exported so node code reads `c.Supervisor` etc.
 from cdsm_core.runtime.drive_supervisor import ESTOP, INACTIVE, RUNNING, SAFE, STATE_CODES, WAITING, Supervisor  # noqa: F401
 from cdsm_core.runtime.input_checks import (InputGuard, Rejected, joint_state_fields,  # noqa: F401
-                                    parse_joint_state, parse_trajectory_point, stamp_ns)
+                                    parse_drive_state, parse_joint_state, parse_trajectory_point, stamp_ns)
 from cdsm_core.runtime.loop_stats import LoopStats, SampleGaps, numba_kernels  # noqa: F401
 from cdsm_core.runtime.named_values import flatten_state, state_values  # one flattening for bags and nodes
 from cdsm_core.runtime.held_trajectory import HeldTrajectory, parse_trajectory_cdr  # noqa: F401

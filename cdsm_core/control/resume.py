@@ -29,8 +29,13 @@ and the law:
 * **a new trajectory** that replaces the held one after the arm has moved is joined the
   same way: the pose where the arm is is held until it starts, then a re-entry segment.
 
-The first start of a trajectory is not a resume: the paper's experiment starts the arm
-0.15 rad off the path on purpose (section 6.2), and the law's convergence from that offset is
+A trajectory taken after its start while the arm has not moved yet (the check before it
+is taken, cdsm_core.control.trajectory_acceptance, ran past its start) is *re-timed*: it
+begins at the first sample it is evaluated at, from its first point, instead of mid-way
+(``retimed_s`` says by how much; logged).
+
+The first start of a trajectory is not a resume: the paper's experiment starts the arm 0.15
+rad off the path on purpose (section 6.2), and the law's convergence from that offset is
 what is measured.  Before the drives have first applied a command, only the clock rule holds
 (the trajectory waits for the drives, typically the one sample it takes the first command to
 reach them).
@@ -123,6 +128,8 @@ class HoldResume:
         self.applying = False        # no drive state heard yet: the drives may not apply
         self.interrupted = False     # the node itself stopped computing (deactivate)
         self.engaged = False         # the drives have applied a command of this trajectory
+        self.begun = False           # the first trajectory has been evaluated once
+        self.retimed_s = 0.0         # how late the first trajectory was taken (re-timed by it)
         self.mode = None             # None (following) | HELD | REENTRY | PARKED | PENDING
         self.paused_ns = 0           # trajectory time = stamp - paused_ns while the clock runs
         self.frozen_ns = None        # the trajectory time the clock stands at (None: running)
@@ -154,6 +161,8 @@ class HoldResume:
         self.paused_ns = 0
         self.frozen_ns = None
         self.segment = None
+        if not self.engaged:
+            self.begun = False                 # the new one is re-timed if taken late
         if self.engaged:
             self.mode = PENDING if self.mode != HELD else HELD
             self.pose = None
@@ -186,6 +195,14 @@ class HoldResume:
             value = evaluate(self._trajectory_ns(stamp))
             if value is None:
                 return None
+            if not self.begun:                     # taken after its start: re-timed to begin now
+                self.begun = True
+                if value[1] > 0.0:
+                    self.paused_ns = stamp - (self._trajectory_ns(stamp) - int(round(value[1] * 1e9)))
+                    self.retimed_s = value[1]
+                    self.events.append(('retimed', stamp, f'trajectory taken {value[1]:.3f} s after its start, '
+                                        'before the arm moved: re-timed to begin now'))
+                    value = evaluate(self._trajectory_ns(stamp))
             if not applying:                       # the trajectory waits for the drives
                 self._freeze(stamp)
                 value = evaluate(self._trajectory_ns(stamp))

@@ -21,6 +21,12 @@ GID), and per message:
   numbering from 1) and it is learned again;
 * no publisher of the source listed (yet): ``unknown_publisher``.
 
+Where the subscriber gets no message info (the nodes' EventsExecutor of rclpy 7.1.6 hands a
+callback none: cdsm_ros/source_guards.py), there is no sequence number to tell writers
+apart: while another node's publisher is listed, every message is refused
+(``second_publisher``) -- the rogue is kept out at the price of the source's messages, and a
+controller that refuses its samples leaves the drives to their watchdog.
+
 A topic whose messages are rare and each whole (the trajectory) may have several expected
 sources (``sequence=False``): any of them is accepted, no sequence numbers are compared
 (two writers' numbers interleave), and while a publisher of any other node is listed every

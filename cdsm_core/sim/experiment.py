@@ -201,7 +201,7 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     bridge = DriveHoldBridge()
     # as the high-level node: the reference clock runs while the drives apply, a resume
     # re-enters from where the arm is (cdsm_core.control.resume)
-    gate = HoldResume(limits=getattr(robot, 'joint_position_limits', None))
+    gate = HoldResume(limits=(robot.joint_limits.lower, robot.joint_limits.upper))
     last_row = len(reference['t']) - 1
 
     def evaluate(trajectory_ns: int):

@@ -97,3 +97,14 @@ def test_a_reentry_stays_inside_the_joint_limits():
     gate.drive_state(RUNNING)
     refs = [gate.reference(k * PERIOD, np.full(3, -0.9), near_limit) for k in range(7, 3000)]
     assert max(float(r.q_d.max()) for r in refs) <= 0.06 + 1e-12
+
+
+def test_a_first_trajectory_taken_after_its_start_is_retimed_to_begin_now():
+    gate = HoldResume()
+    late = 300 * PERIOD                       # taken 1.2 s after its start
+    gate.drive_state(RUNNING)
+    first = gate.reference(late, np.zeros(3), ramp)
+    assert first.t == 0.0 and np.allclose(first.q_d, 0.0)          # from its first point
+    assert gate.retimed_s == pytest.approx(1.2)
+    assert gate.reference(late + 10 * PERIOD, np.zeros(3), ramp).t == pytest.approx(0.04)
+    assert [kind for kind, _, _ in gate.events] == ['retimed']
