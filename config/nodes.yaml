@@ -11,8 +11,11 @@ trajectory_publisher:
     experiment_config: ''          # experiment: the path, its timing, the initial offset; '' =
                                    # config/experiment.yaml of the package
     period: 0.004                  # spacing of the trajectory points [s]
-    start_delay: 0.5               # experiment time 0 is this long after the graph is ready and the
-                                   # trajectory is sent [s]
+    start_delay: 1.0               # experiment time 0 is this long after the graph is ready and the
+                                   # trajectory is sent [s]; the high level checks a trajectory
+                                   # before it takes it (the paper's 2501 points: ~0.26 s of work in
+                                   # 1 ms slices between samples, 0.7 s on a loaded machine); one
+                                   # taken late is re-timed to begin then
     # nodes (names) that must be in the graph before the start
     wait_for_nodes: [hardware_node, high_level_controller, low_level_controller]
     min_subscribers: 1             # subscribers joint_trajectory needs before the start; the high
@@ -45,6 +48,29 @@ high_level_controller:
     observer_delay: 0.0015         # ~/state, joint_reference and end_effector_reference go out this
                                    # long after the set-point [s]; off the cycle the low level and
                                    # the hardware are finishing
+    # the node whose publisher alone is taken on joint_states and hardware_node/state (others are
+    # refused and named on /diagnostics; cdsm_core/runtime/source_guard.py)
+    hardware_source: hardware_node
+    acceptance_slice: 0.001        # a new trajectory is checked (joint limits, tensions;
+                                   # cdsm_core/control/trajectory_acceptance.py) in slices of at
+                                   # most this much work between samples before it is taken [s]; a
+                                   # quarter of the 4 ms period, after the sample's own work
+    # the nodes whose publishers alone are taken on joint_trajectory (a publisher of any other node
+    # listed: every trajectory refused, the held one goes on; cdsm_core/runtime/source_guard.py);
+    # add the node of your own planner
+    trajectory_source: [trajectory_publisher]
+    resume: reenter                # after a hold, once the drives apply again: reenter = hold the
+                                   # measured pose and re-enter the trajectory along a re-entry
+                                   # segment; hold = hold that pose until a new trajectory arrives;
+                                   # the run goes on from where the arm is, never toward a target
+                                   # that moved on
+    reentry_velocity: 0.25         # peak joint speed of a re-entry segment (or the trajectory's own
+                                   # at the joint where faster) [rad/s]; the paper's path peaks at
+                                   # 0.23 rad/s (joint 1): a re-entry is no faster than the motion
+                                   # itself
+    reentry_acceleration: 0.5      # peak joint acceleration of a re-entry segment (or the
+                                   # trajectory's own where larger) [rad/s^2]; twice the path's 0.23
+                                   # rad/s^2 peak: a 0.15 rad re-entry takes ~1.3 s
     realtime_priority: 0           # SCHED_FIFO priority of every thread of this node (1-98; 0 =
                                    # normal scheduler). Needs root or CAP_SYS_NICE; falls back with
                                    # a warning; cdsm run sets them for the nodes in the 4 ms cycle
@@ -55,6 +81,12 @@ high_level_controller:
                                    # transitions (~/change_state); ros2 run of the nodes one by one
                                    # runs the arm; the bring-up sets false and drives the
                                    # transitions itself
+    max_stamp_ahead: 0.02          # a sample (or command, or set-point) stamped further ahead of
+                                   # this node's clock is refused and never becomes the reference
+                                   # for the order of later ones [s]; samples are stamped with their
+                                   # tick time before they are sent, so on one machine none is
+                                   # ahead; 20 ms (5 samples) bounds what one message stamped just
+                                   # inside it can refuse, well under the 100 ms watchdog
 
 low_level_controller:
   ros__parameters:
@@ -68,6 +100,18 @@ low_level_controller:
     setpoint_max_age: 0.05         # a set-point (or joint/motor state) older than this, relative to
                                    # the sample, is not extrapolated: no command, and the hardware's
                                    # watchdog acts [s]
+    setpoint_slew_rate: 1000.0     # after a hold, the set-point is slewed from the measured
+                                   # tensions toward the high level's at most this fast per cable
+                                   # (cdsm_core.control.low_level.DriveHoldBridge) [N/s]; a ramp
+                                   # over one period (0.18 s) of the 5.6 Hz slider-cable mode for a
+                                   # 180 N difference: the mode barely rings
+    # the node whose publisher alone is taken on cable_tensions, joint_states, motor_states and
+    # hardware_node/state (others are refused and named on /diagnostics;
+    # cdsm_core/runtime/source_guard.py)
+    hardware_source: hardware_node
+    # the node whose publisher alone is taken on tension_setpoint (others are refused and named on
+    # /diagnostics; cdsm_core/runtime/source_guard.py)
+    setpoint_source: high_level_controller
     realtime_priority: 0           # SCHED_FIFO priority of every thread of this node (1-98; 0 =
                                    # normal scheduler). Needs root or CAP_SYS_NICE; falls back with
                                    # a warning; cdsm run sets them for the nodes in the 4 ms cycle
@@ -78,6 +122,12 @@ low_level_controller:
                                    # transitions (~/change_state); ros2 run of the nodes one by one
                                    # runs the arm; the bring-up sets false and drives the
                                    # transitions itself
+    max_stamp_ahead: 0.02          # a sample (or command, or set-point) stamped further ahead of
+                                   # this node's clock is refused and never becomes the reference
+                                   # for the order of later ones [s]; samples are stamped with their
+                                   # tick time before they are sent, so on one machine none is
+                                   # ahead; 20 ms (5 samples) bounds what one message stamped just
+                                   # inside it can refuse, well under the 100 ms watchdog
 
 hardware_node:
   ros__parameters:
@@ -120,6 +170,19 @@ hardware_node:
     hold_stiffness: 0.05           # quick-stop hold: motor angle stiffness [N m/rad]
     hold_damping: 0.005            # quick-stop hold: motor damping [N m s/rad]; B dt / J_rotor =
                                    # 1.2 < 2: a stable explicit step
+    slack_floor: 5.0               # a measured tension below this is a slack cable [N]; a quarter
+                                   # of the prototype's 20 N tension_bounds.min, which keeps every
+                                   # cable taut over the load cells' noise: a cable this low no
+                                   # longer holds the joints it pulls
+    slack_time: 0.04               # a cable below slack_floor for this long while running is a
+                                   # slack-cable fault [s]; ten samples: not one noisy sample, well
+                                   # inside a quarter of the 5.6 Hz slider-cable period that a slack
+                                   # cable needs to snap taut again
+    slack_reaction: quick_stop     # what a slack-cable fault does: quick_stop = the safe state
+                                   # (quick stop and hold, latched until reset); warn = counted and
+                                   # logged only; a fully constrained arm with a slack cable is not
+                                   # held in every direction; no "hold the tensions" reaction is
+                                   # offered: it would hold the slack cable slack
     realtime_priority: 0           # SCHED_FIFO priority of every thread of this node (1-98; 0 =
                                    # normal scheduler). Needs root or CAP_SYS_NICE; falls back with
                                    # a warning; cdsm run sets them for the nodes in the 4 ms cycle
@@ -130,6 +193,12 @@ hardware_node:
                                    # transitions (~/change_state); ros2 run of the nodes one by one
                                    # runs the arm; the bring-up sets false and drives the
                                    # transitions itself
+    max_stamp_ahead: 0.02          # a sample (or command, or set-point) stamped further ahead of
+                                   # this node's clock is refused and never becomes the reference
+                                   # for the order of later ones [s]; samples are stamped with their
+                                   # tick time before they are sent, so on one machine none is
+                                   # ahead; 20 ms (5 samples) bounds what one message stamped just
+                                   # inside it can refuse, well under the 100 ms watchdog
 
 robot_state_node:
   ros__parameters:
