@@ -105,6 +105,16 @@ class Probe:
                 return True
         return until is None
 
+    def wait(self, timeout: float, until, every: float = 0.1) -> bool:
+        """Spin until ``until()`` holds, checked every ``every`` s (it may be costly: it runs in
+        this starved process), or ``timeout`` s pass; whether it held."""
+        end = time.monotonic() + timeout
+        while not until():
+            if time.monotonic() >= end:
+                return False
+            self.spin(min(every, max(end - time.monotonic(), 0.0)))
+        return True
+
     def hardware_state(self):
         """[(stamp, state code)] from hardware_node/state."""
         out = []
@@ -112,7 +122,7 @@ class Probe:
             out.append((stamp, msg.position[list(msg.name).index('state')]))
         return out
 
-    def call(self, service: str, timeout: float = 5.0):
+    def call(self, service: str, timeout: float = 60.0):
         from std_srvs.srv import Trigger
         client = self.node.create_client(Trigger, service)
         assert client.wait_for_service(timeout_sec=timeout), service
@@ -120,6 +130,7 @@ class Probe:
         end = time.monotonic() + timeout
         while not future.done() and time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.01)
+        assert future.done(), f'{service}: no answer in {timeout} s'
         return future.result()
 
     def close(self):
@@ -127,21 +138,26 @@ class Probe:
         self.context.try_shutdown()
 
 
+def log_tail(path: Path, chars: int = 2000) -> str:
+    return path.read_text(errors='replace')[-chars:] if path.exists() else ''
+
+
 @pytest.fixture(scope='module')
-def graph(module_ros_domain):
+def graph(module_ros_domain, tmp_path_factory):
     domain = module_ros_domain
     # As `cdsm run` starts them: the control processes on SCHED_FIFO (a node that may not
-    # falls back to the normal scheduler with a warning).
+    # falls back to the normal scheduler with a warning).  Each logs to a file: a pipe nobody
+    # reads fills up (64 KiB of warnings on a loaded machine) and blocks the node mid-tick.
     from cdsm_ros.bringup import PRIORITIES
-    procs = {name: start(name, domain, '-p', f'realtime_priority:={PRIORITIES.get(name, 0)}')
-             for name in NODES}
+    logs = tmp_path_factory.mktemp('graph_logs')
+    procs = {name: start(name, domain, '-p', f'realtime_priority:={PRIORITIES.get(name, 0)}',
+                         log=logs / f'{name}.log') for name in NODES}
     probe = Probe(domain)
     try:
-        started = probe.spin(60, until=lambda: len(probe.rx['motor_command']) > 10)
+        started = probe.spin(120, until=lambda: len(probe.rx['motor_command']) > 10)
         if not started:
             stop(procs.values())
-            logs = {n: p.stdout.read().decode(errors='replace')[-2000:] for n, p in procs.items()}
-            pytest.fail(f'graph did not start: {logs}')
+            pytest.fail(f'graph did not start: {({n: log_tail(logs / f"{n}.log") for n in procs})}')
         # Let the nodes finish warming up (first cycles load compiled kernels at real-time
         # priority and can starve this normal-priority probe) before anything is measured.
         probe.spin(2.0)
@@ -160,11 +176,23 @@ def test_the_nodes_keep_shared_memory_out_of_the_loop(graph):
         maps = Path(f'/proc/{proc.pid}/maps').read_text()
         assert '/dev/shm/fastrtps' not in maps, f'{name} uses the shared-memory transport'
     probe.rx.clear()
-    assert probe.spin(5.0, until=lambda: len(probe.rx['joint_states']) > 10)
+    assert probe.spin(30.0, until=lambda: len(probe.rx['joint_states']) > 10)
 
 
 def named(msg) -> dict:
     return dict(zip(msg.name, msg.position))
+
+
+def stamp_span(rows) -> float:
+    """Seconds between the first and the last stamp of [(stamp, ...)] rows as heard (0 for
+    fewer than two): the hardware's own clock, not this probe's listening window."""
+    return (rows[-1][0] - rows[0][0]) * 1e-9 if len(rows) > 1 else 0.0
+
+
+def heard_after(probe, topic: str, stamp_ns: int) -> bool:
+    """Whether the probe has heard a message on ``topic`` stamped after ``stamp_ns``."""
+    rows = probe.rx[topic]
+    return bool(rows) and rows[-1][0] > stamp_ns
 
 
 def coverage(probe) -> dict:
@@ -173,7 +201,7 @@ def coverage(probe) -> dict:
     its ~/state; the probe may miss messages, not values)."""
     states = [(s, named(m)) for s, _, m in probe.rx['hardware_node/state']]
     low = [named(m) for _, _, m in probe.rx['low_level_controller/state']]
-    assert len(states) > 100 and len(low) > 2, 'no hardware or low-level state reached the probe'
+    assert len(states) >= 2 and len(low) >= 2, 'no hardware or low-level state reached the probe'
     first, last = states[0][1], states[-1][1]
     out = {key: last[key] - first[key] for key in ('samples', 'commanded', 'in_time')}
     out['unanswered'] = out['samples'] - out['commanded']
@@ -196,7 +224,16 @@ def assert_every_received_sample_answered(cov: dict, probe) -> None:
 def test_full_graph_answers_every_sample_with_its_own_stamp(graph):
     probe, procs = graph
     probe.rx.clear()
-    probe.spin(3.0)
+
+    def enough() -> bool:
+        """3 s of the hardware's samples by their stamps, and enough of each stream heard to
+        check its stamps (the probe, starved beside the SCHED_FIFO nodes, hears some late)."""
+        rx = probe.rx
+        return (stamp_span(rx['hardware_node/state']) >= 3.0 and len(rx['low_level_controller/state']) >= 2
+                and len(rx['hardware_node/command_receipts']) > 100
+                and all(len({s for s, _, _ in rx[t]}) > 100 for t in ('tension_setpoint', 'joint_reference',
+                                                                    'motor_command')))
+    assert probe.wait(90.0, enough), {t: len(v) for t, v in probe.rx.items()}
     # the hardware's own counters: every sample since the first command got a command
     # carrying its stamp (the newest one may still be in flight) or is counted lost
     cov = coverage(probe)
@@ -252,19 +289,21 @@ def test_a_whole_trajectory_taken_mid_run_loses_no_sample(graph):
     held = []
     sub = probe.node.create_subscription(JointTrajectory, 'joint_trajectory', held.append, qos)
     pub = probe.node.create_publisher(JointTrajectory, 'joint_trajectory', qos)
-    assert probe.spin(10.0, until=lambda: held and pub.get_subscription_count() >= 2), 'no trajectory held'
+    assert probe.spin(30.0, until=lambda: held and pub.get_subscription_count() >= 2), 'no trajectory held'
     assert len(held[0].points) > 1000
     loaded = lambda: int(probe.diagnostics.get('/high_level_controller: loop', {}).get('trajectories_loaded', -1))
-    assert probe.spin(3.0, until=lambda: loaded() >= 1)
+    assert probe.spin(30.0, until=lambda: loaded() >= 1)
     before = loaded()
     probe.rx.clear()
-    probe.spin(0.5)
+    assert probe.spin(30.0, until=lambda: probe.rx['high_level_controller/state'] and probe.rx['hardware_node/state'])
     pub.publish(held[0])
-    assert probe.spin(5.0, until=lambda: loaded() > before), 'the high level never took the trajectory'
-    probe.spin(0.3)
+    assert probe.spin(30.0, until=lambda: loaded() > before), 'the high level never took the trajectory'
+    # until the high level's and the hardware's states stamped 0.3 s after it took it
+    took_ns = time.time_ns()
+    assert probe.spin(30.0, until=lambda: heard_after(probe, 'high_level_controller/state', took_ns + 300_000_000)
+                      and heard_after(probe, 'hardware_node/state', took_ns + 300_000_000))
     high = [named(m) for _, _, m in probe.rx['high_level_controller/state']]
     states = [named(m) for _, _, m in probe.rx['hardware_node/state']]
-    assert len(high) > 50 and states
     assert high[-1]['samples_missed'] - high[0]['samples_missed'] <= 2, (high[0]['samples_missed'],
                                                                        high[-1]['samples_missed'])
     assert all(r['state'] == 1.0 for r in states) and states[-1]['stale_events'] == states[0]['stale_events']
@@ -280,12 +319,16 @@ def test_end_effector_arrives_with_the_sample_stamp(graph):
     probe, procs = graph
     robot = load_robot(ROOT / 'config' / 'robot.yaml')
     probe.rx.clear()
-    probe.spin(1.5)
+
+    def pairs() -> int:
+        """end_effector poses heard whose joint_states sample was heard too (the probe may miss either)."""
+        joints = {s for s, _, _ in probe.rx['joint_states']}
+        return sum(s in joints for s, _, _ in probe.rx['end_effector'])
+    assert probe.wait(60.0, lambda: pairs() > 50), ('poses with their sample heard', pairs(),
+                                                    len(probe.rx['end_effector']), len(probe.rx['joint_states']))
     joints = {s: np.array(m.position) for s, _, m in probe.rx['joint_states']}
     poses = [(s, m) for s, _, m in probe.rx['end_effector']]
-    assert len(poses) > 50, 'no end_effector reached the probe'
     matched = [(s, m) for s, m in poses if s in joints]
-    assert len(matched) >= 0.5 * len(poses), (len(matched), len(poses))   # the probe may drop some
     assert all(m.header.frame_id == 'base' for _, m in poses)
     grid = (np.array([s for s, _ in poses]) - next(iter(joints))) * 1e-9 / PERIOD   # on the hardware's ticks
     assert np.allclose(grid, np.round(grid), atol=1e-3)
@@ -300,30 +343,40 @@ def test_end_effector_arrives_with_the_sample_stamp(graph):
 def test_a_60_ms_stall_of_the_low_level_holds_the_drives_and_resumes(graph):
     """SIGSTOP the low level for ~60 ms (a machine stall shorter than the watchdog): the
     drives hold (stale_timeout 10 ms) instead of applying the last torque open-loop, nothing
-    trips, and commands carrying fresh stamps take over again right after SIGCONT."""
+    trips, and commands carrying fresh stamps take over again right after SIGCONT.  The hold
+    and the resumption are the hardware's own counts (stale_events, stale_ticks, samples,
+    commanded), waited for: the probe may hear none of the ~15 held samples."""
     probe, procs = graph
+    report = lambda: probe.diagnostics.get('/hardware_node: loop', {})
     probe.rx.clear()
-    probe.spin(0.3)
+    assert probe.spin(30.0, until=lambda: probe.rx['hardware_node/state'] and 'stale_ticks' in report())
+    events_before = named(probe.rx['hardware_node/state'][-1][2])['stale_events']
+    ticks_before = int(report()['stale_ticks'])
     low = procs['low_level_controller']
     low.send_signal(signal.SIGSTOP)
     time.sleep(0.06)
     low.send_signal(signal.SIGCONT)
-    probe.spin(0.7)
-    names = list(probe.rx['hardware_node/state'][-1][2].name)
-    rows = [(s, dict(zip(names, m.position))) for s, _, m in probe.rx['hardware_node/state']]
-    assert all(r['state'] == 1.0 for _, r in rows), 'a 60 ms stall must not trip the drives'
-    held = [s for s, r in rows if r['stale'] == 1.0]
-    assert held, 'the drives never held during the stall'
-    assert rows[-1][1]['stale_events'] > rows[0][1]['stale_events']
-    assert (max(held) - min(held)) * 1e-9 < 0.3        # one stretch: the stall and the catching up
+
+    def resumed() -> bool:
+        """The hold is over (the hardware's report on leaving it, sent at once) and 50 of the
+        hardware's samples have passed since (its counter, in states heard after the hold)."""
+        rows = [named(m) for _, _, m in probe.rx['hardware_node/state']]
+        after = [r for r in rows if r['stale_events'] > events_before and r['stale'] == 0.0]
+        return (int(report().get('stale_ticks', ticks_before)) > ticks_before and len(after) >= 2
+                and after[-1]['samples'] - after[0]['samples'] >= 50 and bool(probe.rx['cable_tensions']))
+    assert probe.wait(60.0, resumed), ('the drives never held, or did not resume', report())
+    rows = [named(m) for _, _, m in probe.rx['hardware_node/state']]
+    assert all(r['state'] == 1.0 for r in rows), 'a 60 ms stall must not trip the drives'
+    assert rows[-1]['stale_events'] > events_before, 'the drives never held during the stall'
+    held = int(report()['stale_ticks']) - ticks_before
+    assert 0 < held * PERIOD < 0.3, held        # the stall and the catching up, not a long hold
     # running again at 250 Hz, by the hardware's own counters after the hold (the probe, on
     # the normal scheduler, may hear only part of motor_command)
-    after = [r for s, r in rows if s > max(held)]
-    assert len(after) >= 2, 'no hardware state after the hold reached the probe'
+    after = [r for r in rows if r['stale_events'] > events_before and r['stale'] == 0.0]
     samples = after[-1]['samples'] - after[0]['samples']
     commanded = after[-1]['commanded'] - after[0]['commanded']
     assert samples >= 50 and commanded >= 0.9 * samples, (commanded, samples)
-    assert rows[-1][1]['stale'] == 0.0
+    assert rows[-1]['stale'] == 0.0
     tension = np.array([m.effort for _, _, m in probe.rx['cable_tensions']])
     assert tension.min() > 0.0 and tension.max() < 1000.0
 
@@ -335,13 +388,16 @@ def test_a_60_ms_stall_of_the_whole_graph_is_bridged_and_its_losses_counted(grap
     one the low level counts as missed or dropped."""
     probe, procs = graph
     probe.rx.clear()
-    probe.spin(1.0)
+    # 1 s of the hardware's samples before the stall and 1.5 s after, by their stamps
+    assert probe.wait(60.0, lambda: stamp_span(probe.rx['hardware_node/state']) >= 1.0)
     for proc in procs.values():
         proc.send_signal(signal.SIGSTOP)
+    stalled_ns = time.time_ns()
     time.sleep(0.06)
     for proc in procs.values():
         proc.send_signal(signal.SIGCONT)
-    probe.spin(1.5)
+    assert probe.spin(60.0, until=lambda: heard_after(probe, 'hardware_node/state', stalled_ns + 1_500_000_000)
+                      and heard_after(probe, 'low_level_controller/state', stalled_ns + 1_500_000_000))
     cov = coverage(probe)
     assert all(r['state'] == 1.0 for _, r in cov['states']), 'a 60 ms stall must not trip the drives'
     assert cov['states'][-1][1]['stale'] == 0.0
@@ -352,10 +408,19 @@ def test_a_60_ms_stall_of_the_whole_graph_is_bridged_and_its_losses_counted(grap
 def test_watchdog_trips_within_one_cycle_after_timeout(graph):
     probe, procs = graph
     probe.rx.clear()
-    probe.spin(0.3)
+    assert probe.spin(30.0, until=lambda: probe.rx['hardware_node/state'])
     procs['low_level_controller'].send_signal(signal.SIGKILL)
     procs['low_level_controller'].wait(5)
-    probe.spin(1.0)
+
+    def tripped_and_held() -> bool:
+        """The hardware reports its safe state, and half a second of its samples after the
+        trip has reached the probe (by their stamps)."""
+        trip = next((s for s, _, m in probe.rx['hardware_node/state'] if named(m)['state'] == 2.0), None)
+        after = [(s,) for s, _, _ in probe.rx['joint_states'] if trip is not None and s >= trip]
+        return (probe.diagnostics.get('/hardware_node: loop', {}).get('state') == 'safe'
+                and stamp_span(after) > 0.5 and heard_after(probe, 'cable_tensions', trip))
+    assert probe.wait(60.0, tripped_and_held), ('the hardware never entered its safe state',
+                                                probe.diagnostics.get('/hardware_node: loop'))
     states = probe.hardware_state()
     tripped = [stamp for stamp, code in states if code == 2.0]
     assert tripped, 'the hardware never entered its safe state'
@@ -375,10 +440,11 @@ def test_watchdog_trips_within_one_cycle_after_timeout(graph):
     assert tension.min() > 0.0 and tension.max() < 1000.0
 
 
-def settle(probe, code: float, timeout: float = 5.0) -> None:
+def settle(probe, code: float, timeout: float = 30.0) -> None:
     """Spin until the hardware reports state ``code``, then forget everything received: a
     message published before the change may still be in flight when a service call returns."""
-    assert probe.spin(timeout, until=lambda: any(c == code for _, c in probe.hardware_state())), code
+    assert probe.spin(timeout, until=lambda: any(named(m)['state'] == code
+                                                 for _, _, m in probe.rx['hardware_node/state'][-20:])), code
     probe.spin(0.05)
     probe.rx.clear()
 
@@ -390,7 +456,9 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_pat
     response = probe.call('/hardware_node/estop')
     assert response.success
     settle(probe, 3.0)
-    probe.spin(0.5)
+    # half a second of the hardware's samples in the e-stop, by their stamps
+    assert probe.wait(30.0, lambda: stamp_span(probe.rx['joint_states']) >= 0.5 and probe.rx['cable_tensions']
+                      and probe.rx['hardware_node/state'])
     states = [code for _, code in probe.hardware_state()]
     assert states and all(code == 3.0 for code in states), states
     q = np.array([m.position for _, _, m in probe.rx['joint_states']])
@@ -400,7 +468,7 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_pat
     response = probe.call('/hardware_node/reset')
     assert response.success and 'reset' in response.message
     settle(probe, 0.0)
-    probe.spin(0.3)
+    assert probe.wait(30.0, lambda: stamp_span(probe.rx['hardware_node/state']) >= 0.3)
     assert all(code == 0.0 for _, code in probe.hardware_state())      # waiting: no command yet
     log = tmp_path / 'low_level_controller.log'
     from cdsm_ros.bringup import PRIORITIES
@@ -412,24 +480,40 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_pat
         log.read_text()[-3000:], probe.diagnostics.get('/hardware_node: loop'),
         probe.diagnostics.get('/low_level_controller: loop'))
     probe.rx.clear()
-    probe.spin(0.5)
+    assert probe.wait(30.0, lambda: stamp_span(probe.rx['hardware_node/state']) >= 0.5 and probe.rx['cable_tensions'])
     states = [code for _, code in probe.hardware_state()]
     assert all(code == 1.0 for code in states), (states, {k: v for k, v in probe.diagnostics.get('/hardware_node: loop', {}).items() if k in ('reason', 'command_guard', 'command_source', 'guard_hold_ticks')})
     tension = np.array([m.effort for _, _, m in probe.rx['cable_tensions']])
     assert tension.min() > 0.0 and tension.max() < 1000.0              # bumpless restart
 
 
-def test_bad_motor_commands_are_rejected_counted_and_never_applied(ros_domain):
+def test_bad_motor_commands_are_rejected_counted_and_never_applied(ros_domain, tmp_path):
     from sensor_msgs.msg import JointState
     domain = ros_domain
     # the probe commands the drives here: it is the command-path guard's expected source
-    hardware = start('hardware_node', domain, '-p', 'diagnostics_period:=0.2', '-p', 'command_source:=test_probe')
+    log = tmp_path / 'hardware_node.log'
+    hardware = start('hardware_node', domain, '-p', 'diagnostics_period:=0.2', '-p', 'command_source:=test_probe',
+                     log=log)
     probe = Probe(domain)
     try:
         pub = probe.node.create_publisher(JointState, 'motor_command', 10)
-        assert probe.spin(30, until=lambda: len(probe.rx['joint_states']) > 5 and pub.get_subscription_count() > 0)
-        probe.spin(0.3)
+        # the hardware's subscription, by its node's name: discovery has exchanged the nodes'
+        # names (the command guard reads this probe's name from the graph at its first command)
+        hardware_reads = lambda: any(i.node_name == 'hardware_node'
+                                     for i in probe.node.get_subscriptions_info_by_topic('/motor_command'))
+        assert probe.spin(120, until=lambda: len(probe.rx['joint_states']) > 5 and hardware_reads())
         names = [f'motor_{i}' for i in range(1, 7)]
+        report = lambda: probe.diagnostics.get('/hardware_node: loop', {})
+        # the hardware reads this publisher: a command stamped 10 s ahead, sent until the
+        # hardware counts it (refused as 'future', it moves no order reference)
+        ahead = JointState(name=names, effort=[0.1] * 6)
+        deadline = time.monotonic() + 60
+        while report().get('rejected.motor_command.future', '0') == '0':
+            assert time.monotonic() < deadline, ('the hardware never counted a command of this probe',
+                                                 report().get('command_guard'), report().get('command_source'))
+            ahead.header.stamp.sec, ahead.header.stamp.nanosec = divmod(time.time_ns() + 10**10, 10**9)
+            pub.publish(ahead)
+            probe.spin(0.2)
         now = time.time_ns()
         bad = [(names, [0.1] * 5, now), (names, [0.1, float('nan'), 0.1, 0.1, 0.1, 0.1], now + 1),
                (names, [0.1] * 5 + [float('inf')], now + 2), (names[::-1], [0.1] * 6, now + 3),
@@ -444,21 +528,22 @@ def test_bad_motor_commands_are_rejected_counted_and_never_applied(ros_domain):
         backwards = JointState(name=names, effort=[0.05] * 6)
         backwards.header.stamp.sec, backwards.header.stamp.nanosec = divmod(now + 5, 10**9)
         probe.rx.clear()
-        probe.spin(0.3)
+        sent_ns = time.time_ns()
+        assert probe.spin(30.0, until=lambda: heard_after(probe, 'hardware_node/state', sent_ns))
         assert all(code == 0.0 for _, code in probe.hardware_state())     # still waiting: nothing applied
         pub.publish(good)
         probe.spin(0.1)
         pub.publish(backwards)
-        probe.spin(0.6)
-        diag = probe.diagnostics['/hardware_node: loop']
+        # until the hardware's report counts the last one (sent in order after all the others)
+        assert probe.spin(30.0, until=lambda: report().get('accepted.motor_command') == '1'
+                          and int(report().get('rejected.motor_command.stamp', 0)) >= 2), report()
+        diag = report()
         assert diag['rejected.motor_command.length'] == '1'
         assert diag['rejected.motor_command.nonfinite'] == '2'
         assert diag['rejected.motor_command.names'] == '1'
         assert diag['rejected.motor_command.stamp'] == '2'             # unstamped + backwards
         assert diag['accepted.motor_command'] == '1'
-        out = hardware.stdout
     finally:
         stop([hardware])
         probe.close()
-    log = out.read().decode(errors='replace')
-    assert 'rejected a message on motor_command' in log
+    assert 'rejected a message on motor_command' in log.read_text(errors='replace')
