@@ -231,7 +231,7 @@ class TrajectoryAcceptance:
 # the kinds of limit, in the order a sample's are reported
 _KINDS = (('position', 'rad'), ('velocity', 'rad/s'), ('acceleration', 'rad/s^2'))
 _CHUNK = 128          # most samples per vectorised tension batch
-_BLOCK = 512          # points per limit test of the message's points
+_BLOCK = 256          # points per limit test of the message's points
 
 
 class AcceptanceJob:
@@ -262,6 +262,7 @@ class AcceptanceJob:
         self.worst_slice_s = 0.0
         self.worst_overrun_s = 0.0
         self._stage = self._setup
+        self._slice_began = 0.0
         self._next = 0                 # next sample of the current stage
         self._pending: list[int] = []  # samples of the current batch left for the QP
         self._sample_cost = acceptance.sample_cost   # of a tension batch, refined as it goes [s]
@@ -271,7 +272,7 @@ class AcceptanceJob:
         """Work for about ``budget_s`` [s]; None while unfinished, else the accepted parsed
         trajectory.  Raises the Rejected once refused (on this and every later call)."""
         if not self.done:
-            began = time.perf_counter()
+            began = self._slice_began = time.perf_counter()
             deadline = began + budget_s
             try:
                 while not self.done and self._stage(deadline):
@@ -329,7 +330,8 @@ class AcceptanceJob:
         if i < P:
             return False
         self._stage, self._next = self._prepare, 0
-        return True
+        # _prepare is one O(points) unit: in a slice of its own unless this one is still young
+        return clock() - self._slice_began < 0.5 * (deadline - self._slice_began)
 
     def _prepare(self, deadline: float) -> bool:
         """The trajectory as the high level will hold it, and the sample stamps."""
