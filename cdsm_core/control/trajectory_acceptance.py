@@ -199,8 +199,9 @@ class TrajectoryAcceptance:
         return np.all((tau >= self.lower) & (tau <= self.upper), axis=1)     # NaN: False
 
     def _calibrate(self) -> None:
-        """The cost of :meth:`prove` as fixed + per sample [s] (best of three, a middle pose),
-        so a job sizes its batches to a slice's budget from the first one."""
+        """The cost of :meth:`prove` as fixed + per sample [s] (best of seven: a run another
+        process preempted does not count; a middle pose), so a job sizes its batches to a
+        slice's budget from the first one."""
         n, m = self.robot.n, self.robot.m
         q = np.tile(self.limits.middle, (_CHUNK, 1))
         zero = np.zeros((_CHUNK, n))
@@ -208,7 +209,7 @@ class TrajectoryAcceptance:
         cost = {}
         for count in (1, 32):
             best = math.inf
-            for _ in range(3):
+            for _ in range(7):
                 began = time.perf_counter()
                 self.prove(q[:count], zero[:count], zero[:count], out[:count])
                 best = min(best, time.perf_counter() - began)
@@ -265,7 +266,9 @@ class AcceptanceJob:
         self._slice_began = 0.0
         self._next = 0                 # next sample of the current stage
         self._pending: list[int] = []  # samples of the current batch left for the QP
-        self._sample_cost = acceptance.sample_cost   # of a tension batch, refined as it goes [s]
+        # a tension batch's cost, fixed + per sample [s], refined as it goes
+        self._fixed_cost, self._sample_cost = acceptance.fixed_cost, acceptance.sample_cost
+        self._qp_cost = 0.0                                  # of one sample through the QP [s]
 
     # ---------------------------------------------------------------- driving
     def advance(self, budget_s: float) -> dict | None:
@@ -381,10 +384,12 @@ class AcceptanceJob:
         first = i = self._next
         N = len(stamps)
         clock = time.perf_counter
+        began = clock()
         while i < N:
             _, _, q[i], dq[i], ddq[i] = at(stamps[i])
             i += 1
-            if clock() >= deadline:
+            now = clock()
+            if now + (now - began) / (i - first) >= deadline:       # the next would end past it
                 break
         violation = self._first_violation(q[first:i], dq[first:i], ddq[first:i])
         if violation is not None:
@@ -403,6 +408,7 @@ class AcceptanceJob:
         progressed = False                  # every slice moves on by one sample at least
         while True:
             while self._pending:                                    # the batch's QP samples, in order
+                began = clock()
                 i = self._pending.pop(0)
                 try:
                     J = robot.structure_matrices(self.q[i:i + 1], a.capstan_mu, self._J[:1])[0]
@@ -416,12 +422,14 @@ class AcceptanceJob:
                     raise Rejected('infeasible', self._infeasible_message(i, mu, result))
                 progressed = True
                 self.checked = self._pending[0] if self._pending else self._next
-                if clock() >= deadline:
+                now = clock()
+                self._qp_cost = 0.8 * self._qp_cost + 0.2 * (now - began)
+                if now + self._qp_cost >= deadline:                  # the next would end past it
                     return False
             i = self._next
             if i >= N:
                 break
-            left = deadline - clock() - a.fixed_cost
+            left = deadline - clock() - self._fixed_cost
             if left < self._sample_cost and progressed:
                 return False
             progressed = True
@@ -429,9 +437,12 @@ class AcceptanceJob:
             began = clock()
             rows = slice(i, i + count)
             proven = a.prove(self.q[rows], self.dq[rows], self.ddq[rows], self._J[:count])
-            if count >= 16:
-                spent = (clock() - began - a.fixed_cost) / count
-                self._sample_cost = max(0.7 * self._sample_cost + 0.3 * spent, 1e-7)
+            spent = clock() - began
+            if spent <= 2.0 * (self._fixed_cost + self._sample_cost * count):   # not preempted
+                if count >= 16:
+                    per_sample = (spent - self._fixed_cost) / count
+                    self._sample_cost = max(0.7 * self._sample_cost + 0.3 * per_sample, 1e-7)
+                self._fixed_cost = max(min(self._fixed_cost, spent - self._sample_cost * count), 0.0)
             self._pending = [i + k for k in np.flatnonzero(~proven).tolist()]
             self._next = i + count
             self.checked = self._pending[0] if self._pending else self._next
