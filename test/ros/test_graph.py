@@ -150,11 +150,14 @@ def graph(module_ros_domain, tmp_path_factory):
     # reads fills up (64 KiB of warnings on a loaded machine) and blocks the node mid-tick.
     from cdsm_ros.bringup import PRIORITIES
     logs = tmp_path_factory.mktemp('graph_logs')
-    procs = {name: start(name, domain, '-p', f'realtime_priority:={PRIORITIES.get(name, 0)}',
+    # the probe sends a trajectory too (the mid-run test): an accepted source of the high level's
+    extra = {'high_level_controller': ('-p', 'trajectory_source:=[trajectory_publisher, test_probe]')}
+    procs = {name: start(name, domain, '-p', f'realtime_priority:={PRIORITIES.get(name, 0)}', *extra.get(name, ()),
                          log=logs / f'{name}.log') for name in NODES}
     probe = Probe(domain)
     try:
-        started = probe.spin(120, until=lambda: len(probe.rx['motor_command']) > 10)
+        # generous: a node's first start after a code change compiles its kernels (minutes when loaded)
+        started = probe.spin(300, until=lambda: len(probe.rx['motor_command']) > 10)
         if not started:
             stop(procs.values())
             pytest.fail(f'graph did not start: {({n: log_tail(logs / f"{n}.log") for n in procs})}')
