@@ -24,10 +24,11 @@ check that fails):
    high level will evaluate it, by :meth:`HeldTrajectory.at` itself (cubic Hermite on q_d,
    q_d', linear on q_d'', the hold at the end): at its first point, then every control
    period (4 ms) half a period after it up to its last point, and at the end (the hold: the
-   last point's q_d at rest).  The half period: the hardware's sample stamps fall anywhere between the points,
-   and a trajectory tabulated every period (the trajectory publisher's) would otherwise be
-   sampled only at its points, where the interpolation adds nothing -- a position jump
-   between two points, or positions sent with zero velocities, would pass unseen.  Every
+   last point's q_d at rest).  The half period: the hardware's sample stamps fall anywhere
+   between the points, and a trajectory tabulated every period (the trajectory publisher's)
+   would otherwise be sampled only at its points, where the interpolation adds nothing -- a
+   position jump between two points, or positions sent with zero velocities, would pass
+   unseen.  Every
    point and every sample must lie inside the position range and the velocity and
    acceleration bounds (numpy passes over blocks of points, and over the samples each slice
    evaluated; the details only for the first offending row).
@@ -49,10 +50,11 @@ past a sampled value; the actual arm's state (the node joins a trajectory from w
 arm is, and the controllers' feedback is theirs).
 
 Incremental: :meth:`TrajectoryAcceptance.start` costs O(1) and returns an
-:class:`AcceptanceJob`; :meth:`AcceptanceJob.advance` does about ``budget_s`` of work (it
-stops at the first unit past it -- one sample's evaluation, one QP, or a tension batch sized
-from the measured cost -- and always does one) and returns None until the verdict: then the
-parsed trajectory (accepted), or it raises the Rejected (and again on every later call).
+:class:`AcceptanceJob`; :meth:`AcceptanceJob.advance` does about ``budget_s`` of work in
+units -- a block of points, one sample's evaluation, one QP, a tension batch sized from its
+measured cost -- stopping before one that would end past the budget (but always doing one),
+and returns None until the verdict: then the parsed trajectory (accepted), or it raises the
+Rejected (and again on every later call).
 A 4 ms loop drives it with the time its sample's work leaves::
 
     acceptance = TrajectoryAcceptance.from_config(robot, controllers_data, path, law=law)
