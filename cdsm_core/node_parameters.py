@@ -123,7 +123,7 @@ class HighLevelParameters(Managed, ResumeSettings):
     hardware_source: str = _source('joint_states and hardware_node/state', 'hardware_node')
     acceptance_slice: float = setting(
         'a new trajectory is checked (joint limits, tensions; cdsm_core/control/trajectory_acceptance.py) in '
-        'slices of at most this much work between samples before it is taken', 's', lo=0.0001, hi=0.004,
+        'slices of at most this much work between samples before it is taken', 's', lo=0.0001, hi=CONTROL_PERIOD,
         default=0.001, reason="a quarter of the 4 ms period, after the sample's own work")
     trajectory_source: list = setting(
         'the nodes whose publishers alone are taken on joint_trajectory (a publisher of any other node '

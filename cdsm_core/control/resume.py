@@ -36,9 +36,10 @@ begins at the first sample it is evaluated at, from its first point, instead of 
 
 The first start of a trajectory is not a resume: the paper's experiment starts the arm 0.15
 rad off the path on purpose (section 6.2), and the law's convergence from that offset is
-what is measured.  Before the drives have first applied a command, only the clock rule holds
-(the trajectory waits for the drives, typically the one sample it takes the first command to
-reach them).
+what is measured.  Before the drives have first applied a command nothing of this applies:
+the trajectory runs on its own clock from its start, the law integrates (the drives take the
+first command within a sample or two), exactly as the headless comparison and the paper's
+tables were measured.
 
 ``holds`` / ``resumes`` count the holds that interrupted a running trajectory and the
 re-entries begun; ``events`` keeps what happened for the node to log and report.
@@ -203,13 +204,9 @@ class HoldResume:
                     self.events.append(('retimed', stamp, f'trajectory taken {value[1]:.3f} s after its start, '
                                         'before the arm moved: re-timed to begin now'))
                     value = evaluate(self._trajectory_ns(stamp))
-            if not applying:                       # the trajectory waits for the drives
-                self._freeze(stamp)
-                value = evaluate(self._trajectory_ns(stamp))
-                return Reference(value[0], value[1], value[2], value[3], value[4], False)
-            self._run_clock(stamp)
-            self.engaged = True
-            value = evaluate(self._trajectory_ns(stamp))
+            # before the drives first apply a command the trajectory runs on its own clock, as
+            # the paper's start does (they take the first command within a sample or two)
+            self.engaged = applying
             return Reference(*value, True)
         if not applying:
             self._freeze(stamp)

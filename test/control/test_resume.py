@@ -43,8 +43,8 @@ def test_the_clock_stands_while_the_drives_hold_and_nothing_integrates():
     gate = HoldResume()
     states = [WAITING] + [RUNNING] * 99 + [ESTOP] * 250 + [WAITING] * 5 + [RUNNING] * 2000
     refs = drive(gate, states, q_of_k=lambda k: np.full(3, 0.123))
-    assert refs[0].t == 0.0 and not refs[0].integrate     # waits for the drives at the start
-    assert refs[1].t == 0.0 and refs[1].integrate
+    assert refs[0].t == 0.0 and refs[0].integrate         # the start runs on the trajectory's clock
+    assert refs[1].t == pytest.approx(0.004) and refs[1].integrate
     held = refs[100:355]
     assert all(r.phase == HELD and not r.integrate for r in held)
     assert len({r.t for r in held}) == 1                   # the reference clock stands still
