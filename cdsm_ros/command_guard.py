@@ -43,11 +43,18 @@ class CommandGuard:
         self.last_seq: int | None = None
         self.foreign_ns = -10**18
         self.accepted_ns = -10**18
+        self.refreshed_ns = -10**18
 
     def check(self, info) -> str | None:
         """Why the command with message info ``info`` is refused, or None (accepted)."""
         count = self.node.count_publishers(self.topic)
-        if count != self.count:
+        # read the graph again when the count changed, and every 100 ms while refusing: a
+        # publisher is first listed before its node's name is known (_NODE_NAME_UNKNOWN_), and
+        # waiting for a count change kept it an intruder (every command refused) for good
+        now = time.monotonic_ns()
+        if count != self.count or ((self.intruders or self.expected_gid is None)
+                                   and now - self.refreshed_ns > 100_000_000):
+            self.refreshed_ns = now
             self._refresh(count)
         if self.intruders:
             return 'second_publisher'

@@ -42,6 +42,9 @@ import time
 from dataclasses import dataclass
 
 
+REFRESH_NS = 100_000_000     # while refusing, the graph is read again this often [ns]
+
+
 @dataclass(frozen=True)
 class Publisher:
     node: str
@@ -73,11 +76,16 @@ class SourceGuard:
         self.accepted_ns = -10**18
         self.refused: dict[str, int] = {}
         self.restarts = 0
+        self.refreshed_ns = -10**18
 
     def check(self, info) -> str | None:
         """Why the message with rclpy message info ``info`` is refused, or None (accepted)."""
         count = self.count_publishers()
-        if count != self.count:
+        # the graph read again when the count changed, and every REFRESH while anything is
+        # refused: a publisher is first listed before its node's name is known
+        # (_NODE_NAME_UNKNOWN_), and waiting for a count change kept it an intruder for good
+        if count != self.count or ((self.intruders or not self.expected)
+                                   and self.clock() - self.refreshed_ns > REFRESH_NS):
             self._refresh(count)
         reason = self._decide(info.get('publication_sequence_number') if isinstance(info, dict) else None)
         if reason is not None:
@@ -107,6 +115,7 @@ class SourceGuard:
         return None
 
     def _refresh(self, count: int) -> None:
+        self.refreshed_ns = self.clock()
         publishers = self.graph()
         self.expected = [p for p in publishers if p.node in self.sources and p.namespace == self.namespace]
         self.intruders = [p for p in publishers if p not in self.expected]

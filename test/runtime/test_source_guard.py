@@ -86,3 +86,14 @@ def test_several_sources_without_sequences_for_the_trajectory():
     graph.publishers.append(ROGUE)
     assert guard.check(info(7)) == 'second_publisher'
     assert guard.refused == {'second_publisher': 1}
+
+
+def test_a_publisher_listed_before_its_name_is_known_is_learned_when_it_is():
+    unknown = Publisher('_NODE_NAME_UNKNOWN_', '_NODE_NAMESPACE_UNKNOWN_', HARDWARE.gid)
+    graph, clock = Graph(unknown), Clock()
+    guard = guard_for(graph, clock)
+    assert guard.check(info(None)) == 'unknown_publisher'
+    graph.publishers[0] = HARDWARE           # the same writer, its name now known: the count stays 1
+    assert guard.check(info(None)) == 'unknown_publisher'      # not read again yet
+    clock.ns += 200_000_000
+    assert guard.check(info(None)) is None
