@@ -176,6 +176,7 @@ class HardwareNode(ManagedNode):
         self.receipt_names = [f'command_{i + 1}' for i in range(64)]
         self.events = c.EventLog(self.get_logger())
         self.backend_errors = 0     # ticks without a sample: the backend's read failed
+        self.slack_seen = 0         # slack-cable faults logged (the supervisor counts them)
         self.parts = c.Sections()
         self.loop_parts = c.Sections()
         self.get_logger().info(f'hardware configured ({self.backend_name}): q(0) = {np.round(self.q0, 4).tolist()} '
@@ -355,6 +356,9 @@ class HardwareNode(ManagedNode):
             sup.guard_hold = self.command_guard.holding
             self.guard_changed()
         tau = sup.torque(stamp, m.motor_position, m.motor_velocity, m.cable_tension)
+        if sup.slack_events != self.slack_seen:      # a slack-cable fault (slack_reaction warn: only this)
+            self.slack_seen = sup.slack_events
+            self.events('slack_cable', f'{sup.slack_reason} at sample {stamp * 1e-9:.3f}', 'error')
         parts.mark('supervisor')
         if sup.state == c.RUNNING:
             try:
@@ -482,7 +486,7 @@ class HardwareNode(ManagedNode):
                   'backend': self.backend_name, 'backend_errors': self.backend_errors,
                   'command_source': self.command_guard.expected_name or 'not seen yet',
                   'command_guard': self.command_guard.describe() or 'one publisher',
-                  'guard_hold_ticks': sup.guard_ticks,
+                  'guard_hold_ticks': sup.guard_ticks, 'slack_events': sup.slack_events,
                   'hardware_estop': self.hardware_estop or 'closed',
                   # the limits in force, the supervisor's and the backend's (they change together)
                   'torque_limit': np.round(sup.torque_limit, 6).tolist(), 'tension_limit': sup.tension_limit,

@@ -32,20 +32,20 @@ def run(sup, robot, slack_ticks, low=2.0, cable=3):
 
 
 def test_a_slack_cable_for_longer_than_the_slack_time_quick_stops_naming_it(robot):
-    sup = running(robot)
+    sup = running(robot, slack_reaction='quick_stop')
     run(sup, robot, slack_ticks=12)
     assert sup.state == SAFE and sup.trips == 1 and sup.slack_events == 1
     assert 'cable_4' in sup.reason and 'slack' in sup.reason
 
 
 def test_a_short_dip_is_not_a_fault(robot):
-    sup = running(robot)
+    sup = running(robot, slack_reaction='quick_stop')
     run(sup, robot, slack_ticks=9)          # 36 ms below the floor: under the 40 ms slack time
     assert sup.state == RUNNING and sup.slack_events == 0
 
 
 def test_warn_counts_and_keeps_running(robot):
-    sup = running(robot, slack_reaction='warn')
+    sup = running(robot)                    # the default
     run(sup, robot, slack_ticks=30)
     assert sup.state == RUNNING and sup.slack_events == 1 and 'cable_4' in sup.slack_reason
 
