@@ -43,6 +43,10 @@ from dataclasses import dataclass
 
 
 REFRESH_NS = 100_000_000     # while refusing, the graph is read again this often [ns]
+#: the publisher count is taken at most this often [ns]: ~35 us a call, on five inputs of every
+#: sample it cost the low level ~0.2 ms a cycle; a new writer is listed only after discovery
+#: (tens of ms and more) anyway, so 10 ms more do not change what gets through
+COUNT_NS = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -61,7 +65,8 @@ class SourceGuard:
     (:class:`Publisher` list); ``count()`` their number, cheap, called per message."""
 
     def __init__(self, topic: str, source, namespace: str, graph, count, max_jump: int = 2500,
-                 restart_after: float = 1.0, clock=time.monotonic_ns, sequence: bool = True):
+                 restart_after: float = 1.0, clock=time.monotonic_ns, sequence: bool = True,
+                 count_every: float = COUNT_NS * 1e-9):
         self.sources = (source,) if isinstance(source, str) else tuple(source)
         self.topic, self.namespace = topic, namespace
         self.sequence = bool(sequence)
@@ -77,10 +82,17 @@ class SourceGuard:
         self.refused: dict[str, int] = {}
         self.restarts = 0
         self.refreshed_ns = -10**18
+        self.counted_ns = -10**18
+        self.count_every_ns = int(count_every * 1e9)
+        self.last_count: int | None = None
 
     def check(self, info) -> str | None:
         """Why the message with rclpy message info ``info`` is refused, or None (accepted)."""
-        count = self.count_publishers()
+        now = self.clock()
+        if now - self.counted_ns >= self.count_every_ns or self.count is None:
+            self.counted_ns = now        # the publisher count at most every COUNT_NS (see there)
+            self.last_count = self.count_publishers()
+        count = self.last_count
         # the graph read again when the count changed, and every REFRESH while anything is
         # refused: a publisher is first listed before its node's name is known
         # (_NODE_NAME_UNKNOWN_), and waiting for a count change kept it an intruder for good

@@ -25,7 +25,8 @@ class Clock:
 
 
 def guard_for(graph, clock=None, **kwargs):
-    return SourceGuard('/joint_states', 'hardware_node', '/', graph, graph.count, clock=clock or Clock(), **kwargs)
+    return SourceGuard('/joint_states', 'hardware_node', '/', graph, graph.count, clock=clock or Clock(),
+                       count_every=0.0, **kwargs)
 
 
 def info(seq):
@@ -81,7 +82,7 @@ def test_several_sources_without_sequences_for_the_trajectory():
     planner = Publisher('my_planner', '/', b'\x03' * 16)
     graph = Graph(Publisher('trajectory_publisher', '/', b'\x04' * 16), planner)
     guard = SourceGuard('/joint_trajectory', ('trajectory_publisher', 'my_planner'), '/', graph, graph.count,
-                        sequence=False)
+                        sequence=False, count_every=0.0)
     assert guard.check(info(5)) is None and guard.check(info(1)) is None
     graph.publishers.append(ROGUE)
     assert guard.check(info(7)) == 'second_publisher'
@@ -97,3 +98,14 @@ def test_a_publisher_listed_before_its_name_is_known_is_learned_when_it_is():
     assert guard.check(info(None)) == 'unknown_publisher'      # not read again yet
     clock.ns += 200_000_000
     assert guard.check(info(None)) is None
+
+
+def test_the_count_is_taken_at_most_every_count_every():
+    graph, clock = Graph(HARDWARE), Clock()
+    calls = []
+    guard = SourceGuard('/joint_states', 'hardware_node', '/', graph, lambda: calls.append(1) or graph.count(),
+                        clock=clock, count_every=0.01)
+    for _ in range(50):
+        guard.check(info(None))
+        clock.ns += 1_000_000                  # 1 ms apart
+    assert 5 <= len(calls) <= 6
