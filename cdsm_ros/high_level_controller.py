@@ -74,6 +74,8 @@ class HighLevelController(ManagedNode):
         self.job_parse_ms = 0.0
         self.slice_s = p.acceptance_slice
         self.last_arrival_ns = None  # monotonic arrival of the last sample: when the next is due
+        self.sliced_after = None     # the sample arrival the last slice followed
+        self.sliced_ns = 0           # when the last slice ran (monotonic)
         self.trajectory_load_ms = float('nan')   # the last trajectory's parse and load, in the loop
         self.last_ns = None          # stamp of the last computed sample
         self.waiting = 0             # samples before the start (or before any trajectory)
@@ -304,7 +306,7 @@ class HighLevelController(ManagedNode):
                 executor.spin_once(timeout_sec=0.05)
                 continue
             if self.deferred is None:
-                timeout = 0.0 if self.job is not None else 0.05
+                timeout = 0.004 if self.job is not None else 0.05
             else:
                 timeout = max(0.0, (self.deferred[0] - time.monotonic_ns()) * 1e-9)
             parts.start()
@@ -313,7 +315,12 @@ class HighLevelController(ManagedNode):
             if self.deferred is not None and time.monotonic_ns() >= self.deferred[0]:
                 self.publish_observers()
             parts.mark('observers')
-            if self.job is not None and self.deferred is None:
+            # one slice per sample (or per period without samples): more would starve the low
+            # level, which runs below this node's priority, while a trajectory is checked
+            if self.job is not None and self.deferred is None and (
+                    self.last_arrival_ns != self.sliced_after
+                    or time.monotonic_ns() - self.sliced_ns > int(self.stats.nominal * 1e9)):
+                self.sliced_after, self.sliced_ns = self.last_arrival_ns, time.monotonic_ns()
                 self.check_trajectory(self.slice_budget())
                 parts.mark('trajectory check')
             self.diag.maybe_publish()
