@@ -306,7 +306,7 @@ class HighLevelController(ManagedNode):
                 executor.spin_once(timeout_sec=0.05)
                 continue
             if self.deferred is None:
-                timeout = 0.004 if self.job is not None else 0.05
+                timeout = self.stats.nominal if self.job is not None else 0.05
             else:
                 timeout = max(0.0, (self.deferred[0] - time.monotonic_ns()) * 1e-9)
             parts.start()
