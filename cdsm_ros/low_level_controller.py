@@ -41,7 +41,6 @@ from cdsm_core.runtime.input_checks import parse_tension_setpoint
 
 from . import common as c
 from .managed import ManagedNode
-from .source_guards import GuardedInputs
 
 
 class LowLevelController(ManagedNode):
@@ -84,8 +83,7 @@ class LowLevelController(ManagedNode):
         # samples and set-points stamped ahead of this clock are refused (cdsm_core.runtime.input_checks)
         self.clock = c.Clock()
         self.inputs = {name: c.InputGuard(name, self.get_logger(), max_ahead=p.max_stamp_ahead, clock=self.clock.now)
-                       for name in ('cable_tensions', 'joint_states', 'motor_states', 'tension_setpoint',
-                                    'hardware_state')}
+                       for name in ('cable_tensions', 'joint_states', 'motor_states', 'tension_setpoint')}
         self.inputs['controller'] = c.InputGuard('controller', self.get_logger())
         self.stats = c.LoopStats(period)
         self.gaps = c.SampleGaps(period)     # samples that never reached this node
@@ -95,35 +93,24 @@ class LowLevelController(ManagedNode):
                                     'aux_stale': self.aux_stale, 'aux_too_old': self.aux_dropped,
                                     'samples_missed': self.gaps.missed, 'samples_dropped': self.samples_dropped(),
                                     'drive_holds_bridged': self.bridge.holds,
-                                    'law_restarts': self.bridge.restarts, 'setpoint_slews': self.bridge.slews,
-                                    **self.sources.diagnostics()},
+                                    'law_restarts': self.bridge.restarts},
                                    1 if self.pairer.stale or self.aux_dropped else 0,
                                    'samples left without a command (stale inputs)'
                                    if self.pairer.stale or self.aux_dropped else '')
         spec = {T.relative(T.JOINT_STATES): (self.robot.joint_names, ('position', 'velocity')),
                 T.relative(T.MOTOR_STATES): (self.motors, ('position', 'velocity'))}
-        # every input from its expected publisher only (cdsm_core/runtime/source_guard.py)
-        self.sources = GuardedInputs(self)
-        hardware = p.hardware_source
         for topic, (names, fields) in spec.items():
-            self.create_subscription(JointState, topic, self.sources.wrap(
-                topic, hardware, self.inputs[topic], self._aux_callback(topic, list(names), fields)),
-                qos['control_sub'])
-        self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.sources.wrap(
-            T.relative(T.TENSION_SETPOINT), p.setpoint_source, self.inputs['tension_setpoint'], self.on_setpoint),
-            qos['control_sub'])
-        self.create_subscription(JointState, T.relative(T.CABLE_TENSIONS), self.sources.wrap(
-            T.relative(T.CABLE_TENSIONS), hardware, self.inputs['cable_tensions'], self.on_tensions),
-            qos['control_sub'])
+            self.create_subscription(JointState, topic, self._aux_callback(topic, list(names), fields),
+                                     qos['control_sub'])
+        self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.on_setpoint, qos['control_sub'])
+        self.create_subscription(JointState, T.relative(T.CABLE_TENSIONS), self.on_tensions, qos['control_sub'])
         # The drives' own state: until they apply what this law sends (running, no guard
         # hold) its integrators must not wind up against a tension they do not
         # control -- while they wait for a first command too, which a restarted low level's
         # first commands may not reach at once: the law restarts, bumpless, on every sample
         # until then (cdsm_core.control.low_level.DriveHoldBridge).
-        self.bridge = DriveHoldBridge(p.setpoint_slew_rate)
-        self.create_subscription(JointState, T.relative(T.HARDWARE_STATE), self.sources.wrap(
-            T.relative(T.HARDWARE_STATE), hardware, self.inputs['hardware_state'], self.on_drives),
-            qos['control_sub'])
+        self.bridge = DriveHoldBridge()
+        self.create_subscription(JointState, T.relative(T.HARDWARE_STATE), self.on_drives, qos['control_sub'])
         self.get_logger().info('low level configured')
 
     def activate(self) -> None:
@@ -141,10 +128,13 @@ class LowLevelController(ManagedNode):
         return callback
 
     def on_drives(self, msg: JointState) -> None:
-        stamp, names, _ = c.joint_state_fields(msg)
-        state = self.inputs['hardware_state'](c.parse_drive_state, stamp, names, msg.position)
-        if state is not None:
-            self.bridge.drive_state(state['state'], state['guard_hold'])
+        names = list(msg.name)
+        try:
+            state = msg.position[names.index('state')]
+            guard_hold = msg.position[names.index('guard_hold')]
+        except (ValueError, IndexError):
+            return
+        self.bridge.drive_state(state, guard_hold)
 
     def on_setpoint(self, msg: JointTrajectory) -> None:
         # stamp: the time the set-point is for; every tau0_d within the planning bounds
