@@ -35,6 +35,7 @@ from cdsm_core.control import registry
 from cdsm_core.control.interface import CableSample, TensionSetpoint
 from cdsm_core.control.low_level import DriveHoldBridge
 from cdsm_core.io import topics as T
+from cdsm_core.io.cdr_read import JointStateReader, TrajectoryPointReader, from_raw
 from cdsm_core.model.robot import load_robot
 from cdsm_core.node_parameters import LowLevelParameters
 from cdsm_core.runtime.input_checks import parse_tension_setpoint
@@ -99,18 +100,25 @@ class LowLevelController(ManagedNode):
                                    if self.pairer.stale or self.aux_dropped else '')
         spec = {T.relative(T.JOINT_STATES): (self.robot.joint_names, ('position', 'velocity')),
                 T.relative(T.MOTOR_STATES): (self.motors, ('position', 'velocity'))}
+        # every per-sample input is taken raw and read in its bytes (cdsm_core/io/cdr_read.py)
         for topic, (names, fields) in spec.items():
             self.create_subscription(JointState, topic, self._aux_callback(topic, list(names), fields),
-                                     qos['control_sub'])
-        self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.on_setpoint, qos['control_sub'])
-        self.create_subscription(JointState, T.relative(T.CABLE_TENSIONS), self.on_tensions, qos['control_sub'])
+                                     qos['control_sub'], raw=True)
+        self.parse_setpoint = from_raw(TrajectoryPointReader(), parse_tension_setpoint)
+        self.parse_tensions = from_raw(JointStateReader(), c.parse_joint_state)
+        self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.on_setpoint,
+                                 qos['control_sub'], raw=True)
+        self.create_subscription(JointState, T.relative(T.CABLE_TENSIONS), self.on_tensions,
+                                 qos['control_sub'], raw=True)
         # The drives' own state: until they apply what this law sends (running, no guard
         # hold) its integrators must not wind up against a tension they do not
         # control -- while they wait for a first command too, which a restarted low level's
         # first commands may not reach at once: the law restarts, bumpless, on every sample
         # until then (cdsm_core.control.low_level.DriveHoldBridge).
         self.bridge = DriveHoldBridge()
-        self.create_subscription(JointState, T.relative(T.HARDWARE_STATE), self.on_drives, qos['control_sub'])
+        self.read_drives = JointStateReader()
+        self.create_subscription(JointState, T.relative(T.HARDWARE_STATE), self.on_drives, qos['control_sub'],
+                                 raw=True)
         self.get_logger().info('low level configured')
 
     def activate(self) -> None:
@@ -120,38 +128,38 @@ class LowLevelController(ManagedNode):
         self.get_logger().info('low level ready')
 
     def _aux_callback(self, topic, names, fields):
-        def callback(msg):
-            stamp, msg_names, values = c.joint_state_fields(msg)
-            parsed = self.inputs[topic](c.parse_joint_state, stamp, msg_names, values, names, fields)
+        parse = from_raw(JointStateReader(), c.parse_joint_state)
+
+        def callback(raw: bytes):
+            parsed = self.inputs[topic](parse, raw, names, fields)
             if parsed is not None:
                 self.latest[topic] = parsed
         return callback
 
-    def on_drives(self, msg: JointState) -> None:
-        names = list(msg.name)
+    def on_drives(self, raw: bytes) -> None:
         try:
-            state = msg.position[names.index('state')]
-            guard_hold = msg.position[names.index('guard_hold')]
-        except (ValueError, IndexError):
+            _, names, values = self.read_drives(raw)
+            state = values['position'][names.index('state')]
+            guard_hold = values['position'][names.index('guard_hold')]
+        except (c.Rejected, ValueError, IndexError):
             return
         self.bridge.drive_state(state, guard_hold)
 
-    def on_setpoint(self, msg: JointTrajectory) -> None:
+    def on_setpoint(self, raw: bytes) -> None:
         # stamp: the time the set-point is for; every tau0_d within the planning bounds
         cables = self.robot.cables
-        p = self.inputs['tension_setpoint'](parse_tension_setpoint, c.stamp_ns(msg.header.stamp),
-                                            msg.joint_names, msg.points, self.cables,
+        p = self.inputs['tension_setpoint'](self.parse_setpoint, raw, self.cables,
                                             cables.tension_min, cables.tension_max)
         if p is not None:
             self.compute(self.pairer.add_setpoint(p))
 
-    def on_tensions(self, msg: JointState) -> None:
+    def on_tensions(self, raw: bytes) -> None:
         if not self.active:          # configured, not active: nothing accepted, nothing sent
             return
-        stamp, names, values = c.joint_state_fields(msg)
-        s = self.inputs['cable_tensions'](c.parse_joint_state, stamp, names, values, self.cables, ('effort',))
+        s = self.inputs['cable_tensions'](self.parse_tensions, raw, self.cables, ('effort',))
         if s is None:
             return
+        stamp = s['stamp']
         self.gaps.see(stamp)
         if None not in self.latest.values():
             self.compute(self.pairer.add_sample(stamp, s['effort'], time.monotonic_ns()))
