@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+import time
 from datetime import datetime
 from functools import partial
 from pathlib import Path
@@ -50,10 +51,13 @@ from cdsm_core.io.bag_format import typestore
 from cdsm_core.config import ConfigError
 from cdsm_core.io.bag_writer import LATCHED_QOS, TF_QOS, flush_writer, write_type_hashes
 from cdsm_core.io.cdr import tf_template
+from cdsm_core.io.cdr_read import JointStateReader
+from cdsm_core.runtime.input_checks import Rejected
 from cdsm_core.model import urdf as U
 from cdsm_core.model.robot import load_robot
 from cdsm_core.io.provenance import commit, run_custom_data
-from cdsm_ros.common import ParameterError, close_node, config_path, declare, init_with_stop_flag, prepare_loop
+from cdsm_ros.common import (ParameterError, close_node, config_path, declare, init_with_stop_flag, prepare_loop,
+                              take_queued)
 
 DEFAULT_EXCLUDE = ['/parameter_events']     # /rosout is recorded, as rosbag2 does
 
@@ -103,6 +107,13 @@ class Recorder(Node):
                          0.05, 60.0)
         flush = declare(self, 'flush_period', 1.0, 'seconds between chunk flushes: the most a SIGKILL can '
                         'lose (recover with cdsm recover)', 0.05, 600.0)
+        # On these 2-core VMs code that runs right after a wake-up is several times slower
+        # than the same code run warm (docs/ARCHITECTURE.md, "Wake-ups"): one wake-up per
+        # message, 14 topics at 250 Hz, made the recorder one of the largest loads of the
+        # graph.  It takes what has queued every take_period instead.
+        self.take_period = declare(self, 'take_period', 0.02, 'seconds between takes of the messages queued '
+                                   'meanwhile (0: wake for each message); the bag\'s receive times are the '
+                                   'takes\' (within this)', 0.0, 0.5, read_only=True)
         self.depth = declare(self, 'queue_depth', 1000, 'keep-last depth of each subscription '
                              '(rides out machine stalls)', 1, 100000)
         compress = declare(self, 'compress', False, 'zstd-compress the MCAP chunks (~3x smaller; '
@@ -123,6 +134,11 @@ class Recorder(Node):
         self._tf_conn = None
         self._first_log = None
         self.clock = self.get_clock()
+        # the receive time: the system clock unless the node runs on a replayed /clock
+        self.now_ns = ((lambda: self.clock.now().nanoseconds) if self.get_parameter('use_sim_time').value
+                       else time.time_ns)
+        self.handled = 0            # callbacks run (a take ends when one handles nothing)
+        self.read_joint_states = JointStateReader()
         self.counts: dict[str, int] = {}
         self._subs: dict[str, object] = {}
         self._skipped: set[str] = set()
@@ -195,20 +211,21 @@ class Recorder(Node):
         """One /tf message from a raw /joint_states sample (skipped if its names are not the robot's)."""
         if T.TF in self._subs:
             return
-        msg = typestore().deserialize_cdr(data, T.JOINT_STATE)
-        names = list(msg.name)
-        if len(msg.position) != len(self.joint_names):
+        try:
+            stamp, names, fields = self.read_joint_states(data)
+        except Rejected:
             return
-        q = msg.position
+        q = fields['position'].tolist()
+        if len(q) != len(self.joint_names):
+            return
         if names and names != self.joint_names:
             if sorted(names) != sorted(self.joint_names):
                 return
-            q = [msg.position[names.index(j)] for j in self.joint_names]
+            q = [q[names.index(j)] for j in self.joint_names]
         if self._tf_conn is None:
             self._tf_conn = self.writer.add_connection(T.TF, T.TF_MESSAGE, typestore=typestore(),
                                                        offered_qos_profiles=[TF_QOS])
             self.counts[T.TF] = 0
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self.writer.write(self._tf_conn, log_ns, self.tf_template.one(stamp, self.chain.one(q)))
         self.counts[T.TF] += 1
         if self._first_log is None:
@@ -233,6 +250,7 @@ class Recorder(Node):
 
     def discover(self) -> None:
         """Subscribe to every wanted topic that has a publisher and is not recorded yet."""
+        self.handled += 1
         if len(self._run_params) < len(self.RUN_PARAMETERS):
             self.ask_run_parameters()
         for topic, types in self.get_topic_names_and_types():
@@ -277,7 +295,8 @@ class Recorder(Node):
             self.get_logger().info(f'recording {topic} [{msgtype}]')
 
     def _on_message(self, conn, topic: str, data: bytes) -> None:
-        now = self.clock.now().nanoseconds
+        self.handled += 1
+        now = self.now_ns()
         self.writer.write(conn, now, data)
         self.counts[topic] += 1
         if topic == T.JOINT_STATES and self.robot is not None:
@@ -285,6 +304,7 @@ class Recorder(Node):
 
     def flush(self) -> None:
         """Write the pending chunk to disk (what survives a SIGKILL)."""
+        self.handled += 1
         flush_writer(self.writer)
 
     def close(self) -> None:
@@ -308,7 +328,13 @@ def main(args=None) -> int:
         executor.add_node(node)
         prepare_loop(node)
         while not stop and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            if node.take_period:
+                time.sleep(node.take_period)
+                take_queued(executor, lambda: node.handled)
+            else:
+                executor.spin_once(timeout_sec=0.1)
+        if node.take_period and rclpy.ok():
+            take_queued(executor, lambda: node.handled)          # what arrived since the last take goes in too
     except ParameterError as err:
         print(f'[FATAL] {err}', file=sys.stderr, flush=True)
         code = 2
