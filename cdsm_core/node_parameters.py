@@ -183,6 +183,11 @@ class RobotStateParameters(Common):
     marker_rate: float = setting('robot_markers rate; 0 = off', 'Hz', lo=0.0, hi=50.0, default=10.0,
                                  reason='~0.3 ms a build: 10 Hz is < 0.5 % of a core')
     period: float = _period('nominal joint_states period, for the statistics only')
+    take_period: float = setting(
+        'seconds between takes of the samples queued meanwhile (each still gets its end_effector); '
+        '0 = wake for each sample', 's', lo=0.0, hi=0.1, default=0.02,
+        reason='a wake-up per sample runs on cold caches, several times slower than the same '
+               'work done warm (docs/ARCHITECTURE.md, "Wake-ups"); end_effector is not in the cycle')
     realtime_priority: int = setting(
         'SCHED_FIFO priority of every thread of this node (1-98; 0 = normal scheduler)', kind='integer',
         lo=0, hi=98, default=0, reason='not in the 4 ms cycle (nothing waits for its topics)')

@@ -26,6 +26,7 @@ any case (the recorder records it when published, cdsm sim writes it).
 """
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -34,6 +35,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
+from cdsm_core.io.cdr import pose_template
+from cdsm_core.io.cdr_read import JointStateReader, from_raw
 from cdsm_core.model import urdf as U
 from cdsm_core.model.robot import load_robot
 from cdsm_core.runtime.hardware_interface import name_order
@@ -64,6 +67,7 @@ class RobotStateNode(Node):
         p = c.declare_parameters(self, RobotStateParameters)
         robot_path, self.frame_id, marker_rate = p.robot_config, p.frame_id, p.marker_rate
         period, diag_period = p.period, p.diagnostics_period
+        self.take_period = p.take_period
         self.robot = load_robot(robot_path)
         self.joints = list(self.robot.joint_names)
         self.cables = list(self.robot.cable_names)
@@ -78,8 +82,7 @@ class RobotStateNode(Node):
         self.marker_period_ns = int(1e9 / marker_rate) if marker_rate > 0 else 0
 
         qos = c.qos_profiles()
-        self.pose_msg = PoseStamped()
-        self.pose_msg.header.frame_id = self.frame_id
+        self.pose_template = pose_template(self.frame_id)     # end_effector as pre-serialized CDR
         self.pose_pub = self.create_publisher(PoseStamped, 'end_effector', qos['stream_pub'])
         self.marker_pub = self.create_publisher(MarkerArray, 'robot_markers', 1)
         self.inputs = {topic: c.InputGuard(topic, self.get_logger())
@@ -87,21 +90,31 @@ class RobotStateNode(Node):
         self.stats = c.LoopStats(period)
         self.diag = c.Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
         self.publish_description(qos)
-        self.create_subscription(JointState, 'joint_states', self.on_joints, qos['control_sub'])
-        self.create_subscription(JointState, 'cable_tensions', self.on_tensions, qos['control_sub'])
+        # raw inputs read in their bytes (cdsm_core/io/cdr_read.py); a queue deep enough for
+        # the samples of one take_period and some
+        self.handled = 0
+        depth = max(10, 4 * int(math.ceil(self.take_period / period)))
+        sub_qos = c.qos_profiles()['control_sub']
+        sub_qos.depth = max(sub_qos.depth, depth)
+        self.parse_joints = from_raw(JointStateReader(), parse_named)
+        self.parse_tensions = from_raw(JointStateReader(), parse_named)
+        self.create_subscription(JointState, 'joint_states', self.on_joints, sub_qos, raw=True)
+        self.create_subscription(JointState, 'cable_tensions', self.on_tensions, sub_qos, raw=True)
         self.get_logger().info(f'robot state ready: end_effector per joint_states sample, markers '
                                f'{marker_rate:g} Hz, frame {self.frame_id!r}')
 
-    def on_joints(self, msg: JointState) -> None:
-        stamp, names, fields = c.joint_state_fields(msg)
-        parsed = self.inputs['joint_states'](parse_named, stamp, names, fields, self.joints, 'position')
+    def on_joints(self, raw: bytes) -> None:
+        self.handled += 1
+        parsed = self.inputs['joint_states'](self.parse_joints, raw, self.joints, 'position')
         if parsed is None:
             return
         started = time.perf_counter()
         self.stats.tick(time.monotonic_ns())
+        stamp = parsed['stamp']
         self.q, self.q_ns = parsed['position'], stamp
-        c.fill_pose(self.pose_msg, stamp, self.robot.end_effector_placement(self.q))
-        self.pose_pub.publish(self.pose_msg)
+        placement = self.robot.end_effector_placement(self.q)
+        self.pose_pub.publish(self.pose_template.one(stamp, [np.concatenate(
+            (placement.translation, c.quaternion(placement.rotation)))]))
         if self.tf_pub is not None:
             self.publish_tf(stamp, self.q)
         self.stats.compute(time.perf_counter() - started)
@@ -146,16 +159,20 @@ class RobotStateNode(Node):
     def publish_tf(self, stamp: int, q) -> None:
         self.tf_pub.publish(self._tf_message(stamp, self.chain.pairs, self.chain.one(q)))
 
-    def on_tensions(self, msg: JointState) -> None:
-        stamp, names, fields = c.joint_state_fields(msg)
-        parsed = self.inputs['cable_tensions'](parse_named, stamp, names, fields, self.cables, 'effort')
+    def on_tensions(self, raw: bytes) -> None:
+        self.handled += 1
+        parsed = self.inputs['cable_tensions'](self.parse_tensions, raw, self.cables, 'effort')
         if parsed is not None:
             self.tension = parsed['effort']
 
     def run(self, executor) -> None:
         next_marker = time.monotonic_ns()
         while c.running():
-            executor.spin_once(timeout_sec=0.05)
+            if self.take_period:
+                time.sleep(self.take_period)
+                c.take_queued(executor, lambda: self.handled)
+            else:
+                executor.spin_once(timeout_sec=0.05)
             now = time.monotonic_ns()
             if (self.markers is not None and now >= next_marker and self.q is not None
                     and self.tension is not None):

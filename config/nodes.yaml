@@ -210,6 +210,11 @@ robot_state_node:
     marker_rate: 10.0              # robot_markers rate; 0 = off [Hz]; ~0.3 ms a build: 10 Hz is <
                                    # 0.5 % of a core
     period: 0.004                  # nominal joint_states period, for the statistics only [s]
+    take_period: 0.02              # seconds between takes of the samples queued meanwhile (each
+                                   # still gets its end_effector); 0 = wake for each sample [s]; a
+                                   # wake-up per sample runs on cold caches, several times slower
+                                   # than the same work done warm (docs/ARCHITECTURE.md, "Wake-
+                                   # ups"); end_effector is not in the cycle
     realtime_priority: 0           # SCHED_FIFO priority of every thread of this node (1-98; 0 =
                                    # normal scheduler); not in the 4 ms cycle (nothing waits for its
                                    # topics)

@@ -200,6 +200,8 @@ def test_robot_state_node_matches_inputs_by_name_in_any_order():
     name, stamped with the sample), the markers' tensions likewise; a sample naming an
     unknown joint is rejected and counted, and publishes nothing."""
     import rclpy
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.serialization import deserialize_message, serialize_message
     from sensor_msgs.msg import JointState
     from cdsm_core.model.robot import load_robot
     from cdsm_ros.robot_state_node import RobotStateNode
@@ -208,14 +210,16 @@ def test_robot_state_node_matches_inputs_by_name_in_any_order():
     node = RobotStateNode()
     try:
         sent = []
-        node.pose_pub.publish = lambda msg: sent.append((msg.header.stamp.sec, msg.header.stamp.nanosec,
-                                                         msg.pose.position.x, msg.pose.position.z))
+        def published(raw):             # the node publishes pre-serialized CDR: read it as rclpy does
+            msg = deserialize_message(raw, PoseStamped)
+            sent.append((msg.header.stamp.sec, msg.header.stamp.nanosec, msg.pose.position.x, msg.pose.position.z))
+        node.pose_pub.publish = published
         q = np.array([0.4, -0.9, -0.7])
         order = [2, 0, 1]
         msg = JointState(name=[robot.joint_names[i] for i in order], position=q[order].tolist(),
                          velocity=[0.0] * 3)
         msg.header.stamp.sec, msg.header.stamp.nanosec = 1_797_000_000, 4_000_000
-        node.on_joints(msg)
+        node.on_joints(serialize_message(msg))
         tip = robot.end_effector_placement(q).translation
         assert sent == [(1_797_000_000, 4_000_000, pytest.approx(tip[0], abs=1e-12),
                          pytest.approx(tip[2], abs=1e-12))]
@@ -224,11 +228,11 @@ def test_robot_state_node_matches_inputs_by_name_in_any_order():
         cables = JointState(name=list(robot.cable_names)[::-1], effort=tension[::-1].tolist())
         cables.header.stamp.sec = 1_797_000_000
         cables.header.stamp.nanosec = 4_000_000
-        node.on_tensions(cables)
+        node.on_tensions(serialize_message(cables))
         assert np.array_equal(node.tension, tension)
         bad = JointState(name=['joint_1', 'joint_2', 'elbow'], position=[0.0] * 3)
         bad.header.stamp.sec, bad.header.stamp.nanosec = 1_797_000_000, 8_000_000
-        node.on_joints(bad)
+        node.on_joints(serialize_message(bad))
         assert len(sent) == 1 and node.inputs['joint_states'].rejected == {'names': 1}
     finally:
         node.destroy_node()
