@@ -411,6 +411,9 @@ def apply_realtime(priority: int, cpus: set[int], logger=None, this_thread_only:
             if logger is not None:
                 logger.warning(f'cpu affinity {sorted(cpus)} not applied ({exc}); running unpinned')
     if priority > 0:
+        held = hold_cpu_latency(logger)
+        if held:
+            done.append(held)
         try:
             for tid in tids:
                 os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
@@ -420,6 +423,38 @@ def apply_realtime(priority: int, cpus: set[int], logger=None, this_thread_only:
                 logger.warning(f'real-time priority SCHED_FIFO {priority} not permitted ({exc}); '
                                'running with the normal scheduler: expect more latency')
     return ', '.join(done) or 'normal scheduler'
+
+
+CPU_DMA_LATENCY = '/dev/cpu_dma_latency'
+_CPU_LATENCY: list[int] = []       # the open request's file descriptor, held for the process's life
+
+
+def hold_cpu_latency(logger=None, path: str = CPU_DMA_LATENCY) -> str:
+    """Ask the kernel to keep every CPU out of idle states for as long as this process lives:
+    a PM QoS request of 0 us on /dev/cpu_dma_latency, what cyclictest makes while it
+    measures.  Why (docs/ARCHITECTURE.md, "Wake-ups"): on these VMs a CPU that went idle
+    between two 4 ms ticks runs the next tick's first work several times slower.  The
+    kernel drops the request when the file closes, so a killed node leaves nothing behind.
+    Without permission: a warning, and the CPUs idle as before.  Returns a summary ('' if
+    not held)."""
+    import struct
+    if _CPU_LATENCY:
+        return 'CPU idle states off'
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CLOEXEC)
+    except OSError as exc:
+        if logger is not None:
+            logger.warning(f'CPU idle states left on: cannot open {path} ({exc.strerror})')
+        return ''
+    try:
+        os.write(fd, struct.pack('i', 0))
+    except OSError as exc:
+        os.close(fd)
+        if logger is not None:
+            logger.warning(f'CPU idle states left on: {path} refused the request ({exc.strerror})')
+        return ''
+    _CPU_LATENCY.append(fd)
+    return 'CPU idle states off'
 
 
 def declare_realtime(node) -> tuple[int, set[int]]:
@@ -620,6 +655,18 @@ def spin_until(executor, node, deadline_mono_ns: int) -> None:
     while running() and remaining > 0:
         executor.spin_once(timeout_sec=remaining * 1e-9)
         remaining = deadline_mono_ns - time.monotonic_ns()
+
+
+def take_queued(executor, progress, limit: int = 100_000) -> None:
+    """Handle what has queued, without waiting: spin_once(0) until a call moves ``progress()``
+    (a count the node's callbacks raise) no further, or ``limit`` calls.  An event that
+    counts nothing (a timer, a service reply) ends the take; what is behind it waits for the
+    next one.  For nodes outside the cycle that wake every period rather than per message."""
+    for _ in range(limit):
+        before = progress()
+        executor.spin_once(timeout_sec=0.0)
+        if progress() == before:
+            return
 
 
 @dataclass
