@@ -28,6 +28,8 @@ from trajectory_msgs.msg import JointTrajectory
 from cdsm_core.control import registry
 from cdsm_core.control.interface import JointReference, JointSample
 from cdsm_core.io import topics as T
+from cdsm_core.io.cdr import pose_template
+from cdsm_core.io.cdr_read import JointStateReader, from_raw
 from cdsm_core.model.robot import load_robot
 from cdsm_core.node_parameters import HighLevelParameters
 
@@ -75,8 +77,7 @@ class HighLevelController(ManagedNode):
                                     (m, m, 0, 0), qos['stream_pub'])
         self.ref_pub = c.FixedPublisher(self, JointTrajectory, T.relative(T.JOINT_REFERENCE), self.joints,
                                         (n, n, n, 0), qos['stream_pub'])
-        self.pose = PoseStamped()
-        self.pose.header.frame_id = frame_id
+        self.pose = pose_template(frame_id)      # end_effector_reference as pre-serialized CDR
         self.pose_pub = self.create_publisher(PoseStamped, T.relative(T.END_EFFECTOR_REFERENCE), qos['stream_pub'])
         self.state_pub = c.StatePublisher(self)
         self.events = c.EventLog(self.get_logger())
@@ -92,7 +93,10 @@ class HighLevelController(ManagedNode):
         self.diag.extra = self.diag_values
         self.create_subscription(JointTrajectory, T.relative(T.JOINT_TRAJECTORY_TOPIC), self.on_trajectory,
                                  qos['trajectory'], raw=True)
-        self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.on_sample, qos['control_sub'])
+        # the sample taken raw and read in its bytes (cdsm_core/io/cdr_read.py)
+        self.parse_sample = from_raw(JointStateReader(), c.parse_joint_state)
+        self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.on_sample, qos['control_sub'],
+                                 raw=True)
         self.inactive_samples = 0    # samples that came while configured but not active
         self.get_logger().info(f'high level configured: law {self.law}')
 
@@ -119,17 +123,16 @@ class HighLevelController(ManagedNode):
                                    f'{(parsed["stamp"] - time.time_ns()) * 1e-9:+.2f} s '
                                    f'(taken in {self.trajectory_load_ms:.1f} ms)')
 
-    def on_sample(self, msg: JointState) -> None:
+    def on_sample(self, raw: bytes) -> None:
         if not self.active:
             self.inactive_samples += 1
             return
         started = time.perf_counter()
         arrived = time.time_ns()
-        stamp, names, fields = c.joint_state_fields(msg)
-        s = self.sample_guard(c.parse_joint_state, stamp, names, fields, self.joints,
-                              ('position', 'velocity'))
+        s = self.sample_guard(self.parse_sample, raw, self.joints, ('position', 'velocity'))
         if s is None:
             return
+        stamp = s['stamp']
         self.gaps.see(stamp)
         if self.deferred is not None:     # the previous sample's, before this one is computed
             self.publish_observers()
@@ -171,8 +174,9 @@ class HighLevelController(ManagedNode):
                                        'input_latency': input_latency, 'compute_time': compute,
                                        'samples_missed': float(self.gaps.missed)})
         self.ref_pub.publish(stamp, q_d, dq_d, ddq_d)
-        c.fill_pose(self.pose, stamp, self.robot.end_effector_placement(q_d))
-        self.pose_pub.publish(self.pose)
+        placement = self.robot.end_effector_placement(q_d)
+        self.pose_pub.publish(self.pose.one(stamp, [np.concatenate(
+            (placement.translation, c.quaternion(placement.rotation)))]))
 
     def diag_values(self):
         publishers = self.count_publishers('joint_trajectory')
