@@ -8,8 +8,10 @@ deserialized), so a message costs one write.  Topics are discovered from the gra
 ``discovery_period`` seconds (or only those listed in ``topics``); each connection in the
 bag carries the QoS its publishers offer (rclpy's and rosbags' enum values coincide).
 The subscription is reliable unless a publisher is best effort, transient-local only if
-every publisher is (the rule rosbag2 uses), keep-last ``queue_depth``.  The bag's receive
-time of a message is this node's clock at reception.
+every publisher is (the rule rosbag2 uses), keep-last ``queue_depth``.  The recorder takes what
+has queued every ``take_period`` (20 ms; 0: each message as it arrives), so the bag's receive
+time of a message is this node's clock when it was taken: within ``take_period`` of its
+arrival.  Latencies are judged from the hardware's own receipts, not from these times.
 
 Shutdown: SIGINT or SIGTERM closes the bag cleanly (MCAP summary + metadata.yaml).  Against
 SIGKILL or a crash the pending chunk is written and flushed every ``flush_period`` seconds;
