@@ -30,10 +30,12 @@ _BODY = 4
 _EMPTY = np.zeros(0)
 
 
-def _header(buf: bytes, what: str) -> int:
+def _header(buf: bytes, what: str) -> tuple[int, int]:
+    """std_msgs/Header: (stamp [ns], position after its frame_id)."""
     if len(buf) < _BODY + 12 or buf[0] != 0 or buf[1] != 1:      # CDR_LE
         raise Rejected('type', f'not a little-endian CDR {what} ({len(buf)} bytes)')
-    return 8 + 4 + _U32.unpack_from(buf, _BODY + 8)[0]           # after stamp and frame_id
+    sec, nanosec = _TIME.unpack_from(buf, _BODY)
+    return int(sec) * 1_000_000_000 + int(nanosec), 8 + 4 + _U32.unpack_from(buf, _BODY + 8)[0]
 
 
 class _Names:
@@ -89,16 +91,14 @@ class JointStateReader:
     def __call__(self, raw) -> tuple[int, list, dict]:
         buf = bytes(raw)
         try:
-            r = _header(buf, 'JointState')
-            sec, nanosec = _TIME.unpack_from(buf, _BODY)
+            ns, r = _header(buf, 'JointState')
             names, r = self._names.read(buf, r)
             position, r = _floats(buf, r)
             velocity, r = _floats(buf, r)
             effort, r = _floats(buf, r)
         except struct.error:
             raise Rejected('type', f'truncated JointState ({len(buf)} bytes)') from None
-        return (int(sec) * 1_000_000_000 + int(nanosec), names,
-                {'position': position, 'velocity': velocity, 'effort': effort})
+        return ns, names, {'position': position, 'velocity': velocity, 'effort': effort}
 
 
 class Stamp:
@@ -127,8 +127,7 @@ class TrajectoryPointReader:
     def __call__(self, raw) -> tuple[int, list, list]:
         buf = bytes(raw)
         try:
-            r = _header(buf, 'JointTrajectory')
-            sec, nanosec = _TIME.unpack_from(buf, _BODY)
+            ns, r = _header(buf, 'JointTrajectory')
             names, r = self._names.read(buf, r)
             r += -r % 4
             count = _U32.unpack_from(buf, _BODY + r)[0]
@@ -148,7 +147,7 @@ class TrajectoryPointReader:
                 points.append(p)
         except struct.error:
             raise Rejected('type', f'truncated JointTrajectory ({len(buf)} bytes)') from None
-        return int(sec) * 1_000_000_000 + int(nanosec), names, points
+        return ns, names, points
 
 
 def from_raw(reader, parse):
