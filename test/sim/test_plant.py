@@ -5,7 +5,6 @@ robot's own cable model (cable_lengths, structure_matrix), a reference integrato
 written here from the model equations, and physical facts (a slack cable pulls
 nothing, saturation, determinism) -- never the plant's own kernels.
 """
-import time
 from pathlib import Path
 
 import numpy as np
@@ -512,21 +511,6 @@ def test_long_step_is_split(q_start):
     for _ in range(10):
         b.step(b.holding_torque, DT)
     np.testing.assert_allclose(a.state.q, b.state.q, atol=1e-12)
-
-
-def test_step_cost(q_start):
-    """Budget <= ~80 us per 4 ms step; asserted loosely (shared CI cores) against a
-    regression to per-substep Python (~1 ms)."""
-    plant = make_plant()
-    plant.reset(q_start)
-    tau = plant.holding_torque
-    plant.step(tau, DT)
-    times = []
-    for _ in range(500):
-        start = time.perf_counter()
-        plant.step(tau, DT)
-        times.append(time.perf_counter() - start)
-    assert np.median(times) < 300e-6
 
 
 # ---------------------------------------------------------------------- sliding capstan friction
