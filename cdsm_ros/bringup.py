@@ -346,6 +346,21 @@ def headless_rms(laws, duration: float) -> dict[str, float]:
             for law in laws}
 
 
+def check_capacity():
+    """Probe this machine before the graph starts (cdsm_core.sim.capacity, ~4 s) and say
+    loudly if the 250 Hz graph will not fit on it: its runs would trip for want of CPU."""
+    from cdsm_core.sim import capacity, experiment
+    files = experiment.ExperimentFiles(*(Path(c.config_path(name)) for name in (
+        'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml')))
+    found = capacity.probe(experiment.ExperimentSetup.load(files))
+    if found.enough:
+        print(f'capacity: {found.describe()}', flush=True)
+    else:
+        print(f'WARNING capacity: {found.describe()}; expect late commands and watchdog trips',
+              file=sys.stderr, flush=True)
+    return found
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog='cdsm run', description=__doc__.split('\n')[0])
     parser.add_argument('--law', choices=LAWS + ('all',), default='all',
@@ -396,6 +411,7 @@ def main(argv=None) -> int:
                                                    or 'LOCALHOST')
     print(f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, discovery range '
           f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}', flush=True)
+    capacity = check_capacity()
     monitor = Monitor()
     results: list[LawRun] = []
     try:
@@ -429,6 +445,8 @@ def main(argv=None) -> int:
     for r in results:
         for note in r.notes:
             print(f'{r.law}: {note}', flush=True)
+    if bad and not capacity.enough:
+        print(f'capacity: {capacity.describe()}', file=sys.stderr, flush=True)
     for r in bad:
         reasons = r.problems or ['did not complete']
         print(f'FAILED {r.law}: ' + '; '.join(reasons), file=sys.stderr, flush=True)

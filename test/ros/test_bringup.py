@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from capacity_gate import require_realtime_host
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -72,6 +73,7 @@ class BringUp:
 
 @pytest.fixture
 def bringup(tmp_path, ros_domain):
+    require_realtime_host()
     runs = []
 
     def start(duration: float) -> BringUp:

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from capacity_gate import require_realtime_host
 
 ROOT = Path(__file__).resolve().parents[2]
 PERIOD = 0.004
@@ -144,6 +145,7 @@ def log_tail(path: Path, chars: int = 2000) -> str:
 
 @pytest.fixture(scope='module')
 def graph(module_ros_domain, tmp_path_factory):
+    require_realtime_host()
     domain = module_ros_domain
     # As `cdsm run` starts them: the control processes on SCHED_FIFO (a node that may not
     # falls back to the normal scheduler with a warning).  Each logs to a file: a pipe nobody

@@ -18,6 +18,7 @@ import pytest
 
 from cdsm_ros.bringup import PRIORITIES
 from test_graph import Probe, ROOT, named, ros_env, start, stop
+from capacity_gate import require_realtime_host
 
 MANAGED = ('hardware_node', 'low_level_controller', 'high_level_controller')
 
@@ -29,6 +30,7 @@ def cdsm(domain: int, *args: str, timeout: float = 120.0) -> subprocess.Complete
 
 @pytest.fixture(scope='module')
 def graph(module_ros_domain, tmp_path_factory):
+    require_realtime_host()
     domain = module_ros_domain
     logs = tmp_path_factory.mktemp('managed_logs')
     bag = tmp_path_factory.mktemp('managed_bag') / 'run'

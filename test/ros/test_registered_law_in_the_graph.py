@@ -9,10 +9,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+from capacity_gate import require_realtime_host
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_pd_gravity_runs_through_the_graph(tmp_path, ros_domain):
+    require_realtime_host()
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''))
     out = tmp_path / 'run'

@@ -12,6 +12,7 @@ import numpy as np
 
 from cdsm_core.io import topics as T
 from test_bringup import BringUp
+from capacity_gate import require_realtime_host
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -50,6 +51,7 @@ def endpoints(domain: int, run: BringUp) -> dict:
 
 
 def test_the_truth_is_published_recorded_and_read_by_no_controller(tmp_path, ros_domain):
+    require_realtime_host()
     from cdsm_core.io.bag_reader import read_bag
     run = BringUp(tmp_path / 'run', ros_domain, 2.5)
     try:
