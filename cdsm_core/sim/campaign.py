@@ -179,9 +179,39 @@ def _init_worker(files: CampaignFiles, ready=None) -> None:
         ready.wait(timeout=600)
 
 
+class NoWorkers(RuntimeError):
+    """A Dask scheduler with no worker connected to it within the stated time."""
+
+
+def connect_scheduler(address: str, worker_timeout: float = 60.0, connect_timeout: float = 10.0, say=print):
+    """A Dask client of the scheduler at ``address`` with at least one worker.
+
+    A scheduler takes tasks with no worker connected and keeps them queued for ever (seen:
+    silent for 5 minutes at 0 of 10 runs).  So: refuse at once if there is no scheduler
+    (``connect_timeout``), say at once if it has no worker, and give up (:class:`NoWorkers`)
+    if none connects within ``worker_timeout`` seconds."""
+    from distributed import Client
+    try:
+        client = Client(address, timeout=connect_timeout)
+    except (OSError, TimeoutError) as exc:
+        raise NoWorkers(f'no Dask scheduler answers at {address} within {connect_timeout:.0f} s ({exc})') from None
+    if not client.scheduler_info().get('workers'):
+        say(f'no Dask worker is connected to {address}: waiting up to {worker_timeout:.0f} s for one '
+            f'(start one with: dask worker {address})')
+        try:
+            client.wait_for_workers(1, timeout=worker_timeout)
+        except TimeoutError:
+            client.close()
+            raise NoWorkers(f'no Dask worker connected to {address} within {worker_timeout:.0f} s: '
+                            'nothing was run') from None
+    return client
+
+
 def run_tasks(files: CampaignFiles, tasks: list[Task], workers: int = 2, backend: str = 'processes',
-              scheduler: str | None = None, progress: bool = True, client=None) -> list[dict]:
-    """Run every task; rows in task order whatever the completion order."""
+              scheduler: str | None = None, progress: bool = True, client=None,
+              worker_timeout: float = 60.0) -> list[dict]:
+    """Run every task; rows in task order whatever the completion order.  With a Dask
+    ``scheduler`` address, :class:`NoWorkers` if no worker connects within ``worker_timeout``."""
     tasks = list(tasks)
     rows: list = [None] * len(tasks)
     bar = None
@@ -213,7 +243,7 @@ def run_tasks(files: CampaignFiles, tasks: list[Task], workers: int = 2, backend
             cluster = None
             if own:
                 if scheduler:
-                    client = Client(scheduler)
+                    client = connect_scheduler(scheduler, worker_timeout)
                 else:
                     import dask
                     # Each of these takes the interpreter lock from the task's thread: the

@@ -13,13 +13,14 @@ Stages (``--stage``, default all):
 """
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
 import yaml
 
 from cdsm_core.control import registry
-from cdsm_core.sim.campaign import CAMPAIGN_LAWS, CampaignFiles, Task, run_task, run_tasks, write_csv
+from cdsm_core.sim.campaign import CAMPAIGN_LAWS, CampaignFiles, NoWorkers, Task, run_task, run_tasks, write_csv
 
 
 def _files(args) -> CampaignFiles:
@@ -100,7 +101,8 @@ def evaluate_stage(args, files, laws, out: Path, gains_file: Path | None) -> Pat
         tuned = yaml.safe_load(gains_file.read_text()) or {}
     tasks = [Task(law, s, tuned.get(law, {}).get('section'), tag='held_out') for law in laws for s in seeds]
     start = time.perf_counter()
-    rows = run_tasks(files, tasks, workers=args.workers, backend=args.backend, scheduler=args.scheduler)
+    rows = run_tasks(files, tasks, workers=args.workers, backend=args.backend, scheduler=args.scheduler,
+                     worker_timeout=args.worker_timeout)
     wall = time.perf_counter() - start
     failed = sum(r['failed'] for r in rows)
     print(f'{len(rows)} runs ({len(laws)} laws x {len(seeds)} held-out realisations) in {wall:.0f} s wall, '
@@ -125,7 +127,11 @@ def campaign_main(args) -> int:
         path.write_text(adopt(path.read_text(), tuned))
         print(f'{path}: the tuned gains of {", ".join(tuned)} written in')
     if args.stage in ('evaluate', 'all'):
-        evaluate_stage(args, files, laws, out, gains)
+        try:
+            evaluate_stage(args, files, laws, out, gains)
+        except NoWorkers as exc:
+            print(f'cdsm campaign: {exc}', file=sys.stderr, flush=True)
+            return 3
     if args.stage in ('report', 'all'):
         from cdsm_core.sim.campaign_report import write_report
         write_report(out / 'results.csv', out, tuning_dir=out)
@@ -144,7 +150,9 @@ def add_parser(sub, default_config) -> None:
     p.add_argument('--realisations', type=int, default=8, help='training realisations per trial')
     p.add_argument('--workers', type=int, default=2)
     p.add_argument('--backend', choices=('processes', 'dask', 'serial'), default='dask')
-    p.add_argument('--scheduler', default=None, help='Dask scheduler ADDRESS (default: a LocalCluster)')
+    p.add_argument('--scheduler', default=None, help='Dask scheduler ADDRESS for the evaluate stage (default: a LocalCluster)')
+    p.add_argument('--worker-timeout', type=float, default=60.0,
+                   help='with --scheduler: seconds to wait for a first worker before giving up (exit 3)')
     p.add_argument('--gains', default=None, help="tuned gains file (default OUT/tuned_gains.yaml); "
                                                  "'config': evaluate the controllers file's own sections")
     p.add_argument('--out', default='bench/campaign')

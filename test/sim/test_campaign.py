@@ -8,7 +8,7 @@ import pytest
 
 from cdsm_core.config import ConfigError, load_yaml
 from cdsm_core.model.robot import robot_from_dict
-from cdsm_core.sim.campaign import CampaignFiles, Task, cost, run_task, run_tasks
+from cdsm_core.sim.campaign import CampaignFiles, Task, cost, read_csv, run_task, run_tasks
 from cdsm_core.sim.campaign_report import paired
 from cdsm_core.sim.plant import Plant
 from cdsm_core.sim.uncertainty import draw, load_uncertainty
@@ -203,3 +203,60 @@ def test_tuning_table_says_what_the_second_half_of_the_budget_gained(tmp_path):
             study.tell(trial, value)
     row = tuning_table(tmp_path / 't.db').splitlines()[-1]
     assert row == '| `law` | 5 (1) | 43 | 2.0000 | 43 | 4.0000 | 50.0 % |', row
+
+
+# ---------------------------------------------------------------------- a Dask scheduler of the user's
+def _free_port() -> int:
+    import socket
+    with socket.socket() as sock:
+        sock.bind(('127.0.0.1', 0))
+        return sock.getsockname()[1]
+
+
+def _dask(*args):
+    """A Dask command of the venv (`dask scheduler`, `dask worker`), as a user starts it."""
+    import shutil
+    import subprocess
+    import sys
+    exe = Path(sys.executable).with_name('dask')
+    cmd = [str(exe)] if exe.exists() else [shutil.which('dask')]
+    return subprocess.Popen(cmd + list(args), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _campaign(address, out, timeout):
+    import subprocess
+    import sys
+    root = Path(__file__).resolve().parents[2]
+    return subprocess.run([sys.executable, '-m', 'cdsm_core.cli', 'campaign', '--stage', 'evaluate',
+                           '--law', 'pid', '--runs', '2', '--backend', 'dask', '--scheduler', address,
+                           '--worker-timeout', str(timeout), '--out', str(out)],
+                          cwd=root, capture_output=True, text=True, timeout=300)
+
+
+def test_a_scheduler_without_workers_is_named_at_once_and_given_up_on_then_a_worker_runs_it(tmp_path):
+    import time
+    port = _free_port()
+    address = f'tcp://127.0.0.1:{port}'
+    scheduler = _dask('scheduler', '--host', '127.0.0.1', '--port', str(port), '--no-dashboard')
+    worker = None
+    try:
+        started = time.monotonic()
+        result = _campaign(address, tmp_path / 'none', 3)
+        assert result.returncode == 3, result.stdout + result.stderr
+        assert f'no Dask worker is connected to {address}: waiting up to 3 s' in result.stdout
+        assert 'no Dask worker connected' in result.stderr and 'nothing was run' in result.stderr
+        assert not (tmp_path / 'none' / 'results.csv').exists()
+        assert time.monotonic() - started < 120
+        worker = _dask('worker', address, '--nworkers', '1', '--nthreads', '1', '--no-dashboard')
+        result = _campaign(address, tmp_path / 'one', 120)
+        assert result.returncode == 0, result.stdout + result.stderr
+        rows = read_csv(tmp_path / 'one' / 'results.csv')
+        assert [row['law'] for row in rows] == ['pid', 'pid'] and not any(row['failed'] for row in rows)
+    finally:
+        for proc in (worker, scheduler):
+            if proc is not None:
+                proc.terminate()
+                try:
+                    proc.wait(10)
+                except Exception:  # noqa: BLE001
+                    proc.kill()
