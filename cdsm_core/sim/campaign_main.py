@@ -21,6 +21,7 @@ import yaml
 
 from cdsm_core.control import registry
 from cdsm_core.sim.campaign import CAMPAIGN_LAWS, CampaignFiles, NoWorkers, Task, run_task, run_tasks, write_csv
+from cdsm_core.sim.seed_ledger import EvaluationRefused
 
 
 def _files(args) -> CampaignFiles:
@@ -94,8 +95,22 @@ def _plain(value):
 
 
 def evaluate_stage(args, files, laws, out: Path, gains_file: Path | None) -> Path:
+    from cdsm_core.sim import seed_ledger
     from cdsm_core.sim.uncertainty import load_uncertainty
-    seeds = list(load_uncertainty(files.uncertainty).seeds.held_out.seeds)[:args.runs]
+    protocol = Path(args.protocol) if args.protocol else out / 'protocol.md'
+    if not protocol.exists():
+        raise seed_ledger.EvaluationRefused(
+            f'no evaluation protocol at {protocol}: write it down before the first look at held-out data '
+            '(laws, budgets, objective, seeds, metrics, tests; bench/campaign/protocol.md is one), or name it '
+            'with --protocol PATH')
+    ledger = out / 'seed_ledger.yaml'
+    held_out = load_uncertainty(files.uncertainty).seeds.held_out.seeds
+    chosen, reused = seed_ledger.choose(held_out, seed_ledger.load(ledger), args.runs, args.held_out_start,
+                                        args.reuse_held_out)
+    if reused:
+        print('WARNING: evaluating on held-out seeds consumed already: '
+              + '; '.join(e.describe() for e in reused), file=sys.stderr, flush=True)
+    seeds = list(chosen)
     tuned = {}
     if gains_file is not None and gains_file.exists():
         tuned = yaml.safe_load(gains_file.read_text()) or {}
@@ -105,9 +120,12 @@ def evaluate_stage(args, files, laws, out: Path, gains_file: Path | None) -> Pat
                      worker_timeout=args.worker_timeout)
     wall = time.perf_counter() - start
     failed = sum(r['failed'] for r in rows)
-    print(f'{len(rows)} runs ({len(laws)} laws x {len(seeds)} held-out realisations) in {wall:.0f} s wall, '
-          f'{failed} failed', flush=True)
-    return write_csv(rows, out / 'results.csv')
+    print(f'{len(rows)} runs ({len(laws)} laws x {len(seeds)} held-out realisations, seeds {chosen.start}..'
+          f'{chosen.stop - 1}) in {wall:.0f} s wall, {failed} failed', flush=True)
+    path = write_csv(rows, out / 'results.csv')
+    seed_ledger.record(ledger, chosen, seed_ledger.protocol_id(protocol), laws, bool(reused),
+                       note=f'{len(rows)} runs, {failed} failed')
+    return path
 
 
 def campaign_main(args) -> int:
@@ -132,6 +150,9 @@ def campaign_main(args) -> int:
         except NoWorkers as exc:
             print(f'cdsm campaign: {exc}', file=sys.stderr, flush=True)
             return 3
+        except EvaluationRefused as exc:
+            print(f'cdsm campaign: {exc}', file=sys.stderr, flush=True)
+            return 4
     if args.stage in ('report', 'all'):
         from cdsm_core.sim.campaign_report import write_report
         write_report(out / 'results.csv', out, tuning_dir=out)
@@ -146,6 +167,12 @@ def add_parser(sub, default_config) -> None:
                         'comments kept')
     p.add_argument('--law', default='all', help=f'all ({", ".join(CAMPAIGN_LAWS)}) or a comma-separated list')
     p.add_argument('--runs', type=int, default=200, help='held-out realisations per law')
+    p.add_argument('--held-out-start', type=int, default=None,
+                   help='first held-out seed (default: the first one OUT/seed_ledger.yaml has not consumed)')
+    p.add_argument('--reuse-held-out', action='store_true',
+                   help='evaluate on held-out seeds consumed before (refused otherwise; the report says so)')
+    p.add_argument('--protocol', default=None,
+                   help='the evaluation protocol the run follows (default OUT/protocol.md; required)')
     p.add_argument('--trials', type=int, default=12, help='tuning trials per law (equal budget)')
     p.add_argument('--realisations', type=int, default=8, help='training realisations per trial')
     p.add_argument('--workers', type=int, default=2)

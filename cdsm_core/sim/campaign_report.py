@@ -190,6 +190,22 @@ def tuning_table(tuning_db: Path) -> str:
     return '\n'.join(lines)
 
 
+def seeds_section(rows, ledger_path: Path) -> list[str]:
+    """The ledger's consumptions, and whether these results' seeds had been consumed before
+    the evaluation that produced them (its entry: the last one of their range)."""
+    from cdsm_core.sim import seed_ledger
+    entries = seed_ledger.load(ledger_path)
+    if not entries or not rows:
+        return []
+    seeds = sorted({int(r['seed']) for r in rows})
+    span = range(seeds[0], seeds[-1] + 1)
+    mine = [i for i, e in enumerate(entries) if e.first == span.start and e.last == span.stop - 1]
+    earlier = []
+    if mine and entries[mine[-1]].reused:
+        earlier = seed_ledger.overlapping(span, entries[:mine[-1]])
+    return seed_ledger.report_section(entries, earlier)
+
+
 def write_report(results: Path, out: Path, tuning_dir: Path | None = None) -> Path:
     rows = read_csv(results)
     db = tuning_dir / 'tuning.db' if tuning_dir is not None else None
@@ -201,6 +217,7 @@ def write_report(results: Path, out: Path, tuning_dir: Path | None = None) -> Pa
             '## Paired comparisons (same realisations)', '', paired_table(rows), '']
     if db is not None and db.exists():
         text += ['## Tuning budget (training realisations only)', '', tuning_table(db), '']
+    text += seeds_section(rows, out / 'seed_ledger.yaml')
     if failed:
         text += ['## Failed runs', '', '| law | seed | error |', '|---|---|---|']
         text += [f'| {r["law"]} | {int(r["seed"])} | {r["error"]} |' for r in failed[:50]]

@@ -229,7 +229,8 @@ def _campaign(address, out, timeout):
     root = Path(__file__).resolve().parents[2]
     return subprocess.run([sys.executable, '-m', 'cdsm_core.cli', 'campaign', '--stage', 'evaluate',
                            '--law', 'pid', '--runs', '2', '--backend', 'dask', '--scheduler', address,
-                           '--worker-timeout', str(timeout), '--out', str(out)],
+                           '--worker-timeout', str(timeout), '--out', str(out),
+                           '--protocol', str(root / 'bench' / 'campaign' / 'protocol.md')],
                           cwd=root, capture_output=True, text=True, timeout=300)
 
 
