@@ -195,8 +195,10 @@ class Theorem2Settings(SlotineLiSettings):
     beta0: float = gain('sigma-modification of (21)', nonnegative=True)
     leakage_toward: str = setting('what the sigma-modification of (21) pulls pi_hat toward: nominal = the '
                                   "prior, -beta0 K_pi^-1 (pi_hat - pi_0) with pi_0 the nominal model's pi; "
-                                  'zero = -beta0 K_pi^-1 pi_hat (the earlier form, kept for comparison)',
-                                  kind='string', choices=('nominal', 'zero'), default='nominal')
+                                  'zero = -beta0 K_pi^-1 pi_hat (the earlier form, kept for comparison); '
+                                  'printed = +beta0 K_pi^-1 pi_hat, (21) as printed, kept only to show it fail '
+                                  '(positive feedback on pi_hat)',
+                                  kind='string', choices=('nominal', 'zero', 'printed'), default='nominal')
     beta: float = gain('leakage beta of (22)', nonnegative=True)
     lambda_: float = gain('adaptation time scale lambda of (22)', key='lambda', positive=True)
     epsilon2: float = gain('epsilon2 of (20)', 'N m rad/s', positive=True)
@@ -442,9 +444,11 @@ class Theorem2Controller(_SlotineLiController):
     def __init__(self, robot, tension, *, beta0, beta, lambda_, epsilon2, zeta_hat0, zeta_min,
                  zeta_max, zeta_layer=None, leakage_toward='nominal', **kwargs):
         super().__init__(robot, tension, **kwargs)
-        if leakage_toward not in ('nominal', 'zero'):
-            raise ValueError(f"leakage_toward must be 'nominal' or 'zero', got {leakage_toward!r}")
+        if leakage_toward not in ('nominal', 'zero', 'printed'):
+            raise ValueError(f"leakage_toward must be 'nominal', 'zero' or 'printed', got {leakage_toward!r}")
         self.leakage_toward = leakage_toward
+        # (21) as printed adds +beta0 K_pi^-1 pi_hat: the same term with the other sign
+        self.leakage_sign = -1.0 if leakage_toward == 'printed' else 1.0
         if leakage_toward == 'nominal':
             self.leakage_target = self.pi.copy()
         self.beta0 = float(beta0)
@@ -469,7 +473,7 @@ class Theorem2Controller(_SlotineLiController):
     def _joint_torque(self, dt, q, dq, q_d, dq_d, ddq_d):
         q_tilde, dq_r, ddq_r, sigma_q = self._errors(q, dq, q_d, dq_d, ddq_d)
         Phi = self.robot.regressor(q, dq, dq_r, ddq_r)
-        self._adapt(dt, Phi, sigma_q, leakage=self.beta0)           # (21), -beta0 (see class doc)
+        self._adapt(dt, Phi, sigma_q, leakage=self.leakage_sign * self.beta0)   # (21), -beta0 (see class doc)
         norm = float(np.sqrt(sigma_q @ sigma_q))
         zeta_rate = (norm - self.beta * self.zeta_hat) / self.lambda_   # (22)
         self.zeta_hat = float(self.zeta_projection.step(np.array([self.zeta_hat]),

@@ -286,22 +286,50 @@ def test_missing_gain_and_unknown_law(robot):
     assert isinstance(build('theorem1', robot), Theorem1Controller)
 
 
-def test_printed_leakage_sign_diverges_and_ours_stays_bounded(robot, traj):
-    """(21) as printed, pi_hat' = ... + beta0 K_pi^-1 pi_hat, makes pi_hat grow exponentially
-    whenever sigma_q ~ 0 (nothing in the proof bounds it); the -beta0 of the proof decays
-    (here its form toward zero; toward the prior: test_theorem2_leakage_forms_side_by_side)."""
-    ctrl = build('theorem2', robot, projection={'enabled': False}, leakage_toward='zero')
-    q_d, dq_d, ddq_d = traj.sample(1.0)
+def on_the_reference(ctrl, q_d, dq_d, ddq_d, seconds=10.0, dt=0.004):
+    """Run the controller ``seconds`` on the reference itself (sigma_q = 0: only the leakage
+    moves pi_hat); pi_hat before and after."""
     begin(ctrl, 0.0, q_d, dq_d)
     start = ctrl.pi_hat.copy()
-    printed = start.copy()
-    dt = 0.004
-    for k in range(2500):                               # 10 s on the reference: sigma_q = 0
+    for k in range(round(seconds / dt)):
         step(ctrl, 1.0 + k * dt, dt, q_d, dq_d, q_d, dq_d, ddq_d)
-        printed = printed + dt * ctrl.beta0 / ctrl.K_pi * printed
-    assert np.all(np.abs(ctrl.pi_hat) <= np.abs(start))
+    return start, ctrl.pi_hat.copy()
+
+
+def test_printed_leakage_sign_diverges_and_ours_stays_bounded(robot, traj):
+    """(21) as printed, pi_hat' = ... + beta0 K_pi^-1 pi_hat, run through the controller
+    (``leakage_toward: printed``) with sigma_q = 0: without Proj pi_hat grows
+    exponentially (nothing in the proof bounds it); the -beta0 of the proof decays."""
+    q_d, dq_d, ddq_d = traj.sample(1.0)
+    start, printed = on_the_reference(build('theorem2', robot, projection={'enabled': False},
+                                            leakage_toward='printed'), q_d, dq_d, ddq_d)
     growth = np.abs(printed) / np.maximum(np.abs(start), 1e-12)
-    assert growth.max() > 10.0                          # e^(beta0 / K_pi * 10 s) for the smallest K_pi
+    assert growth.max() > 10.0                     # e^(beta0 / K_pi * 10 s) for the smallest K_pi
+    assert np.all(growth >= 1.0)                   # nothing shrinks: positive feedback on every one
+    _, ours = on_the_reference(build('theorem2', robot, projection={'enabled': False},
+                                     leakage_toward='zero'), q_d, dq_d, ddq_d)
+    assert np.all(np.abs(ours) <= np.abs(start))
+
+
+def test_printed_leakage_with_proj_pins_the_fast_estimates_at_the_box_edge_away_from_zero(robot, traj):
+    """Proj (on by default) bounds the printed form's growth, but only at the box: every
+    estimate whose leakage rate beta0/K_pi is >= 0.1/s ends on the edge of the box away from
+    zero, 50 % or more off the true parameter, where the proof's form (toward the prior)
+    keeps every estimate within its 10 % prior error and clear of the edges."""
+    q_d, dq_d, ddq_d = traj.sample(1.0)
+    ctrl = build('theorem2', robot, leakage_toward='printed')
+    _, printed = on_the_reference(ctrl, q_d, dq_d, ddq_d)
+    box, pi = ctrl.projection, ctrl.pi
+    fast = ctrl.beta0 / ctrl.K_pi >= 0.1
+    assert fast.sum() >= 3
+    edge = np.where(np.abs(box.upper) >= np.abs(box.lower), box.upper, box.lower)   # away from zero
+    np.testing.assert_allclose(printed[fast], edge[fast], rtol=0, atol=1e-9 + 1e-6 * np.abs(edge[fast]).max())
+    assert np.all(np.abs(printed[fast] - pi[fast]) >= 0.5 * np.abs(pi[fast]))
+    nominal = build('theorem2', robot, leakage_toward='nominal')
+    start, ours = on_the_reference(nominal, q_d, dq_d, ddq_d)
+    assert np.all(np.abs(ours - pi) <= np.abs(start - pi) + 1e-15)
+    clearance = np.minimum(ours - box.lower, box.upper - ours)
+    assert np.all(clearance > box.layer)
 
 
 @pytest.mark.parametrize('law', LAWS)
@@ -339,7 +367,8 @@ def test_theorem2_leakage_forms_side_by_side(robot, traj):
         ends[form] = ctrl.pi_hat.copy()
     pi = ctrl.pi
     rate = ctrl.beta0 / ctrl.K_pi
-    printed = start * np.exp(rate * 10.0)
+    _, printed = on_the_reference(build('theorem2', robot, projection={'enabled': False}, leakage_toward='printed'),
+                                  q_d, dq_d, ddq_d)
     assert np.max(np.abs(printed) / np.maximum(np.abs(start), 1e-12)) > 10.0
     toward_zero = np.abs(ends['zero'] - pi) / np.maximum(np.abs(pi), 1e-12)
     assert toward_zero.max() > 0.5                               # far beyond the prior's 10 %
