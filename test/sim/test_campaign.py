@@ -9,7 +9,7 @@ import pytest
 from cdsm_core.config import ConfigError, load_yaml
 from cdsm_core.model.robot import robot_from_dict
 from cdsm_core.sim.campaign import CampaignFiles, Task, cost, read_csv, run_task, run_tasks
-from cdsm_core.sim.campaign_report import paired
+from cdsm_core.sim.campaign_report import BOOTSTRAP, paired
 from cdsm_core.sim.plant import Plant
 from cdsm_core.sim.uncertainty import draw, load_uncertainty
 
@@ -123,7 +123,38 @@ def test_paired_statistics_on_known_differences():
     rows.append({'law': 'A', 'seed': 999, 'failed': 0, 'rms_q': 0.0})   # no partner: left out
     n, median, (lo, hi), win = paired(rows, 'A', 'B')
     assert n == 100 and win == pytest.approx(0.9)
-    assert median == pytest.approx(-0.1) and lo <= -0.1 + 1e-9 and hi >= -0.1 - 1e-9
+    assert median == pytest.approx(-0.1)
+
+
+def test_the_bootstrap_interval_is_the_exact_one_of_the_median():
+    """Differences with a known bootstrap distribution: for n (odd) distinct values d_(1) <
+    ... < d_(n), the resampled median is <= d_(k) exactly when at least (n + 1)/2 of n draws
+    are, so P = P(Binomial(n, k/n) >= (n + 1)/2); the 95 % percentile interval is the
+    2.5 % and 97.5 % points of that distribution.  Each bound's exact level must bracket
+    2.5 % / 97.5 % to within 3 sigma of the Monte Carlo error of BOOTSTRAP resamples; a 90 %
+    or 99 % interval, or swapped bounds, fail."""
+    from scipy.stats import binom
+    n = 401
+    d = np.sort(np.random.default_rng(7).normal(0.0, 1.0, n))
+    order = np.random.default_rng(8).permutation(n)
+    rows = []
+    for seed, i in enumerate(order):
+        rows += [{'law': 'A', 'seed': seed, 'failed': 0, 'rms_q': 1.0 + d[i]},
+                 {'law': 'B', 'seed': seed, 'failed': 0, 'rms_q': 1.0}]
+    count, median, (lo, hi), win = paired(rows, 'A', 'B')
+    assert count == n and median == pytest.approx(d[n // 2]) and win == pytest.approx(np.mean(d < 0))
+    cdf = binom.sf((n + 1) // 2 - 1, n, np.arange(1, n + 1) / n)    # P(median* <= d_(k)), k = 1..n
+
+    tol = 3 * np.sqrt(0.025 * 0.975 / BOOTSTRAP)     # 3 sigma of a Monte Carlo quantile's level
+
+    def level_bracket(x):               # the exact CDF just below and at x (x is one of the d_(k))
+        k = int(np.clip(np.searchsorted(d, x, side='right') - 1, 0, n - 1))
+        return (cdf[k - 1] if k > 0 else 0.0) - tol, cdf[k] + tol
+    low, high = level_bracket(lo), level_bracket(hi)
+    assert low[0] <= 0.025 <= low[1] and high[0] <= 0.975 <= high[1], (low, high)
+    for level in (0.90, 0.99):          # the test tells the level apart
+        assert not (low[0] <= (1 - level) / 2 <= low[1] and high[0] <= (1 + level) / 2 <= high[1])
+    assert lo < median < hi
 
 
 def test_a_crashed_tuning_run_keeps_its_seed_with_the_trial(tmp_path):
