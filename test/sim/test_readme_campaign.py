@@ -74,3 +74,20 @@ def test_the_spearman_sentence():
     strongest = max(pid, key=lambda k: abs(pid[k]))
     assert strongest == 'loss' and agrees(printed[-1], abs(pid[strongest]))
     assert f'(the loss rate, {pid[strongest]:.2f})' in text
+
+
+def test_the_default_plant_sentence():
+    """The tuned gains on the default plant: README quotes bench/campaign/default_plant.csv."""
+    runs_ = {(r['law'], r['capstan_direction']): r for r in read_csv(ROOT / 'bench' / 'campaign' / 'default_plant.csv')}
+    text = ' '.join(README.split())
+    sentence = text[text.index('tuned Theorem 1 trips the drives at'):text.index('without a trip')]
+    found = re.search(r'trips the drives at (\d+\.\d) s \((\d+) N\) and tuned PID oscillates \(RMS \|\|q~\|\| '
+                      r'(\d\.\d\d) rad\); with sliding friction on the same plant they run at (\d\.\d+) and '
+                      r'(\d\.\d+) rad', sentence)
+    assert found, sentence
+    t1, pid = runs_[('theorem1', 'fixed')], runs_[('pid', 'fixed')]
+    assert agrees(found[1], t1['trip_time']) and agrees(found[2], t1['tension_max']) and t1['trips'] >= 1
+    assert agrees(found[3], pid['rms_q']) and pid['trips'] == 0
+    for law, printed in (('theorem1', found[4]), ('pid', found[5])):
+        run = runs_[(law, 'sliding')]
+        assert agrees(printed, run['rms_q']) and run['trips'] == 0
