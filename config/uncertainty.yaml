@@ -43,6 +43,25 @@ uncertainty:
     joint_noise_counts: [0.3, 1.0]
     # Load cell noise 0.1-0.5 N sigma around plant.yaml's 0.3 N (transmitter and cabling).
     load_cell_noise: [0.1, 0.5]
+  calibration:
+    # Drawn per device from a stream of their own (the other draws of a seed are as without
+    # them). The controllers know none of these: they take the load cells, encoders, lead and
+    # torque constant at their nominal values.
+    # Strain-gauge load cells of ~1 kN: zero drift 0.1-0.3 % of full scale with temperature
+    # and mounting, +-3 N.
+    load_cell_bias: [-3.0, 3.0]
+    # Gain error after calibration +-0.5 %, and a cable that pulls a few degrees off the cell's
+    # axis reads low by 1 - cos: biased low, [0.98, 1.005].
+    load_cell_scale: [0.98, 1.005]
+    # A servo motor's torque constant falls as its magnets warm (NdFeB ~ -0.1 %/K; a motor
+    # 40-60 K over ambient gives 4-6 % less), and the drive's current loop is calibrated
+    # cold: biased low, [0.94, 1.0].
+    torque_constant: [0.94, 1.0]
+    # Lead accuracy of a ground ball screw (C5-C7: <= 0.05 mm over 300 mm) is negligible; the
+    # screw's and the coupling's axial compliance under load make the effective lead +-0.5 %.
+    screw_lead_factor: [0.995, 1.005]
+    # Homing of the joint encoders against a reference mark, +-1 mrad per joint.
+    encoder_zero_offset: [-1.0e-3, 1.0e-3]
   loop:
     # The graph's measured floor 1.4 ms (plant.yaml) +-0.2 ms and up to 2 ms with a busier host.
     delay: [1.2e-3, 2.0e-3]

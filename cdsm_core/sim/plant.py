@@ -338,11 +338,13 @@ def _integrate(x, seg_tau, seg_h, seg_nsub, snap, n, m, cab, jnt, M, Cm, g, qmid
 
 
 @njit(cache=True)
-def _sensor_kernel(x, x_snap, tension, noise, last_q, const, dt, window, n, m):
+def _sensor_kernel(x, x_snap, tension, noise, last_q, const, calibration, dt, window, n, m):
     """Encoders and load cells at the end of a cycle, section 6.1.
 
     const = (joint resolution, joint noise [counts], motor resolution, motor noise [counts],
-    load-cell resolution, load-cell noise [N]).  Positions: round(value / res + sigma * w) * res.
+    load-cell resolution, load-cell noise [N]); calibration = (joint zero offsets (n), load-cell
+    scales (m), load-cell biases (m)): a joint encoder reads q + offset, a load cell
+    scale tau0 + bias.  Positions: round(value / res + sigma * w) * res.
     Joint velocity: backward difference of the joint encoder over the sample period dt.
     Motor velocity: the drive differences its own encoder over `window` (x_snap holds the
     state at the window's start).  Load cells read the input tension tau0 (point 1)."""
@@ -353,13 +355,13 @@ def _sensor_kernel(x, x_snap, tension, noise, last_q, const, dt, window, n, m):
     theta = np.empty(m)
     dtheta = np.empty(m)
     for j in range(n):
-        q[j] = np.rint(x[j] / jr + jn * noise[j]) * jr
+        q[j] = np.rint((x[j] + calibration[j]) / jr + jn * noise[j]) * jr
         dq[j] = (q[j] - last_q[j]) / dt if dt > 0.0 else 0.0
     for c in range(m):
         theta[c] = np.rint(x[2 * n + c] / mr + mn * noise[n + c]) * mr
         before = np.rint(x_snap[2 * n + c] / mr + mn * noise[n + m + c]) * mr
         dtheta[c] = (theta[c] - before) / window if window > 0.0 else 0.0
-        t = tension[c] + ln * noise[n + 2 * m + c]
+        t = calibration[n + c] * tension[c] + calibration[n + m + c] + ln * noise[n + 2 * m + c]
         tau[c] = np.rint(t / lr) * lr if lr > 0.0 else t
     return q, dq, tau, theta, dtheta
 
@@ -444,6 +446,13 @@ class TruthSettings:
     slider_damping: np.ndarray | None = setting("true guide damping C_T; null = the robot config's",
                                                 'N s/m', kind='vector', length='m', nonnegative=True,
                                                 default=None)
+    torque_constant: np.ndarray | None = setting('torque each drive applies per unit it is commanded (its motor '
+                                                 "torque constant against the drive's nominal one; a warm "
+                                                 'motor gives less); null = 1', kind='vector', length='m',
+                                                 positive=True, default=None)
+    screw_lead: np.ndarray | None = setting("true ball-screw lead D of (8)-(9); null = the robot config's "
+                                            '(what the controllers use)', 'm/rad', kind='vector', length='m',
+                                            positive=True, default=None)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -468,14 +477,25 @@ class MotorEncoderSettings(EncoderSettings):
 
 
 @dataclass(frozen=True, kw_only=True)
+class JointEncoderSettings(EncoderSettings):
+    zero_offset: np.ndarray | None = setting('reading at the true zero of each joint (homing error): the '
+                                             'encoder reads q + offset; null = 0', 'rad', kind='vector',
+                                             length='n', default=None)
+
+
+@dataclass(frozen=True, kw_only=True)
 class LoadCellSettings:
     resolution: float = setting('load cell resolution', 'N', nonnegative=True)
     noise: float = setting('load cell noise (sigma)', 'N', nonnegative=True)
+    bias: np.ndarray | None = setting('zero error of each load cell: it reads scale * tau0 + bias; null = 0',
+                                      'N', kind='vector', length='m', default=None)
+    scale: np.ndarray | None = setting('gain error of each load cell (1 = calibrated); null = 1',
+                                       kind='vector', length='m', positive=True, default=None)
 
 
 @dataclass(frozen=True, kw_only=True)
 class SensorSettings:
-    joint_encoder: EncoderSettings = setting('joint encoders', kind='section', schema=EncoderSettings)
+    joint_encoder: JointEncoderSettings = setting('joint encoders', kind='section', schema=JointEncoderSettings)
     motor_encoder: MotorEncoderSettings = setting('motor encoders', kind='section', schema=MotorEncoderSettings)
     load_cell: LoadCellSettings = setting('load cells', kind='section', schema=LoadCellSettings)
 
@@ -521,6 +541,11 @@ class PlantConfig:
     load_cell_resolution: float   # [N]
     load_cell_noise: float        # [N, sigma]
     seed: int                     # default seed
+    torque_constant: np.ndarray | None = None    # applied / commanded torque per drive; None: 1
+    screw_lead: np.ndarray | None = None         # true D [m/rad]; None: the robot config's
+    joint_zero_offset: np.ndarray | None = None  # encoder reading at the true zero [rad]; None: 0
+    load_cell_bias: np.ndarray | None = None     # [N]; None: 0
+    load_cell_scale: np.ndarray | None = None    # None: 1
 
     @classmethod
     def from_dict(cls, data: dict, n: int, m: int, path: str | Path | None = None) -> 'PlantConfig':
@@ -548,7 +573,8 @@ class PlantConfig:
             motor_counts=motor.counts_per_rev, motor_noise=motor.noise_counts,
             motor_velocity_window=motor.velocity_window,
             load_cell_resolution=cell.resolution, load_cell_noise=cell.noise,
-            seed=settings.seed,
+            seed=settings.seed, torque_constant=truth.torque_constant, screw_lead=truth.screw_lead,
+            joint_zero_offset=joint.zero_offset, load_cell_bias=cell.bias, load_cell_scale=cell.scale,
         )
 
 
@@ -600,8 +626,15 @@ class Plant:
             raise ConfigError('cables.stiffness', 'the plant needs a cable stiffness (robot config '
                               'or plant.truth.cable_stiffness)', robot.source)
         self.cable_damping = np.asarray(cfg.cable_damping, float).copy()
-        self.lead = drive.lead.copy()
-        self.rotor_inertia = drive.rotor_inertia.copy()
+        self.lead = (drive.lead if cfg.screw_lead is None else np.asarray(cfg.screw_lead, float)).copy()
+        self.torque_constant = np.ones(m) if cfg.torque_constant is None else np.asarray(cfg.torque_constant, float).copy()
+        # calibration errors of the sensors: the encoder reads q + offset, a load cell scale tau0 + bias
+        self._calibration = np.concatenate([
+            np.zeros(n) if cfg.joint_zero_offset is None else np.asarray(cfg.joint_zero_offset, float),
+            np.ones(m) if cfg.load_cell_scale is None else np.asarray(cfg.load_cell_scale, float),
+            np.zeros(m) if cfg.load_cell_bias is None else np.asarray(cfg.load_cell_bias, float)])
+        # the slider seen through the true screw (BallScrewDrive.rotor_inertia with the true lead)
+        self.rotor_inertia = drive.motor_inertia + drive.screw_inertia + self.lead ** 2 * drive.slider_mass
         self.torque_limit = drive.torque_limit.copy()
         self.capstan_friction = float(cables.mu)
         # The sliding model's v_s (0: the fixed factor).  At rest its smooth sign is 0, so the
@@ -744,7 +777,7 @@ class Plant:
         dtheta = -(dl @ dq0) / self.lead + 0.0  # + 0.0: no -0.0 at rest
         self._x = np.concatenate([q0, dq0, theta, dtheta])
         self._tension = tau0.copy()
-        self._torque = self.lead * tau0
+        self._torque = self.lead * tau0 / self.torque_constant   # what the drives command to hold it
         self._t = 0.0
         # Every reset restarts the sensor-noise stream: a run after reset(q0) is the same
         # whatever was simulated before (the hardware node steps once to compile, then resets).
@@ -785,6 +818,8 @@ class Plant:
         times.append(dt)
         cfg = self.config
         n, m = self.n, self.m
+        commanded = torques
+        torques = [self.torque_constant * tau for tau in torques]   # what the motors deliver
         # Enough intervals that none is longer than max_interval nor lets a joint turn more
         # than max_angle (the freezing error grows with (q' h)^2: a fast fall gets finer steps).
         speed = max(abs(v) for v in self._x[n:2 * n].tolist())
@@ -828,7 +863,7 @@ class Plant:
         if not math.isfinite(sum(x.tolist())):
             raise FloatingPointError(f'plant state diverged at t = {self._t + dt:.4f} s')
         self._t += dt
-        self._torque = torques[-1]
+        self._torque = commanded[-1]          # the drives report what they were asked for
         self._sample_sensors(dt, window)
 
     def _pieces(self, start: float, end: float, span: float, times: list, torques: list):
@@ -863,7 +898,7 @@ class Plant:
         previous sample (None at reset: no earlier sample to difference)."""
         noise = self._rng.standard_normal(self.n + 3 * self.m)
         q, dq, tau, theta, dtheta = _sensor_kernel(self._x, self._x_snap, self._tension, noise,
-                                                   self._last_q_meas, self._sensor_constants,
+                                                   self._last_q_meas, self._sensor_constants, self._calibration,
                                                    0.0 if dt is None else dt, window, self.n, self.m)
         if dt is None:
             # The drives initialise their velocity estimates from the known initial state.

@@ -107,6 +107,15 @@ class SensorRanges(_Ranges):
 
 
 @dataclass(frozen=True, kw_only=True)
+class CalibrationRanges(_Ranges):
+    load_cell_bias: np.ndarray = _range('zero error of each load cell', 'N')
+    load_cell_scale: np.ndarray = _range('gain error of each load cell (1 = calibrated)', positive=True)
+    torque_constant: np.ndarray = _range('torque each drive delivers per unit commanded', positive=True)
+    screw_lead_factor: np.ndarray = _range('true ball-screw lead over the nominal one', positive=True)
+    encoder_zero_offset: np.ndarray = _range('joint encoder reading at the true zero (homing error)', 'rad')
+
+
+@dataclass(frozen=True, kw_only=True)
 class LoopRanges(_Ranges):
     delay: np.ndarray = _range('sample -> command at the drives (at most one control period)', 's', lo=0.0,
                                hi=CONTROL_PERIOD)
@@ -148,6 +157,10 @@ class UncertaintySettings(_Ranges):
     joints: JointRanges = setting('joint friction', kind='section', schema=JointRanges)
     drives: DriveRanges = setting('ball-screw drives', kind='section', schema=DriveRanges)
     sensors: SensorRanges = setting('sensor noise', kind='section', schema=SensorRanges)
+    calibration: CalibrationRanges | None = setting(
+        'calibration errors of the sensors and drives, each drawn per device from a stream of its own '
+        '(a set without them draws everything else as before); absent = exact calibration', kind='section',
+        schema=CalibrationRanges, default=None)
     loop: LoopRanges = setting('the modelled loop', kind='section', schema=LoopRanges)
     initial_offset: np.ndarray = _range('initial offset from the path on every joint', 'rad', lo=0.0, hi=0.5)
     seeds: SeedSettings = setting('training and held-out seed ranges', kind='section', schema=SeedSettings)
@@ -253,6 +266,18 @@ def draw(settings: UncertaintySettings, seed: int, robot_data: dict, plant_data:
                 jitter_distribution='half_normal', loss=float(_u(rng, s.loop.loss)), stalls=[], seed=None)
     p['loop'] = loop
     p['seed'] = int(rng.integers(0, 2 ** 31))          # sensor noise and latency streams
+    if s.calibration is not None:
+        # a stream of its own: adding these left every other draw of a seed as it was
+        cal, c = np.random.default_rng(np.random.SeedSequence([int(seed), 10])), s.calibration
+        bias, scale = _u(cal, c.load_cell_bias, m), _u(cal, c.load_cell_scale, m)
+        sensors['load_cell'].update(bias=[float(v) for v in bias], scale=[float(v) for v in scale])
+        torque = _u(cal, c.torque_constant, m)
+        lead = np.broadcast_to(np.asarray(drive['lead'], float), (m,)) * _u(cal, c.screw_lead_factor, m)
+        truth.update(torque_constant=[float(v) for v in torque], screw_lead=[float(v) for v in lead])
+        zero = _u(cal, c.encoder_zero_offset, n)
+        sensors['joint_encoder']['zero_offset'] = [float(v) for v in zero]
+        drawn.update(mean_load_cell_bias=float(bias.mean()), mean_load_cell_scale=float(scale.mean()),
+                     mean_torque_constant=float(torque.mean()), mean_encoder_offset=float(np.abs(zero).mean()))
     offset = np.full(n, float(_u(rng, s.initial_offset)))
     drawn.update(delay=loop['delay'], jitter=loop['jitter'], loss=loop['loss'],
                  initial_offset=float(offset[0]), mean_coulomb=float(coulomb.mean()),

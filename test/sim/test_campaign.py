@@ -80,6 +80,34 @@ def test_realisations_by_seed(nominal_data):
     assert not np.allclose(plant.true_robot.parameters()[:12], nominal.parameters()[:12])   # the inertial ones
 
 
+def test_calibration_errors_come_from_a_stream_of_their_own_and_reach_the_plant(nominal_data):
+    """With the calibration section every other draw of a seed is what it was without it;
+    each calibration error lies in its range and is in the plant the realisation builds."""
+    robot_data, plant_data, nominal = nominal_data
+    data = load_yaml(UNCERTAINTY)
+    with_cal = load_uncertainty(UNCERTAINTY, data)
+    bare = copy.deepcopy(data)
+    del bare['uncertainty']['calibration']
+    without = load_uncertainty(UNCERTAINTY, bare)
+    assert without.calibration is None and with_cal.calibration is not None
+    a, b = draw(with_cal, 11, robot_data, plant_data), draw(without, 11, robot_data, plant_data)
+    assert a.robot_data == b.robot_data
+    ta, tb = a.plant_data['plant']['truth'], b.plant_data['plant']['truth']
+    sa, sb = a.plant_data['plant']['sensors'], b.plant_data['plant']['sensors']
+    assert {k: v for k, v in ta.items() if k not in ('torque_constant', 'screw_lead')} == tb
+    assert {k: {f: x for f, x in v.items() if f not in ('bias', 'scale', 'zero_offset')} for k, v in sa.items()} == sb
+    assert {k: v for k, v in a.drawn.items() if k in b.drawn} == b.drawn
+    c = with_cal.calibration
+    checks = ((sa['load_cell']['bias'], c.load_cell_bias), (sa['load_cell']['scale'], c.load_cell_scale),
+              (ta['torque_constant'], c.torque_constant), (sa['joint_encoder']['zero_offset'], c.encoder_zero_offset),
+              (np.array(ta['screw_lead']) / np.asarray(robot_data['drive']['lead'], float), c.screw_lead_factor))
+    for values, (lo, hi) in checks:
+        assert np.all((lo <= np.asarray(values)) & (np.asarray(values) <= hi)) and np.ptp(values) > 0
+    plant = Plant.from_config(a.robot_data, a.plant_data, nominal=nominal)
+    np.testing.assert_array_equal(plant.torque_constant, ta['torque_constant'])
+    np.testing.assert_array_equal(plant.lead, ta['screw_lead'])
+
+
 def short_tasks():
     return [Task(law, seed, duration=0.4) for law, seed in
             (('theorem1', 0), ('pid', 1), ('theorem2', 2), ('pd_gravity', 3))]

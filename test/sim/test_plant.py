@@ -574,3 +574,66 @@ def test_sliding_capstan_matches_segment_by_segment_model(q_start):
     J_pos, J_neg = plant.structure_matrix(q, np.array([0.3, -0.2, 0.5])), plant.structure_matrix(q, -np.array([0.3, -0.2, 0.5]))
     assert np.max(np.abs(J_pos - J_neg)) > 1e-3
     assert np.max(np.abs(J_pos - fixed)) > 1e-3 or np.max(np.abs(J_neg - fixed)) > 1e-3
+
+
+# ---------------------------------------------------------------------- calibration errors
+def calibrated_plant(sensors=None, seed=3, robot=None, **truth):
+    """The default plant with exact sensors (no noise, a fine resolution) unless ``sensors``
+    sets something, and ``truth`` on top."""
+    cfg = load_yaml(PLANT)
+    cfg['plant']['truth'].update(truth)
+    s = cfg['plant']['sensors']
+    s['joint_encoder'].update(noise_counts=0.0, counts_per_rev=2.0 ** 40)
+    s['motor_encoder'].update(noise_counts=0.0, counts_per_rev=2.0 ** 40)
+    s['load_cell'].update(noise=0.0, resolution=0.0)
+    for name, values in (sensors or {}).items():
+        s[name].update(values)
+    return Plant.from_config(robot if robot is not None else str(ROBOT), cfg, seed=seed)
+
+
+def test_encoder_zero_offsets_and_load_cell_bias_and_scale_are_what_the_sensors_add(q_start):
+    offset, bias, scale = [0.01, -0.02, 0.005], [2.0, -1.0, 0.5, 0.0, -3.0, 1.5], [1.0, 0.98, 1.02, 1.0, 0.99, 1.01]
+    plant = calibrated_plant({'joint_encoder': {'zero_offset': offset},
+                              'load_cell': {'bias': bias, 'scale': scale}})
+    plant.reset(q_start)
+    for _ in range(5):
+        plant.step(plant.holding_torque, DT)
+        m, x = plant.measure(), plant.state
+        np.testing.assert_allclose(m.q, x.q + offset, atol=1e-11)
+        np.testing.assert_allclose(m.tau0, np.array(scale) * x.tau0 + bias, atol=1e-9)
+    exact = calibrated_plant()              # the same plant without them: the motion is the same
+    exact.reset(q_start)
+    for _ in range(5):
+        exact.step(exact.holding_torque, DT)
+    np.testing.assert_array_equal(exact.state.q, plant.state.q)
+
+
+def test_a_torque_constant_error_is_a_scaled_command_and_the_drives_report_the_command(q_start):
+    """Drives delivering c tau_m move the arm as exact drives commanded c tau_m (bit for bit),
+    and report tau_m; the holding torque is what holds the reset's tensions through them."""
+    c = np.array([0.95, 1.0, 0.97, 0.94, 1.0, 0.99])
+    weak, exact = calibrated_plant(torque_constant=c.tolist()), calibrated_plant()
+    weak.reset(q_start)
+    exact.reset(q_start)
+    np.testing.assert_allclose(weak.holding_torque * c, exact.holding_torque, rtol=1e-12)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        tau = weak.holding_torque * (1.0 + 0.05 * rng.standard_normal(6))
+        weak.step(tau, DT)
+        exact.step(c * tau, DT)
+        np.testing.assert_array_equal(weak.state.q, exact.state.q)
+        np.testing.assert_array_equal(weak.measure().motor_effort, tau)
+
+
+def test_a_true_screw_lead_is_the_robot_with_that_lead(q_start):
+    """plant.truth.screw_lead D' is the plant of a robot config whose drive lead is D'."""
+    lead = [0.64e-3, 0.63e-3, 0.6366e-3, 0.635e-3, 0.64e-3, 0.632e-3]
+    robot = load_yaml(ROBOT)
+    robot['drive']['lead'] = lead
+    truth, built = calibrated_plant(screw_lead=lead), calibrated_plant(robot=robot)
+    for plant in (truth, built):
+        plant.reset(q_start)
+        for k in range(20):
+            plant.step(plant.holding_torque * (1.0 + 0.01 * np.sin(k)), DT)
+    np.testing.assert_array_equal(truth.state.q, built.state.q)
+    np.testing.assert_array_equal(truth.state.tau0, built.state.tau0)
