@@ -230,6 +230,32 @@ def seeds_section(rows, ledger_path: Path) -> list[str]:
     return seed_ledger.report_section(entries, earlier)
 
 
+def at_the_edge(multipliers: dict, share: float = 0.05) -> dict:
+    """The multipliers within ``share`` of the search box's width of an edge, on the box's own
+    (log) scale: [1/4, 4] is log-uniform (cdsm_core/sim/tuning.py), so 5 % is a factor
+    16 ** 0.05 = 1.15 from 1/4 or from 4.  name -> 'upper' / 'lower'."""
+    from cdsm_core.sim.tuning import HIGH, LOW
+    width = math.log(HIGH / LOW)
+    out = {}
+    for name, value in multipliers.items():
+        position = math.log(float(value) / LOW) / width
+        if position >= 1.0 - share:
+            out[name] = 'upper'
+        elif position <= share:
+            out[name] = 'lower'
+    return out
+
+
+def edge_table(tuned: dict) -> str:
+    lines = ['| law | multipliers (x the start) | within 5 % of an edge of [1/4, 4] (log scale) |', '|---|---|---|']
+    for law, entry in tuned.items():
+        multipliers = entry.get('multipliers', {})
+        edges = at_the_edge(multipliers)
+        lines.append(f'| `{law}` | ' + ', '.join(f'{k} {float(v):.3g}' for k, v in multipliers.items()) + ' | '
+                     + (', '.join(f'**{k} ({side})**' for k, side in edges.items()) or 'none') + ' |')
+    return '\n'.join(lines)
+
+
 def write_report(results: Path, out: Path, tuning_dir: Path | None = None) -> Path:
     rows = read_csv(results)
     db = tuning_dir / 'tuning.db' if tuning_dir is not None else None
@@ -243,6 +269,12 @@ def write_report(results: Path, out: Path, tuning_dir: Path | None = None) -> Pa
             'plant parameter', '', spearman_table(rows), '']
     if db is not None and db.exists():
         text += ['## Tuning budget (training realisations only)', '', tuning_table(db), '']
+    gains = tuning_dir / 'tuned_gains.yaml' if tuning_dir is not None else None
+    if gains is not None and gains.exists():
+        import yaml
+        text += ['## Where the optima are', '', 'An optimum at an edge of the search box says the law\'s best lies '
+                 'beyond it: its figures are what the box allows.', '',
+                 edge_table(yaml.safe_load(gains.read_text()) or {}), '']
     text += seeds_section(rows, out / 'seed_ledger.yaml')
     if failed:
         text += ['## Failed runs', '', '| law | seed | error |', '|---|---|---|']

@@ -91,3 +91,23 @@ def test_the_default_plant_sentence():
     for law, printed in (('theorem1', found[4]), ('pid', found[5])):
         run = runs_[(law, 'sliding')]
         assert agrees(printed, run['rms_q']) and run['trips'] == 0
+
+
+def test_the_optima_at_the_edge_are_the_ones_readme_names():
+    import yaml
+    from cdsm_core.sim.campaign_report import at_the_edge
+    tuned = yaml.safe_load((ROOT / 'bench' / 'campaign' / 'tuned_gains.yaml').read_text())
+    flagged = {(law, name) for law, entry in tuned.items() for name in at_the_edge(entry['multipliers'])}
+    lambdas = {law for law, entry in tuned.items() if 'Lambda' in entry['multipliers']}
+    assert flagged == {(law, 'Lambda') for law in lambdas} | {('theorem1', 'rho'), ('pid', 'K_I')}
+    values = [tuned[law]['multipliers']['Lambda'] for law in lambdas]
+    text = ' '.join(README.split())
+    assert f'({min(values):.2f}-{max(values):.2f} of at most 4)' in text
+    assert f"Theorem 1's rho ({tuned['theorem1']['multipliers']['rho']:.2f})" in text
+    assert f"PID's K_I ({tuned['pid']['multipliers']['K_I']:.3f} of at least 0.25)" in text
+
+
+def test_the_edge_rule_on_known_multipliers():
+    from cdsm_core.sim.campaign_report import at_the_edge
+    # 16 ** 0.05 = 1.1487: 4 / 1.1487 = 3.482, 0.25 * 1.1487 = 0.2872
+    assert at_the_edge({'a': 3.49, 'b': 3.47, 'c': 0.287, 'd': 0.288, 'e': 1.0}) == {'a': 'upper', 'c': 'lower'}
