@@ -33,7 +33,7 @@ sim: install-self
 	$(VENV)/bin/cdsm sim --law all --out bags/sim --figures
 
 test: install-self
-	$(PY) -m pytest -q -rs
+	$(PY) -m pytest -q -rs --durations=15
 
 # The small reference runs kept in git (bags/reference/<law>, compressed, the metric topics
 # only; under 5 MB for all three); test/io/test_reference_bags.py reads them.
