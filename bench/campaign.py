@@ -1,4 +1,4 @@
-"""Campaign throughput: N ten-second runs (held-out realisations, every campaign law in turn)
+"""Campaign throughput: N ten-second runs (training realisations, every campaign law in turn)
 with 1 and with 2 workers, whole wall time from the pool's start (worker start-up, imports,
 numba cache loads and model building included: paid once per worker), and a profile of one
 run's hot loop.
@@ -36,7 +36,9 @@ def main() -> int:
     parser.add_argument('--profile', action='store_true', help='profile one run (cProfile, top 15)')
     args = parser.parse_args()
     f = files()
-    seeds = list(load_uncertainty(f.uncertainty).seeds.held_out.seeds)
+    # training seeds: the speed does not depend on which, and a held-out realisation is looked
+    # at only by an evaluation (bench/campaign/seed_ledger.yaml)
+    seeds = list(load_uncertainty(f.uncertainty).seeds.training.seeds)
     laws = CAMPAIGN_LAWS
     tasks = [Task(laws[i % len(laws)], seeds[i // len(laws) % len(seeds)]) for i in range(args.runs)]
     if args.profile:
