@@ -7,14 +7,21 @@ plant, Theorem 1 with the tension distribution, Theorem 3, the recording, in one
 does the same numerical work per tick without the middleware, so its time per tick is a
 probe of the machine, taken in a few seconds before anything starts.
 
-Measured on the project's 2-core VMs (docs/ARCHITECTURE.md, "Capacity"): the headless
-Theorem 1 cycle took 1.24-1.35 ms per 4 ms tick, and the graph beside it took 1.85-1.96
-of the 2 cores (per-process CPU sampled at SCHED_FIFO 95 and by top; vmstat 0-2 % idle)
--- saturated: most of those runs tripped the watchdog within seconds.  So the graph's share
-per millisecond of headless tick is ``GRAPH_CORES_PER_TICK_MS`` (a lower bound: a saturated
-graph takes what there is, not what it wants), and the graph is given at most ``HEADROOM``
-of the machine's cores, the rest left to what runs beside it (the users' own programs,
-a test runner, a `cdsm` command) and to the VM's stalls.
+What is known, on the project's 2-core VMs (docs/ARCHITECTURE.md, "Capacity"):
+
+* 2026-12-16/17: the campaign's headless runs took ~1.0 s per 10 s run, ~0.40 ms per tick
+  (the same work as this probe: 1.36 against 1.27-1.31 ms on another day), and 18 of 18
+  law-runs through the graph were commanded on every sample, half of them beside two busy
+  loops.
+* 2026-12-20: 1.14-1.49 ms per tick (the 2026-12-17 code alike: the host), and 18 of 24
+  graph runs tripped; the graph took all of the 2 cores (1.85-1.96, saturated), at half the
+  rate still 1.48.
+
+Between the two nothing was measured, and the graph's CPU does not scale with the probe in
+proportion (its middleware and wake-ups do not).  So the gate lets the graph run up to
+``MARGIN`` times the known-good tick, scaled with the cores (an assumption: more cores,
+more room): 0.60 ms per tick on 2 cores.  A machine between that and 1.14 ms may well carry
+the graph; it is not claimed.
 """
 from __future__ import annotations
 
@@ -23,39 +30,32 @@ import statistics
 import time
 from dataclasses import dataclass
 
-# 1.9 cores (the graph, saturated) per 1.28 ms of headless Theorem 1 tick (the median of
-# the probe beside those runs): cores per ms of headless tick
-GRAPH_CORES_PER_TICK_MS = 1.9 / 1.28
-# the graph may take three quarters of the cores: a quarter for its neighbours and stalls
-HEADROOM = 0.75
+KNOWN_GOOD_TICK_MS = 0.40   # headless ms per tick when the graph kept up on 2 cores (2026-12-16/17)
+KNOWN_GOOD_CORES = 2
+MARGIN = 1.5                # how much slower than the known-good machine the gate allows
 
 
 @dataclass(frozen=True)
 class Capacity:
     tick_ms: float          # headless cycle, median ms per tick
-    budget_ms: float        # what it may take for the graph to fit in HEADROOM of the cores
+    budget_ms: float        # the most it may take for the graph to be let run (budget_ms)
     cores: int
 
     @property
     def enough(self) -> bool:
         return self.tick_ms <= self.budget_ms
 
-    @property
-    def graph_cores(self) -> float:
-        """Cores the graph would take here (estimated from the probe)."""
-        return self.tick_ms * GRAPH_CORES_PER_TICK_MS
-
     def describe(self) -> str:
         verdict = 'enough' if self.enough else 'NOT enough'
-        return (f'this machine runs the headless cycle in {self.tick_ms:.2f} ms per tick; the 250 Hz '
-                f'graph would take ~{self.graph_cores:.1f} of its {self.cores} cores (at most '
-                f'{HEADROOM * self.cores:.1f}, i.e. <= {self.budget_ms:.2f} ms per tick): {verdict} '
+        return (f'this machine runs the headless cycle in {self.tick_ms:.2f} ms per tick; the 250 Hz graph kept up '
+                f'at {KNOWN_GOOD_TICK_MS:.2f} ms on {KNOWN_GOOD_CORES} cores and not at 1.14-1.49 ms; allowed here '
+                f'({self.cores} cores): <= {self.budget_ms:.2f} ms per tick: {verdict} '
                 '(docs/ARCHITECTURE.md, "Capacity")')
 
 
 def budget_ms(cores: int) -> float:
-    """The headless tick (ms) up to which the graph fits in ``HEADROOM`` of ``cores``."""
-    return HEADROOM * cores / GRAPH_CORES_PER_TICK_MS
+    """The headless tick (ms) up to which the graph is let run on ``cores``."""
+    return KNOWN_GOOD_TICK_MS * MARGIN * cores / KNOWN_GOOD_CORES
 
 
 def probe(setup, law: str = 'theorem1', duration: float = 1.0, repeats: int = 3,

@@ -28,5 +28,5 @@ def test_the_probe_times_headless_ticks_and_the_verdict_follows_the_cores(setup)
 def test_the_description_says_the_numbers_and_the_verdict():
     slow = capacity.Capacity(1.3, capacity.budget_ms(2), 2)
     text = slow.describe()
-    assert '1.30 ms per tick' in text and 'NOT enough' in text and 'of its 2 cores' in text
+    assert '1.30 ms per tick' in text and 'NOT enough' in text and '(2 cores): <= 0.60 ms' in text
     assert 'NOT' not in capacity.Capacity(0.5, capacity.budget_ms(2), 2).describe()
