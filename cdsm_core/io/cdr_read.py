@@ -80,25 +80,40 @@ def _floats(buf: bytes, r: int) -> tuple[np.ndarray, int]:
     return np.frombuffer(buf, '<f8', count, _BODY + r), r + 8 * count
 
 
-class JointStateReader:
-    """sensor_msgs/JointState bytes -> (stamp ns, names, {position, velocity, effort}).
+class _Reader:
+    """Header, then the names (remembered per subscription: one reader per subscription),
+    then the type's own body (``_body``); a message that ends early is Rejected naming
+    ``kind``."""
 
-    One reader per subscription (it remembers that topic's last names)."""
+    kind = ''
 
     def __init__(self):
         self._names = _Names()
 
-    def __call__(self, raw) -> tuple[int, list, dict]:
+    def __call__(self, raw) -> tuple:
         buf = bytes(raw)
         try:
-            ns, r = _header(buf, 'JointState')
+            ns, r = _header(buf, self.kind)
             names, r = self._names.read(buf, r)
-            position, r = _floats(buf, r)
-            velocity, r = _floats(buf, r)
-            effort, r = _floats(buf, r)
+            body = self._body(buf, r)
         except struct.error:
-            raise Rejected('type', f'truncated JointState ({len(buf)} bytes)') from None
-        return ns, names, {'position': position, 'velocity': velocity, 'effort': effort}
+            raise Rejected('type', f'truncated {self.kind} ({len(buf)} bytes)') from None
+        return ns, names, body
+
+    def _body(self, buf: bytes, r: int):
+        raise NotImplementedError
+
+
+class JointStateReader(_Reader):
+    """sensor_msgs/JointState bytes -> (stamp ns, names, {position, velocity, effort})."""
+
+    kind = 'JointState'
+
+    def _body(self, buf: bytes, r: int) -> dict:
+        position, r = _floats(buf, r)
+        velocity, r = _floats(buf, r)
+        effort, r = _floats(buf, r)
+        return {'position': position, 'velocity': velocity, 'effort': effort}
 
 
 class Stamp:
@@ -114,40 +129,32 @@ class Point:
     __slots__ = ('positions', 'velocities', 'accelerations', 'effort', 'time_from_start')
 
 
-class TrajectoryPointReader:
+class TrajectoryPointReader(_Reader):
     """trajectory_msgs/JointTrajectory bytes -> (stamp ns, joint names, [Point, ...]) for the
     few-point messages of the cycle (set-points, references); a whole trajectory has its own
     reader (:func:`cdsm_core.runtime.held_trajectory.parse_trajectory_cdr`)."""
 
+    kind = 'JointTrajectory'
     MAX_POINTS = 16
 
-    def __init__(self):
-        self._names = _Names()
-
-    def __call__(self, raw) -> tuple[int, list, list]:
-        buf = bytes(raw)
-        try:
-            ns, r = _header(buf, 'JointTrajectory')
-            names, r = self._names.read(buf, r)
+    def _body(self, buf: bytes, r: int) -> list:
+        r += -r % 4
+        count = _U32.unpack_from(buf, _BODY + r)[0]
+        r += 4
+        if count > self.MAX_POINTS:
+            raise Rejected('length', f'{count} points, at most {self.MAX_POINTS} here')
+        points = []
+        for _ in range(count):
+            p = Point()
+            p.positions, r = _floats(buf, r)
+            p.velocities, r = _floats(buf, r)
+            p.accelerations, r = _floats(buf, r)
+            p.effort, r = _floats(buf, r)
             r += -r % 4
-            count = _U32.unpack_from(buf, _BODY + r)[0]
-            r += 4
-            if count > self.MAX_POINTS:
-                raise Rejected('length', f'{count} points, at most {self.MAX_POINTS} here')
-            points = []
-            for _ in range(count):
-                p = Point()
-                p.positions, r = _floats(buf, r)
-                p.velocities, r = _floats(buf, r)
-                p.accelerations, r = _floats(buf, r)
-                p.effort, r = _floats(buf, r)
-                r += -r % 4
-                p.time_from_start = Stamp(*_TIME.unpack_from(buf, _BODY + r))
-                r += 8
-                points.append(p)
-        except struct.error:
-            raise Rejected('type', f'truncated JointTrajectory ({len(buf)} bytes)') from None
-        return ns, names, points
+            p.time_from_start = Stamp(*_TIME.unpack_from(buf, _BODY + r))
+            r += 8
+            points.append(p)
+        return points
 
 
 def from_raw(reader, parse):
