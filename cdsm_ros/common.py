@@ -53,12 +53,9 @@ def set_stamp(stamp, ns: int) -> None:
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
 
 
-def fill_pose(msg, ns: int, placement) -> None:
-    """Stamp a geometry_msgs/PoseStamped and set its pose from a pinocchio SE3."""
-    position, orientation = msg.pose.position, msg.pose.orientation
-    position.x, position.y, position.z = placement.translation.tolist()
-    orientation.x, orientation.y, orientation.z, orientation.w = quaternion(placement.rotation)
-    set_stamp(msg.header.stamp, ns)
+def pose_row(placement) -> np.ndarray:
+    """(x, y, z, qx, qy, qz, qw) of a pinocchio SE3: one row of cdsm_core.io.cdr.pose_template."""
+    return np.concatenate((placement.translation, quaternion(placement.rotation)))
 
 
 def quaternion(rotation) -> tuple[float, float, float, float]:
@@ -655,6 +652,16 @@ def spin_until(executor, node, deadline_mono_ns: int) -> None:
     while running() and remaining > 0:
         executor.spin_once(timeout_sec=remaining * 1e-9)
         remaining = deadline_mono_ns - time.monotonic_ns()
+
+
+def wait_and_take(executor, take_period: float, progress, timeout: float) -> None:
+    """One iteration of a loop outside the cycle: with a ``take_period``, sleep it and then
+    take what has queued (take_queued); without, wait up to ``timeout`` for one event."""
+    if take_period:
+        time.sleep(take_period)
+        take_queued(executor, progress)
+    else:
+        executor.spin_once(timeout_sec=timeout)
 
 
 def take_queued(executor, progress, limit: int = 100_000) -> None:

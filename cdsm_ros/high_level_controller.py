@@ -175,8 +175,7 @@ class HighLevelController(ManagedNode):
                                        'samples_missed': float(self.gaps.missed)})
         self.ref_pub.publish(stamp, q_d, dq_d, ddq_d)
         placement = self.robot.end_effector_placement(q_d)
-        self.pose_pub.publish(self.pose.one(stamp, [np.concatenate(
-            (placement.translation, c.quaternion(placement.rotation)))]))
+        self.pose_pub.publish(self.pose.one(stamp, [c.pose_row(placement)]))
 
     def diag_values(self):
         publishers = self.count_publishers('joint_trajectory')

@@ -59,7 +59,7 @@ from cdsm_core.model import urdf as U
 from cdsm_core.model.robot import load_robot
 from cdsm_core.io.provenance import commit, run_custom_data
 from cdsm_ros.common import (ParameterError, close_node, config_path, declare, init_with_stop_flag, prepare_loop,
-                              take_queued)
+                              take_queued, wait_and_take)
 
 DEFAULT_EXCLUDE = ['/parameter_events']     # /rosout is recorded, as rosbag2 does
 
@@ -330,11 +330,7 @@ def main(args=None) -> int:
         executor.add_node(node)
         prepare_loop(node)
         while not stop and rclpy.ok():
-            if node.take_period:
-                time.sleep(node.take_period)
-                take_queued(executor, lambda: node.handled)
-            else:
-                executor.spin_once(timeout_sec=0.1)
+            wait_and_take(executor, node.take_period, lambda: node.handled, 0.1)
         if node.take_period and rclpy.ok():
             take_queued(executor, lambda: node.handled)          # what arrived since the last take goes in too
     except ParameterError as err:

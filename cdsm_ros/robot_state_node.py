@@ -94,7 +94,7 @@ class RobotStateNode(Node):
         # the samples of one take_period and some
         self.handled = 0
         depth = max(10, 4 * int(math.ceil(self.take_period / period)))
-        sub_qos = c.qos_profiles()['control_sub']
+        sub_qos = qos['control_sub']
         sub_qos.depth = max(sub_qos.depth, depth)
         self.parse_joints = from_raw(JointStateReader(), parse_named)
         self.parse_tensions = from_raw(JointStateReader(), parse_named)
@@ -113,8 +113,7 @@ class RobotStateNode(Node):
         stamp = parsed['stamp']
         self.q, self.q_ns = parsed['position'], stamp
         placement = self.robot.end_effector_placement(self.q)
-        self.pose_pub.publish(self.pose_template.one(stamp, [np.concatenate(
-            (placement.translation, c.quaternion(placement.rotation)))]))
+        self.pose_pub.publish(self.pose_template.one(stamp, [c.pose_row(placement)]))
         if self.tf_pub is not None:
             self.publish_tf(stamp, self.q)
         self.stats.compute(time.perf_counter() - started)
@@ -168,11 +167,7 @@ class RobotStateNode(Node):
     def run(self, executor) -> None:
         next_marker = time.monotonic_ns()
         while c.running():
-            if self.take_period:
-                time.sleep(self.take_period)
-                c.take_queued(executor, lambda: self.handled)
-            else:
-                executor.spin_once(timeout_sec=0.05)
+            c.wait_and_take(executor, self.take_period, lambda: self.handled, 0.05)
             now = time.monotonic_ns()
             if (self.markers is not None and now >= next_marker and self.q is not None
                     and self.tension is not None):
