@@ -336,23 +336,26 @@ def run_law(law: str, bag: Path, args, monitor: Monitor, inject=None) -> LawRun:
     return result
 
 
-def headless_rms(laws, duration: float) -> dict[str, float]:
+def experiment_setup():
+    """The experiment the graph runs (its config files as the nodes resolve them), loaded
+    once for the headless runs of the bring-up: the capacity probe and the comparison."""
+    from cdsm_core.sim import experiment
+    return experiment.ExperimentSetup.load(experiment.ExperimentFiles(*(Path(c.config_path(name)) for name in (
+        'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml'))))
+
+
+def headless_rms(laws, duration: float, setup) -> dict[str, float]:
     """RMS ||q~|| of each law's headless run (the modelled loop): what the graph must match."""
     from cdsm_core.sim import experiment
-    files = experiment.ExperimentFiles(*(Path(c.config_path(name)) for name in (
-        'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml')))
-    setup = experiment.ExperimentSetup.load(files)
     return {law: experiment.rms_joint_error(experiment.run_law(law, setup, duration=duration))
             for law in laws}
 
 
-def check_capacity():
+def check_capacity(setup):
     """Probe this machine before the graph starts (cdsm_core.sim.capacity, ~4 s) and say
     loudly if the 250 Hz graph will not fit on it: its runs would trip for want of CPU."""
-    from cdsm_core.sim import capacity, experiment
-    files = experiment.ExperimentFiles(*(Path(c.config_path(name)) for name in (
-        'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml')))
-    found = capacity.probe(experiment.ExperimentSetup.load(files))
+    from cdsm_core.sim import capacity
+    found = capacity.probe(setup)
     if found.enough:
         print(f'capacity: {found.describe()}', flush=True)
     else:
@@ -411,7 +414,8 @@ def main(argv=None) -> int:
                                                    or 'LOCALHOST')
     print(f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, discovery range '
           f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}', flush=True)
-    capacity = check_capacity()
+    setup = experiment_setup()
+    capacity = check_capacity(setup)
     monitor = Monitor()
     results: list[LawRun] = []
     try:
@@ -428,7 +432,7 @@ def main(argv=None) -> int:
         from cdsm_core.io.analysis.metrics import run_problems
         analysed = analyze_bags([r.bag for r in readable], robot_path=c.config_path('robot.yaml'),
                                 figures_dir=Path(args.out) / 'figures')
-        reference = headless_rms([r.law for r in readable], args.duration)
+        reference = headless_rms([r.law for r in readable], args.duration, setup)
         for r, m in zip(readable, analysed):
             metrics[r.law] = m
             if m.trip_state and r.hardware_problem in r.problems:   # the analysis says it with its time
