@@ -7,6 +7,26 @@ s, per the message's definition).  After that, off the critical path: ~/state,
 joint_reference (the point used, stamped s, for observers and the bag) and
 end_effector_reference (its pose).
 
+Holding and resuming (cdsm_core.control.resume.HoldResume): the hardware's ``~/state``
+says whether the drives apply commands.  While they do not (waiting, safe, e-stop,
+inactive, the command guard's hold) -- or while this node is inactive -- the reference clock
+stands still, the law's integrals (pi_hat, zeta_hat, the PID integral) stand still and the
+reference is the measured pose at rest; once they apply again the arm re-enters the
+trajectory from where it is along a bounded re-entry segment (``resume: reenter``) or holds
+that pose until a new trajectory arrives (``resume: hold``).  Holds and resumes are logged,
+counted in ~/state (``holds``, ``resumes``) and /diagnostics.  The drive state is range-,
+order- and stamp-checked (``rejected.hardware_state.*``); until one is heard (a driver
+without ``~/state``) the trajectory runs on its own clock, as before the drives first apply.
+
+Every trajectory is checked before it is taken (cdsm_core.control.trajectory_acceptance:
+its start, the joint limits of robot.yaml at every point and every 4 ms sample, the
+tensions along it within the planning bounds less a margin), in slices of at most
+``acceptance_slice`` between samples; one that fails is refused naming its first offending
+point (``rejected.joint_trajectory.<reason>``, logged as an error) and the held trajectory
+goes on.  Only the nodes of ``trajectory_source`` may send one: while another node's
+publisher is listed on joint_trajectory every trajectory is refused
+(cdsm_core.runtime.source_guard, ``second_publisher``).
+
 Across gaps: before the trajectory's start (or with no trajectory yet) a sample gets no
 set-point and the drives keep holding; past its end the last point is held with zero
 velocity and acceleration.  No input is needed from a non-real-time process during the
@@ -27,6 +47,9 @@ from trajectory_msgs.msg import JointTrajectory
 
 from cdsm_core.control import registry
 from cdsm_core.control.interface import JointReference, JointSample
+from cdsm_core.control.resume import PHASE_NAMES, HoldResume, ResumeSettings
+from cdsm_core.control.trajectory_acceptance import TrajectoryAcceptance
+from cdsm_core.config import load_yaml
 from cdsm_core.io import topics as T
 from cdsm_core.io.cdr import pose_template
 from cdsm_core.io.cdr_read import JointStateReader, from_raw
@@ -35,6 +58,7 @@ from cdsm_core.node_parameters import HighLevelParameters
 
 from . import common as c
 from .managed import ManagedNode
+from .source_guards import GuardedInputs
 
 
 class HighLevelController(ManagedNode):
@@ -64,12 +88,23 @@ class HighLevelController(ManagedNode):
         self.ctrl.update(0.0, period, JointSample(zero, zero), JointReference(zero, zero, zero))
         self.robot.end_effector_placement(zero)
         self.trajectory = c.HeldTrajectory()
+        # every trajectory is checked before it is taken (joint limits, tensions, its start),
+        # with a Robot of its own (the law's Pinocchio data is not shared)
+        self.acceptance = TrajectoryAcceptance.from_config(load_robot(robot_path), load_yaml(gains_path),
+                                                           gains_path, law=self.law, period=period)
+        self.job = None              # the trajectory being checked
+        self.job_parse_ms = 0.0
+        self.slice_s = p.acceptance_slice
+        self.last_arrival_ns = None  # monotonic arrival of the last sample: when the next is due
+        self.sliced_after = None     # the sample arrival the last slice followed
+        self.sliced_ns = 0           # when the last slice ran (monotonic)
         self.trajectory_load_ms = float('nan')   # the last trajectory's parse and load, in the loop
         self.last_ns = None          # stamp of the last computed sample
         self.waiting = 0             # samples before the start (or before any trajectory)
         self.infeasible = 0
         self.publisher_seen = False  # a joint_trajectory publisher was in the graph
         self.publisher_lost = False
+        self.last_phase = 0          # the reference's phase at the last sample (cdsm_core.control.resume)
 
         qos = c.qos_profiles()
         n, m = self.robot.n, self.robot.m
@@ -91,37 +126,95 @@ class HighLevelController(ManagedNode):
         self.diag = c.Diagnostics(self, self.stats, [self.sample_guard, self.trajectory_guard,
                                                      self.controller_guard], diag_period)
         self.diag.extra = self.diag_values
-        self.create_subscription(JointTrajectory, T.relative(T.JOINT_TRAJECTORY_TOPIC), self.on_trajectory,
-                                 qos['trajectory'], raw=True)
+        self.sources = GuardedInputs(self)
+        self.create_subscription(
+            JointTrajectory, T.relative(T.JOINT_TRAJECTORY_TOPIC),
+            self.sources.wrap(T.relative(T.JOINT_TRAJECTORY_TOPIC), tuple(p.trajectory_source),
+                              self.trajectory_guard, self.on_trajectory, sequence=False),
+            qos['trajectory'], raw=True)
+        # Hold and resume: the drives' own state, range-, order- and stamp-checked
+        self.gate = HoldResume(ResumeSettings(resume=p.resume, reentry_velocity=p.reentry_velocity,
+                                              reentry_acceleration=p.reentry_acceleration),
+                               (self.robot.joint_limits.lower, self.robot.joint_limits.upper))
+        self.drives_guard = c.InputGuard('hardware_state', self.get_logger(), max_ahead=p.max_stamp_ahead,
+                                         clock=self.clock.now)
+        self.diag.guards.append(self.drives_guard)
+        self.parse_drives = from_raw(JointStateReader(), c.parse_drive_state)
+        # a state that cannot be trusted (another publisher listed) is taken as "not applying":
+        # the arm held where it is, the clock stopped, until the genuine state is heard again
+        self.create_subscription(JointState, T.relative(T.HARDWARE_STATE), self.sources.wrap(
+            T.relative(T.HARDWARE_STATE), p.hardware_source, self.drives_guard, self.on_drives,
+            refused=lambda: self.gate.drive_state(c.STATE_CODES[c.WAITING])), qos['control_sub'], raw=True)
         # the sample taken raw and read in its bytes (cdsm_core/io/cdr_read.py)
         self.parse_sample = from_raw(JointStateReader(), c.parse_joint_state)
-        self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.on_sample, qos['control_sub'],
-                                 raw=True)
+        self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.sources.wrap(
+            T.relative(T.JOINT_STATES), p.hardware_source, self.sample_guard, self.on_sample),
+            qos['control_sub'], raw=True)
         self.inactive_samples = 0    # samples that came while configured but not active
         self.get_logger().info(f'high level configured: law {self.law}')
 
     def activate(self) -> None:
         self.last_ns = None          # the law starts afresh on the next sample (reset)
         self.gaps.restart()
+        self.gate.restart()          # a resume: re-entered from where the arm is
         self.get_logger().info(f'high level ready: law {self.law}')
 
     def deactivate(self) -> None:
         if self.deferred is not None:
             self.publish_observers()
+        self.gate.interrupt()        # the reference clock stops with the law
+
+    def on_drives(self, raw: bytes) -> None:
+        """The hardware's ~/state: whether the drives apply commands (the reference clock, the freeze)."""
+        state = self.drives_guard(self.parse_drives, raw)
+        if state is not None:
+            self.gate.drive_state(state['state'], state['guard_hold'])
 
     def on_trajectory(self, raw: bytes) -> None:
         # raw: the serialized message, parsed in its bytes -- rclpy's message objects for a
         # 2501-point trajectory took 23 ms and their checks 16 ms inside this 4 ms loop
         # (cdsm_core.runtime.held_trajectory.parse_trajectory_cdr: 5 ms)
         started = time.perf_counter()
-        parsed = self.trajectory_guard(c.parse_trajectory_cdr, raw, self.joints)
+        try:
+            parsed = c.parse_trajectory_cdr(raw, self.joints)
+        except c.Rejected as error:
+            self.trajectory_guard.reject(error)
+            return
+        if self.job is not None:
+            self.get_logger().warning('a new trajectory arrived before the last one was checked: '
+                                      'the new one is checked, the last one dropped')
+        # checked against the joint limits and the cables before it is taken, in slices
+        # between samples (run)
+        self.job = self.acceptance.start(parsed, self.clock.now(), self.trajectory)
+        self.job_parse_ms = (time.perf_counter() - started) * 1e3
+
+    def take_trajectory(self, parsed: dict) -> None:
+        """An accepted trajectory: held from now on (replacing or extending the held one)."""
+        how = self.trajectory.load(self.trajectory_guard.accept(parsed))
+        if how == 'replaced':
+            self.gate.replaced()     # joined from where the arm is, once it has moved
+        job, self.job = self.job, None
+        self.trajectory_load_ms = self.job_parse_ms + job.work_s * 1e3
+        self.get_logger().info(f'trajectory {how}: {len(parsed["time_from_start"])} points, '
+                               f'{self.trajectory.duration:.2f} s, start in '
+                               f'{(parsed["stamp"] - self.clock.now()) * 1e-9:+.2f} s (checked in '
+                               f'{job.slices} slices, {job.work_s * 1e3:.1f} ms of work, worst slice '
+                               f'{job.worst_slice_s * 1e3:.2f} ms)')
+
+    def check_trajectory(self, budget: float) -> None:
+        """One slice of the pending trajectory's check; its verdict taken or refused, loud."""
+        try:
+            parsed = self.job.advance(budget)
+        except c.Rejected as error:
+            self.job = None
+            self.trajectory_guard.reject(error)
+            self.get_logger().error(f'trajectory refused ({error.reason}): {error}; '
+                                    + ('the held trajectory goes on' if self.trajectory.start_ns else
+                                       'no trajectory held'))
+            self.diag.publish()
+            return
         if parsed is not None:
-            how = self.trajectory.load(parsed)
-            self.trajectory_load_ms = (time.perf_counter() - started) * 1e3
-            self.get_logger().info(f'trajectory {how}: {len(parsed["time_from_start"])} points, '
-                                   f'{self.trajectory.duration:.2f} s, start in '
-                                   f'{(parsed["stamp"] - time.time_ns()) * 1e-9:+.2f} s '
-                                   f'(taken in {self.trajectory_load_ms:.1f} ms)')
+            self.take_trajectory(parsed)
 
     def on_sample(self, raw: bytes) -> None:
         if not self.active:
@@ -129,6 +222,7 @@ class HighLevelController(ManagedNode):
             return
         started = time.perf_counter()
         arrived = time.time_ns()
+        self.last_arrival_ns = time.monotonic_ns()
         s = self.sample_guard(self.parse_sample, raw, self.joints, ('position', 'velocity'))
         if s is None:
             return
@@ -136,11 +230,15 @@ class HighLevelController(ManagedNode):
         self.gaps.see(stamp)
         if self.deferred is not None:     # the previous sample's, before this one is computed
             self.publish_observers()
-        reference = self.trajectory.at(stamp)
+        reference = self.gate.reference(stamp, s['position'], self.trajectory.at)
+        self.report_gate()
         if reference is None:           # not started: the drives hold the initial pose
             self.waiting += 1
             return
-        phase, t, q_d, dq_d, ddq_d = reference
+        phase, t, q_d, dq_d, ddq_d = (reference.phase, reference.t, reference.q_d, reference.dq_d,
+                                      reference.ddq_d)
+        self.ctrl.integrating = reference.integrate    # frozen while the drives do not apply
+        self.last_phase = phase
         self.stats.tick(time.monotonic_ns())
         sample = JointSample(s['position'], s['velocity'])
         if self.last_ns is None:
@@ -161,6 +259,25 @@ class HighLevelController(ManagedNode):
         self.deferred = (time.monotonic_ns() + self.defer_ns, stamp, out, self.ctrl.state(), t, phase,
                          q_d, dq_d, ddq_d, (arrived - stamp) * 1e-9, compute)
 
+    def slice_budget(self) -> float:
+        """The time for a slice of the trajectory check: up to ``acceptance_slice``, ending half
+        a millisecond before the next sample is due (the sample's work comes first)."""
+        if self.last_arrival_ns is None:
+            return self.slice_s
+        due = self.last_arrival_ns + int(self.stats.nominal * 1e9) - 500_000 - time.monotonic_ns()
+        if due <= 0:           # the next sample is due (or late): a short slice, it is served first
+            return min(self.slice_s, 0.0002)
+        return min(self.slice_s, due * 1e-9)
+
+    def report_gate(self) -> None:
+        """Holds and resumes, logged as they happen, with /diagnostics at once."""
+        if not self.gate.events:
+            return
+        for kind, stamp, what in self.gate.events:
+            self.get_logger().warning(f'{kind} at sample {stamp * 1e-9:.3f}: {what}')
+        self.gate.events.clear()
+        self.diag.publish()
+
     def publish_observers(self) -> None:
         """~/state, joint_reference and end_effector_reference of the last computed sample."""
         _, stamp, out, state, t, phase, q_d, dq_d, ddq_d, input_latency, compute = self.deferred
@@ -172,7 +289,8 @@ class HighLevelController(ManagedNode):
         # the stage's share of the cycle: sample stamp -> this callback, and its own work
         self.state_pub.publish(stamp, {**state.as_dict(), 'experiment_time': t, 'phase': phase,
                                        'input_latency': input_latency, 'compute_time': compute,
-                                       'samples_missed': float(self.gaps.missed)})
+                                       'samples_missed': float(self.gaps.missed),
+                                       'holds': float(self.gate.holds), 'resumes': float(self.gate.resumes)})
         self.ref_pub.publish(stamp, q_d, dq_d, ddq_d)
         placement = self.robot.end_effector_placement(q_d)
         self.pose_pub.publish(self.pose.one(stamp, [c.pose_row(placement)]))
@@ -188,7 +306,14 @@ class HighLevelController(ManagedNode):
         status = 'lost' if self.publisher_lost else ('present' if publishers else 'not seen')
         values = {'law': self.law, 'waiting_samples': self.waiting, 'infeasible': self.infeasible,
                   'samples_missed': self.gaps.missed, 'trajectory_load_ms': self.trajectory_load_ms,
-                  'trajectory_publisher': status, 'trajectories_loaded': self.trajectory.loaded}
+                  'trajectory_publisher': status, 'trajectories_loaded': self.trajectory.loaded,
+                  'trajectories_checking': int(self.job is not None),
+                  'drive_state': 'applying' if self.gate.applying else (
+                      'not applying' if self.drives_guard.accepted else 'not heard'),
+                  'holds': self.gate.holds, 'resumes': self.gate.resumes,
+                  'reference': PHASE_NAMES.get(self.last_phase, ''),
+                  'last_reentry_s': self.gate.last_duration, 'resume_policy': self.gate.settings.resume,
+                  **self.sources.diagnostics()}
         level, message = 0, ''
         if self.publisher_lost:
             level, message = 1, 'trajectory publisher lost; running on the held trajectory'
@@ -207,7 +332,7 @@ class HighLevelController(ManagedNode):
                 executor.spin_once(timeout_sec=0.05)
                 continue
             if self.deferred is None:
-                timeout = 0.05
+                timeout = self.stats.nominal if self.job is not None else 0.05
             else:
                 timeout = max(0.0, (self.deferred[0] - time.monotonic_ns()) * 1e-9)
             parts.start()
@@ -216,6 +341,14 @@ class HighLevelController(ManagedNode):
             if self.deferred is not None and time.monotonic_ns() >= self.deferred[0]:
                 self.publish_observers()
             parts.mark('observers')
+            # one slice per sample (or per period without samples): more would starve the low
+            # level, which runs below this node's priority, while a trajectory is checked
+            if self.job is not None and self.deferred is None and (
+                    self.last_arrival_ns != self.sliced_after
+                    or time.monotonic_ns() - self.sliced_ns > int(self.stats.nominal * 1e9)):
+                self.sliced_after, self.sliced_ns = self.last_arrival_ns, time.monotonic_ns()
+                self.check_trajectory(self.slice_budget())
+                parts.mark('trajectory check')
             self.diag.maybe_publish()
             parts.mark('diagnostics')
             slow = parts.done(timeout + 0.02)      # a callback, or the wait overran by 20 ms

@@ -22,6 +22,16 @@ the stale hold's age: an older sample's command would only be held), and
 ``samples_dropped``, samples that arrived and got no command (the bounded ages above, or a
 refusal by the law).  Every sample the hardware counts as uncommanded is one of the two,
 or a command lost on its way (test/ros/test_graph.py).
+
+Holds and sources: the hardware's ``~/state`` (range-, order- and stamp-checked) says whether
+the drives apply commands; until they do, the law restarts bumpless on every sample, and
+after a hold the set-point it tracks is slewed from the held tensions at
+``setpoint_slew_rate`` (cdsm_core.control.low_level.DriveHoldBridge).  Every input comes
+from its expected node only (``hardware_source``, ``setpoint_source``;
+cdsm_core/runtime/source_guard.py): while another node's publisher is listed on a topic,
+every message on it is refused and counted (``rejected.<topic>.second_publisher``), the
+publishers named on /diagnostics (``source.<topic>``); a drive state that cannot be trusted
+is taken as "not applying".
 """
 from __future__ import annotations
 
@@ -42,6 +52,7 @@ from cdsm_core.runtime.input_checks import parse_tension_setpoint
 
 from . import common as c
 from .managed import ManagedNode
+from .source_guards import GuardedInputs
 
 
 class LowLevelController(ManagedNode):
@@ -84,7 +95,8 @@ class LowLevelController(ManagedNode):
         # samples and set-points stamped ahead of this clock are refused (cdsm_core.runtime.input_checks)
         self.clock = c.Clock()
         self.inputs = {name: c.InputGuard(name, self.get_logger(), max_ahead=p.max_stamp_ahead, clock=self.clock.now)
-                       for name in ('cable_tensions', 'joint_states', 'motor_states', 'tension_setpoint')}
+                       for name in ('cable_tensions', 'joint_states', 'motor_states', 'tension_setpoint',
+                                    'hardware_state')}
         self.inputs['controller'] = c.InputGuard('controller', self.get_logger())
         self.stats = c.LoopStats(period)
         self.gaps = c.SampleGaps(period)     # samples that never reached this node
@@ -94,31 +106,45 @@ class LowLevelController(ManagedNode):
                                     'aux_stale': self.aux_stale, 'aux_too_old': self.aux_dropped,
                                     'samples_missed': self.gaps.missed, 'samples_dropped': self.samples_dropped(),
                                     'drive_holds_bridged': self.bridge.holds,
-                                    'law_restarts': self.bridge.restarts},
+                                    'law_restarts': self.bridge.restarts, 'setpoint_slews': self.bridge.slews,
+                                    **self.sources.diagnostics()},
                                    1 if self.pairer.stale or self.aux_dropped else 0,
                                    'samples left without a command (stale inputs)'
                                    if self.pairer.stale or self.aux_dropped else '')
         spec = {T.relative(T.JOINT_STATES): (self.robot.joint_names, ('position', 'velocity')),
                 T.relative(T.MOTOR_STATES): (self.motors, ('position', 'velocity'))}
-        # every per-sample input is taken raw and read in its bytes (cdsm_core/io/cdr_read.py)
+        # every per-sample input is taken raw and read in its bytes (cdsm_core/io/cdr_read.py),
+        # from its expected publisher only (cdsm_core/runtime/source_guard.py): while another
+        # node's publisher is listed, every message on the topic is refused
+        self.sources = GuardedInputs(self)
+        hardware = p.hardware_source
         for topic, (names, fields) in spec.items():
-            self.create_subscription(JointState, topic, self._aux_callback(topic, list(names), fields),
-                                     qos['control_sub'], raw=True)
+            self.create_subscription(JointState, topic, self.sources.wrap(
+                topic, hardware, self.inputs[topic], self._aux_callback(topic, list(names), fields)),
+                qos['control_sub'], raw=True)
         self.parse_setpoint = from_raw(TrajectoryPointReader(), parse_tension_setpoint)
         self.parse_tensions = from_raw(JointStateReader(), c.parse_joint_state)
-        self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.on_setpoint,
-                                 qos['control_sub'], raw=True)
-        self.create_subscription(JointState, T.relative(T.CABLE_TENSIONS), self.on_tensions,
-                                 qos['control_sub'], raw=True)
+        self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.sources.wrap(
+            T.relative(T.TENSION_SETPOINT), p.setpoint_source, self.inputs['tension_setpoint'], self.on_setpoint),
+            qos['control_sub'], raw=True)
+        self.create_subscription(JointState, T.relative(T.CABLE_TENSIONS), self.sources.wrap(
+            T.relative(T.CABLE_TENSIONS), hardware, self.inputs['cable_tensions'], self.on_tensions),
+            qos['control_sub'], raw=True)
         # The drives' own state: until they apply what this law sends (running, no guard
         # hold) its integrators must not wind up against a tension they do not
         # control -- while they wait for a first command too, which a restarted low level's
         # first commands may not reach at once: the law restarts, bumpless, on every sample
-        # until then (cdsm_core.control.low_level.DriveHoldBridge).
-        self.bridge = DriveHoldBridge()
-        self.read_drives = JointStateReader()
-        self.create_subscription(JointState, T.relative(T.HARDWARE_STATE), self.on_drives, qos['control_sub'],
-                                 raw=True)
+        # until then (cdsm_core.control.low_level.DriveHoldBridge).  After a hold the set-point
+        # is slewed from the held tensions (setpoint_slew_rate).  The state is range-, order-
+        # and stamp-checked like every input (rejected.hardware_state.*).
+        self.bridge = DriveHoldBridge(p.setpoint_slew_rate)
+        self.parse_drives = from_raw(JointStateReader(), c.parse_drive_state)
+        # a state that cannot be trusted (another publisher listed) is taken as "not applying":
+        # the law holds the measured tensions, bumpless, until the genuine state is heard again
+        self.create_subscription(JointState, T.relative(T.HARDWARE_STATE), self.sources.wrap(
+            T.relative(T.HARDWARE_STATE), hardware, self.inputs['hardware_state'], self.on_drives,
+            refused=lambda: self.bridge.drive_state(c.STATE_CODES[c.WAITING])),
+            qos['control_sub'], raw=True)
         self.get_logger().info('low level configured')
 
     def activate(self) -> None:
@@ -137,13 +163,9 @@ class LowLevelController(ManagedNode):
         return callback
 
     def on_drives(self, raw: bytes) -> None:
-        try:
-            _, names, values = self.read_drives(raw)
-            state = values['position'][names.index('state')]
-            guard_hold = values['position'][names.index('guard_hold')]
-        except (c.Rejected, ValueError, IndexError):
-            return
-        self.bridge.drive_state(state, guard_hold)
+        state = self.inputs['hardware_state'](self.parse_drives, raw)
+        if state is not None:
+            self.bridge.drive_state(state['state'], state['guard_hold'])
 
     def on_setpoint(self, raw: bytes) -> None:
         # stamp: the time the set-point is for; every tau0_d within the planning bounds

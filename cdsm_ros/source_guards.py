@@ -28,9 +28,10 @@ class GuardedInputs:
         self.guards: dict[str, SourceGuard] = {}
         self.reported: dict[str, str] = {}
 
-    def wrap(self, topic: str, source, input_guard, callback, sequence: bool = True):
+    def wrap(self, topic: str, source, input_guard, callback, sequence: bool = True, refused=None):
         """callback(msg) behind the check of ``topic``'s source;
-        ``source``: a node name, or several (``sequence`` False: SourceGuard)."""
+        ``source``: a node name, or several (``sequence`` False: SourceGuard);
+        ``refused()``, if given, is called for each refused message (a fail-safe reaction)."""
         guard = self.guards[topic] = source_guard(self.node, topic, source, sequence)
 
         def checked(msg):
@@ -45,6 +46,8 @@ class GuardedInputs:
                 input_guard.reject(Rejected(reason, f'{topic} refused ({reason}): not from {guard.source_name}'
                                             + (f'; other publishers: {guard.describe()}' if guard.intruders else '')))
                 self._report(topic, guard)
+                if refused is not None:
+                    refused()
                 return
             if guard.intruders or self.reported.get(topic):
                 self._report(topic, guard)

@@ -146,12 +146,15 @@ def parse_tension_setpoint(ns: int, names, points: list, expected: list[str], lo
     return out
 
 
-def parse_drive_state(ns: int, names, values, last_ns: int | None) -> dict:
-    """The hardware's ~/state (named values in ``position``): the drives' ``state`` code
-    (cdsm_core.runtime.drive_supervisor.STATE_CODES) and ``guard_hold`` flag, both required."""
+def parse_drive_state(ns: int, names, fields: dict, last_ns: int | None) -> dict:
+    """The hardware's ~/state (named values in ``fields['position']``, a JointState's as
+    :func:`joint_state_fields` or cdsm_core.io.cdr_read gives them): the drives' ``state``
+    code (cdsm_core.runtime.drive_supervisor.STATE_CODES) and ``guard_hold`` flag, both
+    required."""
     from cdsm_core.runtime.drive_supervisor import STATE_CODES
     check_stamp(ns, last_ns)
     names = list(names)
+    values = fields['position']
     out = {'stamp': ns}
     for key in ('state', 'guard_hold'):
         if key not in names or names.index(key) >= len(values):
