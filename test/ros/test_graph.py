@@ -283,10 +283,12 @@ def test_full_graph_answers_every_sample_with_its_own_stamp(graph):
 
 def test_a_whole_trajectory_taken_mid_run_loses_no_sample(graph):
     """The trajectory publisher's whole trajectory (2501 points) sent again while the arm runs,
-    as a user replacing the reference would: the high level takes it between two samples (in
-    its bytes: cdsm_core.runtime.held_trajectory.parse_trajectory_cdr) and misses none for it
-    (through rclpy's message objects it took 38-82 ms: 5-16 samples missed); the same points
-    replace the same points, so the run goes on, no hold, no trip."""
+    re-stamped to start 0.5 s later, as a user replacing the reference would: the high level
+    parses it between two samples (in its bytes: cdsm_core.runtime.held_trajectory.
+    parse_trajectory_cdr; through rclpy's message objects it took 38-82 ms: 5-16 samples
+    missed), checks it in slices between samples (cdsm_core.control.trajectory_acceptance)
+    and takes it, missing none for it; the arm joins it from where it is, no hold, no trip.
+    (The same message again, its start long past, would be refused: it lies in the past.)"""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from trajectory_msgs.msg import JointTrajectory
     probe, procs = graph
@@ -301,8 +303,10 @@ def test_a_whole_trajectory_taken_mid_run_loses_no_sample(graph):
     before = loaded()
     probe.rx.clear()
     assert probe.spin(30.0, until=lambda: probe.rx['high_level_controller/state'] and probe.rx['hardware_node/state'])
-    pub.publish(held[0])
-    assert probe.spin(30.0, until=lambda: loaded() > before), 'the high level never took the trajectory'
+    again = held[0]
+    again.header.stamp.sec, again.header.stamp.nanosec = divmod(time.time_ns() + 500_000_000, 10**9)
+    pub.publish(again)
+    assert probe.spin(60.0, until=lambda: loaded() > before), 'the high level never took the trajectory'
     # until the high level's and the hardware's states stamped 0.3 s after it took it
     took_ns = time.time_ns()
     assert probe.spin(30.0, until=lambda: heard_after(probe, 'high_level_controller/state', took_ns + 300_000_000)
