@@ -1,4 +1,4 @@
-"""`cdsm` command line: report | sim | analyze | run | recover.
+"""`cdsm` command line: report | gains | sim | analyze | run | recover.
 
 `run` drives the ROS graph; it starts processes (cdsm_ros.bringup) and never
 imports ROS here, so cdsm_core stays ROS-free.  The commands on the running graph
@@ -58,6 +58,28 @@ def _report(args) -> int:
     return 0
 
 
+def _gains(args) -> int:
+    from cdsm_core import load_robot
+    from cdsm_core.config import CONTROL_PERIOD
+    from cdsm_core.control.starting_gains import controllers_yaml
+    from cdsm_core.control.trajectory import load_path
+    robot = load_robot(args.robot)
+    table = load_path(args.experiment, robot).table(CONTROL_PERIOD)
+    text = controllers_yaml(robot, table, f'{args.robot}, path of {args.experiment}')
+    if args.out == '-':
+        print(text)
+        return 0
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        print(f'cdsm gains: {out} exists (--force overwrites it)', file=sys.stderr)
+        return 1
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    print(f'cdsm gains: starting gains for {robot.name} written to {out} '
+          f'(cdsm sim --controllers {out} runs them)')
+    return 0
+
+
 def _sim(args) -> int:
     from cdsm_core.sim.experiment import sim_main
     return sim_main(args)
@@ -100,6 +122,13 @@ def main(argv=None) -> int:
     report = sub.add_parser('report', help='print the model report')
     report.add_argument('--robot', default=str(configs / 'robot.yaml'))
     report.add_argument('--experiment', default=str(configs / 'experiment.yaml'))
+    gains = sub.add_parser('gains', help="starting gains from the robot's own model: a controllers file "
+                           'with each value\'s reason (cdsm_core/control/starting_gains.py)')
+    gains.add_argument('--robot', default=str(configs / 'robot.yaml'))
+    gains.add_argument('--experiment', default=str(configs / 'experiment.yaml'),
+                       help='the path the gains are derived along (inertias, regressor, gravity)')
+    gains.add_argument('--out', required=True, help="the controllers file to write ('-': print it)")
+    gains.add_argument('--force', action='store_true', help='overwrite --out if it exists')
     sim = sub.add_parser('sim', help='run the experiment headless, one bag per law')
     sim.add_argument('--law', default='all', choices=registry.names(registry.HIGH) + ('all',),
                      help="high-level law (all: the paper's comparison, "
@@ -122,7 +151,7 @@ def main(argv=None) -> int:
         sub.add_parser(name, help=f'{what} (the running graph; see cdsm {name} --help)')
     args = parser.parse_args(argv)
     try:
-        return {'report': _report, 'sim': _sim, 'recover': _recover, 'campaign': _campaign}[args.command](args)
+        return {'report': _report, 'gains': _gains, 'sim': _sim, 'recover': _recover, 'campaign': _campaign}[args.command](args)
     except ConfigError as exc:
         print(f'cdsm: configuration error: {exc}', file=sys.stderr)
         return 2

@@ -1,0 +1,248 @@
+"""Starting gains from a robot's own model: a controllers file for a robot nobody has tuned.
+
+``cdsm gains --robot R --experiment E --out controllers.yaml`` writes every law's section
+(theorem1, theorem2, pid, pd_gravity, the Theorem 1 ablations, low_level), the tension
+distribution and the trajectory check, each value with the rule and the numbers it came
+from.  The rules are the ones config/controllers.yaml states for the prototype, written
+once as functions of the model, so a new robot gets the same reasoning instead of the
+prototype's numbers:
+
+* **the tension loop sets every bandwidth.**  The slider-cable mode of the drives,
+  omega_c = sqrt(k / m_r) (cable stiffness k, the slider's reflected mass m_r =
+  (J_motor + J_screw) / D^2 + M_T, the heaviest drive; the prototype: 35 rad/s), is what
+  the joint loops lean on;
+* **joint gains follow the arm's coupled inertia, mode by mode.**  A diagonal gain K acts on
+  the arm through M(q)^-1 K: its modes are the eigenvalues of M^-1 K, and in a serial chain
+  they are far faster than K_ii / M_ii (for the generated 6-link arm, the inertia a joint
+  feels with the others free, 1 / (M^-1)_ii, is 100-400x below M_ii).  So every joint gain
+  is s W, W = diag(1 / (M^-1)_ii) (median along the experiment's path), with the scale s
+  that puts the fastest mode along the path, lambda_W = max_q lambda_max(M^-1 W), where
+  the hand-tuned gains put it: Theorems 1 and 2's K_D at 2 omega_c (the prototype's: 36
+  rad/s, the planar arm's: 75 rad/s, config/planar2/controllers.yaml; at 1 omega_c the
+  planar arm's Theorem 1 tripped the drives), PID's K_D at 4 omega_c (the prototype's
+  tuned 145 rad/s, bench/tune_pid.py) and
+  K_P at (0.48 omega_c)^2 (its tuned sqrt = 16.7 rad/s), K_I = 8 K_P (its tuned 8 1/s),
+  PD + gravity as PID; the error dynamics Lambda = 5 1/s (the paper's);
+* **adaptation as fast as the damping allows** (19): K_pi,i = max_j rms(Phi_ji)^2 /
+  (0.5 K_D,j), the regressor Phi(q_d, q_d', q_d', q_d'') along the path (each parameter's
+  adaptation acts like an integral gain at most 0.5 K_D on any joint), then 10x faster as
+  the prototype's full-plant tuning found, floored at 0.01 (0.1 for a column the path never
+  excites);
+* **robust terms scaled to the arm's lightest mode**: the isotropic gain rho / epsilon1 moves
+  the lightest mode of the arm, so rho / epsilon1 = 1.5 omega_c min_q lambda_min(M(q)) (the
+  prototype's hand value 1.7 N m s/rad; with 1 omega_c the planar arm's Theorem 1 tripped),
+  with the prototype's layer epsilon1 = 0.3 rad/s (a thinner layer chatters behind the
+  command latency); Theorem 2's zeta_max^2 / epsilon2 the same gain;
+* **the low level in the drive's own units**: active damping 2 x 0.7 sqrt(k m_r) (damping
+  ratio 0.7 of the slider-cable mode), Theorem 3's Lambda1 = omega_c / 14 and K_s + 1 =
+  0.886 omega_c (the prototype's 2.5 and 30 at 35 rad/s), K_r = 2 (the paper's);
+* **tensions as fractions of the cables' range** [tau_min, tau_max]: planning floor
+  tau_min + 2.5 %, reference tau_min + 16.7 %, trajectory margin 12.5 % (the prototype's 40,
+  150 and 100 N of [20, 800]).
+
+What this does not do: tune, or shape gains across joints.  It gives a start that runs a
+new robot without a trip (test/control/test_starting_gains.py runs the generated 3-link arm,
+config/generated3/, which nobody tuned, through the headless loop with it), which `cdsm
+campaign --stage tune` then improves on.
+
+**Where diagonal gains stop**: the laws take one gain per joint, and one scale cannot place
+the modes of M^-1 W when they spread far: the prototype's spread 12x, the planar arm's 8x,
+the generated 3-link arm's 109x, but the generated family's 6-link arm (n = 6,
+cdsm_core.model.generated) 2864x: with these rules its Theorems 1 and 2 ran without a trip
+at RMS 0.24 and 0.39 rad (on a 0.15 rad wave) and PID tripped the drives at 3.8 s.  Such an
+arm needs a full matrix K_D (Theorems 1 and 2 hold for any constant symmetric positive
+definite K_D; the laws here take its diagonal only).  The file states the spread and warns
+beyond ``MODE_SPREAD_WARNING``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: where the prototype's hand- and search-tuned gains put the fastest mode of M^-1 K, in
+#: units of omega_c (module docstring; test/control/test_starting_gains.py recomputes them)
+THEOREM_DAMPING_MODE = 2.0
+ROBUST_MODE = 1.5
+PID_DAMPING_MODE = 4.0
+PID_STIFFNESS_MODE = 0.48
+LAMBDA = 5.0
+PID_INTEGRAL_RATE = 8.0
+ADAPTATION_SHARE = 0.5
+ADAPTATION_SPEED_UP = 10.0
+EPSILON1 = 0.3
+EPSILON2 = 2.0
+SLIDER_DAMPING_RATIO = 0.7
+LOW_LAMBDA1_PER_OMEGA = 1.0 / 14.0
+LOW_KS_PER_OMEGA = 0.886
+#: a spread of the modes of M^-1 W beyond this: the file warns that diagonal gains cannot
+#: place them (the module docstring's 6-link arm)
+MODE_SPREAD_WARNING = 300.0
+
+
+def _round(x: float, digits: int = 2) -> float:
+    """x to ``digits`` significant digits (the files carry gains, not computations)."""
+    if x == 0 or not math.isfinite(x):
+        return float(x)
+    return float(round(x, digits - 1 - int(math.floor(math.log10(abs(x))))))
+
+
+def _vector(values) -> list[float]:
+    return [_round(float(v)) for v in values]
+
+
+class PathFacts:
+    """What the rules read off the model along the experiment's path."""
+
+    def __init__(self, robot, table: dict, every: int = 5):
+        q, dq, ddq = (np.asarray(table[k], float)[::every] for k in ('q', 'dq', 'ddq'))
+        self.samples = len(q)
+        masses = [robot.mass_matrix(x) for x in q]
+        # the inertia each joint feels with the others free, and the modes of M^-1 W
+        self.effective_inertia = np.median([1.0 / np.diag(np.linalg.inv(M)) for M in masses], axis=0)
+        root = np.sqrt(self.effective_inertia)
+        self.fastest_mode = max(float(np.linalg.eigvalsh(root[:, None] * np.linalg.inv(M) * root[None, :])[-1])
+                                for M in masses)       # lambda_W: W^1/2 M^-1 W^1/2 ~ M^-1 W
+        self.lightest_mode_inertia = min(float(np.linalg.eigvalsh(M)[0]) for M in masses)
+        spreads = []
+        for M in masses:
+            modes = np.linalg.eigvalsh(root[:, None] * np.linalg.inv(M) * root[None, :])
+            spreads.append(float(modes[-1] / modes[0]))
+        self.mode_spread = max(spreads)      # how far one diagonal scale is from placing them all
+        self.gravity = np.max([np.abs(robot.gravity(x)) for x in q], axis=0)
+        phi = np.array([robot.regressor(a, b, b, c) for a, b, c in zip(q, dq, ddq)])   # (N, n, p)
+        self.regressor_rms = np.sqrt(np.mean(phi ** 2, axis=0))                      # (n, p)
+        drive, cables = robot.drive, robot.cables
+        self.reflected_mass = float(np.max(drive.reflected_mass))
+        self.stiffness = float(cables.stiffness)
+        self.omega_c = math.sqrt(self.stiffness / self.reflected_mass)
+        self.tension = (float(cables.tension_min), float(cables.tension_max))
+        self.friction = np.asarray(robot.viscous_friction, float)
+        self.parameter_names = robot.parameter_names()
+
+
+def derive(robot, table: dict) -> tuple[dict, dict, PathFacts]:
+    """(controllers data, reasons, facts): the controllers.yaml sections for ``robot`` along
+    the path ``table`` (t, q, dq, ddq of the experiment, cdsm_core.control.trajectory), one
+    reason string per (section, key), and the model's facts the rules read."""
+    f = PathFacts(robot, table)
+    W, wc = f.effective_inertia, f.omega_c
+    per_mode = W / f.fastest_mode          # a gain s x this has its fastest mode at s rad/s
+    why: dict[tuple[str, str], str] = {}
+    out: dict[str, dict] = {}
+
+    lo, hi = f.tension
+    span = hi - lo
+    out['tension_distribution'] = {'reference': _round(lo + span / 6.0, 3), 'tension_min': _round(lo + 0.025 * span, 3),
+                                   'rate_filter_time_constant': 0.01}
+    why['tension_distribution', 'reference'] = f'tau_min + 1/6 of [{lo:g}, {hi:g}] N (the prototype: 150 of [20, 800])'
+    why['tension_distribution', 'tension_min'] = 'tau_min + 2.5 % of the range: the tension loop\'s transient error'
+    why['tension_distribution', 'rate_filter_time_constant'] = '10 ms filter on the differenced set-point (as the prototype)'
+    out['trajectory_acceptance'] = {'tension_margin': _round(0.125 * span, 2), 'max_start_ahead': 10.0}
+    why['trajectory_acceptance', 'tension_margin'] = '12.5 % of the tension range left to the feedback (the prototype: 100 of 780 N)'
+    why['trajectory_acceptance', 'max_start_ahead'] = "the trajectory publisher's largest start_delay"
+
+    lam = LAMBDA
+    k_d = THEOREM_DAMPING_MODE * wc * per_mode
+    why_kd = (f'fastest mode of M^-1 K_D along the path at 2 omega_c = {2 * wc:.3g} rad/s: K_D = 2 omega_c W / '
+              'lambda_W, '
+              f'W = 1/(M^-1)_ii = {np.array2string(W, precision=3, separator=", ")} kg m^2, '
+              f'lambda_W = {f.fastest_mode:.3g}')
+    excited = f.regressor_rms.max(axis=0) > 1e-9
+    k_pi = np.where(excited, np.max(f.regressor_rms ** 2 / (ADAPTATION_SHARE * k_d[:, None]), axis=0)
+                    / ADAPTATION_SPEED_UP, 0.1)
+    k_pi = np.where(excited, np.maximum(k_pi, 0.01), k_pi)
+    why_kpi = ('max_j rms(Phi_ji)^2 / (0.5 K_D,j) along the path, 10x faster, floored at 0.01 (0.1: never excited); '
+               'order ' + ', '.join(f.parameter_names))
+    robust_gain = ROBUST_MODE * wc * f.lightest_mode_inertia
+    rho = EPSILON1 * robust_gain
+    projection = {'enabled': True, 'relative_width': 0.5, 'absolute_width': 0.05, 'boundary_layer': 0.1}
+    theorem1 = {'tuning': ['Lambda', 'K_D', 'K_pi', 'rho', 'epsilon1'], 'Lambda': _vector(np.full(robot.n, lam)),
+                'K_D': _vector(k_d), 'K_pi': _vector(k_pi), 'rho': _round(rho), 'epsilon1': EPSILON1,
+                'pi_hat0_factor': 0.9, 'max_dt': 0.008, 'projection': dict(projection)}
+    out['theorem1'] = theorem1
+    why['theorem1', 'Lambda'] = "the paper's 5 1/s"
+    why['theorem1', 'K_D'] = why_kd
+    why['theorem1', 'K_pi'] = why_kpi
+    why['theorem1', 'rho'] = (f'rho / epsilon1 = 1.5 omega_c min lambda_min(M) = 1.5 x {wc:.3g} x '
+                              f"{f.lightest_mode_inertia:.3g}: the isotropic robust gain on the arm's lightest mode")
+    why['theorem1', 'epsilon1'] = "the prototype's layer: a thinner one chatters behind the command latency"
+    zeta_max = math.sqrt(EPSILON2 * robust_gain)
+    out['theorem2'] = {'tuning': ['Lambda', 'K_D', 'K_pi', 'zeta_max', 'epsilon2', 'beta0'],
+                       'Lambda': _vector(np.ones(robot.n)), 'K_D': _vector(k_d), 'K_pi': _vector(k_pi),
+                       'lambda': 0.5, 'beta0': 0.01, 'beta': 0.01, 'epsilon2': EPSILON2,
+                       'zeta_hat0': _round(zeta_max / 2), 'zeta_min': 0.0, 'zeta_max': _round(zeta_max),
+                       'pi_hat0_factor': 0.9, 'max_dt': 0.008, 'projection': dict(projection)}
+    why['theorem2', 'Lambda'] = 'the largest alpha with (24) independent of F'
+    why['theorem2', 'K_D'] = 'as theorem1'
+    why['theorem2', 'K_pi'] = 'as theorem1'
+    why['theorem2', 'zeta_max'] = 'zeta_max^2 / epsilon2 = theorem1\'s rho / epsilon1'
+    why['theorem2', 'zeta_hat0'] = 'half the cap'
+    k_p = (PID_STIFFNESS_MODE * wc) ** 2 * per_mode
+    pid_kd = PID_DAMPING_MODE * wc * per_mode
+    out['pid'] = {'tuning': ['K_P', 'K_I', 'K_D'], 'K_P': _vector(k_p), 'K_I': _vector(PID_INTEGRAL_RATE * k_p),
+                  'K_D': _vector(pid_kd), 'integral_limit': _vector(np.maximum(1.5 * f.gravity, 0.5)),
+                  'max_dt': 0.008}
+    why['pid', 'K_P'] = (f'fastest mode of M^-1 K_P at (0.48 omega_c)^2 = ({PID_STIFFNESS_MODE * wc:.3g} rad/s)^2, '
+                         "the prototype's tuned PID (bench/tune_pid.py)")
+    why['pid', 'K_I'] = "8 K_P: the prototype's tuned 8 1/s (bench/tune_pid.py)"
+    why['pid', 'K_D'] = f"fastest mode of M^-1 K_D at 4 omega_c = {PID_DAMPING_MODE * wc:.3g} rad/s, the prototype's tuned PID"
+    why['pid', 'integral_limit'] = '1.5 x the largest gravity torque along the path (at least 0.5 N m)'
+    out['pd_gravity'] = {'tuning': ['K_P', 'K_D'], 'K_P': list(out['pid']['K_P']), 'K_D': list(out['pid']['K_D'])}
+    why['pd_gravity', 'K_P'] = why['pd_gravity', 'K_D'] = '= pid (the same joint bandwidth and damping)'
+    out['theorem1_fixed'] = {'tuning': ['Lambda', 'K_D', 'rho', 'epsilon1'], 'adaptation': False,
+                             **{k: theorem1[k] for k in ('Lambda', 'K_D', 'K_pi', 'rho', 'epsilon1',
+                                                         'pi_hat0_factor', 'max_dt')}}
+    why['theorem1_fixed', 'adaptation'] = 'the ablation: theorem1 with adaptation off'
+    out['theorem1_no_robust'] = {'tuning': ['Lambda', 'K_D', 'K_pi'],
+                                 **{k: theorem1[k] for k in ('Lambda', 'K_D', 'K_pi', 'epsilon1', 'pi_hat0_factor',
+                                                             'max_dt', 'projection')}, 'rho': 0.0}
+    why['theorem1_no_robust', 'rho'] = 'the ablation: theorem1 without its robust term'
+    damping = 2 * SLIDER_DAMPING_RATIO * math.sqrt(f.stiffness * f.reflected_mass)
+    out['low_level'] = {'form': 'scaled', 'Lambda1': _round(wc * LOW_LAMBDA1_PER_OMEGA),
+                        'K_s': _round(LOW_KS_PER_OMEGA * wc - 1.0), 'K_r': 2.0, 'active_damping': _round(damping),
+                        'damping_stiffness': f.stiffness, 'max_dt': 0.008, 'friction_feedforward': False}
+    why['low_level', 'Lambda1'] = (f'omega_c / 14: the slider-cable mode omega_c = sqrt(k / m_r) = sqrt({f.stiffness:g} / '
+                                   f'{f.reflected_mass:.3g}) = {wc:.3g} rad/s (the prototype: 2.5 at 35)')
+    why['low_level', 'K_s'] = '0.886 omega_c - 1 (the prototype: 30 at 35 rad/s)'
+    why['low_level', 'K_r'] = "the paper's value"
+    why['low_level', 'active_damping'] = 'damping ratio 0.7 of the slider-cable mode: 2 x 0.7 sqrt(k m_r)'
+    why['low_level', 'damping_stiffness'] = 'the nominal cable stiffness (robot config)'
+    return out, why, f
+
+
+def controllers_yaml(robot, table: dict, source: str = '') -> str:
+    """The controllers file: every section of :func:`derive`, each value with its reason."""
+    data, why, facts = derive(robot, table)
+    lines = [f'# Starting gains for {robot.name} ({source or "its robot config"}), derived from its model by',
+             '# `cdsm gains` (cdsm_core/control/starting_gains.py): the rules of config/controllers.yaml',
+             '# as functions of the model.  Not tuned: `cdsm campaign --stage tune` improves on them.',
+             f'# The modes of M^-1 W along the path spread {facts.mode_spread:.0f}x.']
+    if facts.mode_spread > MODE_SPREAD_WARNING:
+        lines.append(f'# WARNING: beyond {MODE_SPREAD_WARNING:.0f}x one gain per joint cannot place them all: expect '
+                     'slow, poorly damped modes (cdsm_core/control/starting_gains.py, "Where diagonal gains stop").')
+    lines.append('')
+
+    def scalar(v) -> str:
+        if isinstance(v, bool):
+            return 'true' if v else 'false'
+        if isinstance(v, str):
+            return v
+        return repr(float(v)) if isinstance(v, float) else str(v)
+
+    def value(v) -> str:
+        if isinstance(v, list):
+            return '[' + ', '.join(scalar(x) for x in v) + ']'
+        return scalar(v)
+
+    for section, entries in data.items():
+        lines.append(f'{section}:')
+        for key, v in entries.items():
+            if isinstance(v, dict):
+                lines.append(f'  {key}:')
+                lines.extend(f'    {k}: {value(x)}' for k, x in v.items())
+                continue
+            reason = why.get((section, key))
+            lines.append(f'  {key}: {value(v)}' + (f'    # {reason}' if reason else ''))
+        lines.append('')
+    return '\n'.join(lines)

@@ -1,0 +1,125 @@
+"""`cdsm gains` (cdsm_core/control/starting_gains.py): starting gains from a robot's own model.
+
+Each rule is checked against an independent computation of what it claims -- the slider-cable
+mode from the drive's numbers by hand, the modes of M^-1 K as a generalized eigenproblem
+(scipy), the lightest mode of M -- and the gains against what they are for: the generated
+3-link arm (config/generated3/), which nobody tuned, runs the paper's comparison headless
+with them without a trip, every sample commanded, judged from its bags by the analysis the
+CLI uses."""
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from scipy.linalg import eigh
+
+from cdsm_core.config import CONTROL_PERIOD
+from cdsm_core.control import registry
+from cdsm_core.control.starting_gains import (MODE_SPREAD_WARNING, PID_DAMPING_MODE, PID_STIFFNESS_MODE,
+                                              ROBUST_MODE, THEOREM_DAMPING_MODE, controllers_yaml, derive)
+from cdsm_core.control.trajectory import load_path
+from cdsm_core.model.generated import generated_robot
+from cdsm_core.model.robot import load_robot
+
+ROOT = Path(__file__).resolve().parents[2]
+GENERATED = ROOT / 'config' / 'generated3'
+ROUNDING = 0.06          # the files carry two significant digits
+
+
+def setup(folder: Path):
+    robot = load_robot(folder / 'robot.yaml')
+    return robot, load_path(folder / 'experiment.yaml', robot).table(CONTROL_PERIOD)
+
+
+def path_masses(robot, table, every=5):
+    return [robot.mass_matrix(q) for q in np.asarray(table['q'])[::every]]
+
+
+def fastest_mode(gain, masses) -> float:
+    """The largest eigenvalue of M^-1 diag(gain) along the path: eigh(K, M), not M's inverse."""
+    return max(float(eigh(np.diag(gain), M, eigvals_only=True)[-1]) for M in masses)
+
+
+def test_the_generated_arm_file_is_the_family_member():
+    robot, table = setup(GENERATED)
+    family = generated_robot(3)
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(robot.joint_limits.lower, robot.joint_limits.upper, size=(5, 3)):
+        assert np.allclose(robot.mass_matrix(q), family.mass_matrix(q), rtol=1e-12, atol=1e-14)
+        assert np.allclose(robot.structure_matrix(q), family.structure_matrix(q), rtol=1e-12, atol=1e-14)
+    # the experiment's claim: the path (with its offset) inside the limits, under the speed limit
+    q, dq = np.asarray(table['q']), np.asarray(table['dq'])
+    offset = yaml.safe_load((GENERATED / 'experiment.yaml').read_text())['trajectory']['initial_offset']
+    assert np.all(q + offset <= robot.joint_limits.upper) and np.all(q >= robot.joint_limits.lower)
+    assert np.all(np.abs(dq) <= robot.joint_limits.velocity)
+
+
+@pytest.mark.parametrize('folder', [ROOT / 'config', GENERATED, ROOT / 'config' / 'planar2'])
+def test_each_gain_puts_its_fastest_mode_where_its_rule_says(folder):
+    robot, table = setup(folder)
+    data, _, facts = derive(robot, table)
+    drive = robot.drive
+    # the slider-cable mode by hand: the slider's reflected mass on the cable's stiffness
+    reflected = (drive.motor_inertia + drive.screw_inertia) / drive.lead ** 2 + drive.slider_mass
+    omega_c = math.sqrt(robot.cables.stiffness / float(np.max(reflected)))
+    assert facts.omega_c == pytest.approx(omega_c, rel=1e-12)
+    masses = path_masses(robot, table)
+    for gain, target in ((data['theorem1']['K_D'], THEOREM_DAMPING_MODE * omega_c),
+                         (data['pid']['K_D'], PID_DAMPING_MODE * omega_c),
+                         (data['pid']['K_P'], (PID_STIFFNESS_MODE * omega_c) ** 2)):
+        assert fastest_mode(gain, masses) == pytest.approx(target, rel=ROUNDING), gain
+    lightest = min(float(np.linalg.eigvalsh(M)[0]) for M in masses)
+    th1 = data['theorem1']
+    assert th1['rho'] / th1['epsilon1'] == pytest.approx(ROBUST_MODE * omega_c * lightest, rel=ROUNDING)
+    th2 = data['theorem2']
+    assert th2['zeta_max'] ** 2 / th2['epsilon2'] == pytest.approx(th1['rho'] / th1['epsilon1'], rel=2 * ROUNDING)
+    low = data['low_level']      # damping ratio 0.7 of the slider on its cable
+    assert low['active_damping'] / (2 * math.sqrt(robot.cables.stiffness * float(np.max(reflected)))) == \
+        pytest.approx(0.7, rel=ROUNDING)
+
+
+def test_the_file_parses_for_every_law_and_is_what_cdsm_gains_writes(tmp_path):
+    robot, table = setup(GENERATED)
+    out = tmp_path / 'controllers.yaml'
+    done = subprocess.run([sys.executable, '-m', 'cdsm_core.cli', 'gains', '--robot', 'config/generated3/robot.yaml',
+                           '--experiment', 'config/generated3/experiment.yaml', '--out', str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert out.read_text() == (GENERATED / 'controllers.yaml').read_text(), \
+        'config/generated3/controllers.yaml is not what `cdsm gains` writes now: write it again'
+    again = subprocess.run([sys.executable, '-m', 'cdsm_core.cli', 'gains', '--out', str(out)],
+                           cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 1 and 'exists' in again.stderr        # nothing overwritten by surprise
+    for law in registry.names(registry.HIGH) + registry.names(registry.LOW):
+        registry.make(law, robot, out, registry.HIGH if law in registry.names(registry.HIGH) else registry.LOW)
+
+
+def test_the_file_warns_where_one_gain_per_joint_cannot_place_the_modes():
+    """The generated family's 6-link chain: its modes of M^-1 W spread ~2900x (the module
+    docstring's case); the 3-link arm's ~110x draws no warning."""
+    six = generated_robot(6)
+    t = np.arange(0.0, 4.0, CONTROL_PERIOD)
+    wave = 0.1 * np.sin(np.outer(t, np.ones(6)) * 1.5 - np.arange(6) * np.pi / 3)
+    table = {'t': t, 'q': wave, 'dq': np.gradient(wave, CONTROL_PERIOD, axis=0),
+             'ddq': np.gradient(np.gradient(wave, CONTROL_PERIOD, axis=0), CONTROL_PERIOD, axis=0)}
+    _, _, facts = derive(six, table)
+    assert facts.mode_spread > MODE_SPREAD_WARNING
+    assert 'WARNING' in controllers_yaml(six, table)
+    robot, table3 = setup(GENERATED)
+    assert 'WARNING' not in controllers_yaml(robot, table3)
+
+
+@pytest.mark.parametrize('law', registry.names(registry.HIGH, comparison_only=True))
+def test_a_robot_nobody_tuned_runs_the_comparison_with_them(law, tmp_path):
+    from cdsm_core.io.analysis.metrics import analyze_bag, run_problems
+    from cdsm_core.sim.experiment import ExperimentFiles, ExperimentSetup, run_law, write_bag
+    setup_ = ExperimentSetup.load(ExperimentFiles(*(GENERATED / name for name in (
+        'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml'))))
+    rec = run_law(law, setup_)
+    metrics = analyze_bag(write_bag(rec, tmp_path / law), robot=setup_.robot, label=law)
+    assert run_problems(metrics, require_hardware_topics=True) == []
+    assert metrics.commanded >= 0.995 and metrics.samples >= 2400
+    assert metrics.q_rms < 0.15          # the wave is 0.15 rad: it follows it, not just survives
