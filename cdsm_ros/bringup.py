@@ -4,7 +4,13 @@ Per law: starts the low level, high level, hardware, robot-state node, recorder 
 publisher as separate processes (``python -m cdsm_ros.<node>`` with this interpreter, each in
 its own session so a Ctrl-C reaches only the bring-up; ``--deployment composed``: the four
 nodes in one process, beside the recorder and the robot-state node), with config/nodes.yaml
-and a second parameter file of per-node overrides (scheduling, the law, the readiness gate).
+and a second parameter file of per-node overrides (scheduling, the law, the readiness gate,
+the config files and the hardware backend).  The robot, experiment, controllers and plant
+are the files given (``--robot``, ``--experiment``, ``--controllers``, ``--plant``; each the
+prototype's by default, as for `cdsm sim`): every node, the run's duration, the analysis and
+the headless comparison take them, so another robot runs through the graph as it runs
+headless.  ``--hardware-backend`` names the drives' class (the hardware node's
+``hardware_backend``, e.g. your own driver; default: nodes.yaml's, the simulated plant).
 The trajectory publisher sends the trajectory once every node and the recorder are up.
 Experiment time is read from the trajectory's own start stamp (``joint_trajectory``,
 transient local), so it keeps counting if the trajectory publisher dies; the hardware's
@@ -173,15 +179,38 @@ REFERENCE_TOPICS = (T.JOINT_STATES, T.CABLE_TENSIONS, T.JOINT_REFERENCE, T.TENSI
                     T.MOTOR_COMMAND, T.END_EFFECTOR, T.END_EFFECTOR_REFERENCE)
 
 
+#: the config-file parameters of each node (cdsm_core/node_parameters.py) -> run_files' key
+CONFIG_PARAMETERS = {
+    'trajectory_publisher': {'robot_config': 'robot', 'experiment_config': 'experiment'},
+    'high_level_controller': {'robot_config': 'robot', 'controller_config': 'controllers'},
+    'low_level_controller': {'robot_config': 'robot', 'controller_config': 'controllers'},
+    'hardware_node': {'robot_config': 'robot', 'plant_config': 'plant', 'experiment_config': 'experiment'},
+    'robot_state_node': {'robot_config': 'robot'},
+}
+
+
+def run_files(args) -> dict[str, Path]:
+    """The run's config files, absolute (the nodes run from any directory): ``--robot`` etc.,
+    or the prototype's where not given (bench scripts that build their own ``args``)."""
+    names = {'robot': 'robot.yaml', 'experiment': 'experiment.yaml', 'controllers': 'controllers.yaml',
+             'plant': 'plant.yaml'}
+    return {key: Path(getattr(args, key, None) or c.config_path(name)).resolve() for key, name in names.items()}
+
+
 def overlay(law: str, args, path: Path) -> Path:
-    """A second parameter file, loaded after ``--params``: per node, its scheduling, the law
-    and the trajectory publisher's readiness gate -- per-node sections, so one file serves
-    separate processes and the composed one alike."""
+    """A second parameter file, loaded after ``--params``: per node, its scheduling, the law,
+    the config files of the run (:func:`run_files`), the hardware backend if given, and the
+    trajectory publisher's readiness gate -- per-node sections, so one file serves separate
+    processes and the composed one alike."""
     import yaml
     sections = {}
+    files = run_files(args)
     for name, priority in PRIORITIES.items():
         cpus = args.control_cpus if name in CONTROL else args.other_cpus
         sections[name] = {'realtime_priority': priority if args.realtime else 0, 'cpu_affinity': str(cpus)}
+        sections[name].update({param: str(files[key]) for param, key in CONFIG_PARAMETERS.get(name, {}).items()})
+    if getattr(args, 'hardware_backend', None):
+        sections['hardware_node']['hardware_backend'] = args.hardware_backend
     sections['high_level_controller']['law'] = law
     for name in MANAGED:                 # the bring-up drives their transitions (run_law)
         sections[name]['autostart'] = False
@@ -336,12 +365,13 @@ def run_law(law: str, bag: Path, args, monitor: Monitor, inject=None) -> LawRun:
     return result
 
 
-def experiment_setup():
-    """The experiment the graph runs (its config files as the nodes resolve them), loaded
-    once for the headless runs of the bring-up: the capacity probe and the comparison."""
+def experiment_setup(args):
+    """The experiment the graph runs (the run's config files, :func:`run_files`), loaded once
+    for the headless runs of the bring-up: the capacity probe and the comparison."""
     from cdsm_core.sim import experiment
-    return experiment.ExperimentSetup.load(experiment.ExperimentFiles(*(Path(c.config_path(name)) for name in (
-        'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml'))))
+    files = run_files(args)
+    return experiment.ExperimentSetup.load(experiment.ExperimentFiles(
+        files['robot'], files['experiment'], files['controllers'], files['plant']))
 
 
 def headless_rms(laws, duration: float, setup) -> dict[str, float]:
@@ -372,6 +402,13 @@ def main(argv=None) -> int:
     parser.add_argument('--duration', type=float, default=None,
                         help='experiment time to run [s] (default: the whole trajectory)')
     parser.add_argument('--params', default=c.config_path('nodes.yaml'), help='node parameter file')
+    parser.add_argument('--robot', default=None, help='robot config (default: the prototype\'s config/robot.yaml)')
+    parser.add_argument('--experiment', default=None, help='experiment config (default: config/experiment.yaml)')
+    parser.add_argument('--controllers', default=None, help='controllers config (default: config/controllers.yaml)')
+    parser.add_argument('--plant', default=None, help='simulated plant config (default: config/plant.yaml)')
+    parser.add_argument('--hardware-backend', default=None,
+                        help='the drives: package.module:ClassName implementing '
+                        'cdsm_core.runtime.hardware_interface.HardwareInterface (default: nodes.yaml\'s)')
     parser.add_argument('--ready-timeout', type=float, default=60.0)
     parser.add_argument('--no-analysis', action='store_true')
     parser.add_argument('--reference', action='store_true',
@@ -404,17 +441,20 @@ def main(argv=None) -> int:
             os.sched_setaffinity(0, c.parse_cpus(args.other_cpus))
         except (OSError, ValueError) as exc:
             print(f'warning: --other-cpus {args.other_cpus!r} not applied ({exc})', flush=True)
+    from cdsm_core.config import ConfigError
+    try:
+        setup = experiment_setup(args)      # every config file read and checked before any motion
+    except ConfigError as exc:
+        print(f'cdsm run: configuration error: {exc}', file=sys.stderr, flush=True)
+        return 2
     if args.duration is None:
-        from cdsm_core.model.robot import load_robot
-        from cdsm_core.control.trajectory import load_path
-        args.duration = load_path(c.config_path('experiment.yaml'), load_robot(c.config_path('robot.yaml'))).duration
+        args.duration = setup.trajectory.duration
     signal.signal(signal.SIGINT, lambda s, f: c._STOP.append(s))
     signal.signal(signal.SIGTERM, lambda s, f: c._STOP.append(s))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = (args.discovery or os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
                                                    or 'LOCALHOST')
     print(f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, discovery range '
           f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}', flush=True)
-    setup = experiment_setup()
     capacity = check_capacity(setup)
     monitor = Monitor()
     results: list[LawRun] = []
@@ -430,7 +470,7 @@ def main(argv=None) -> int:
     if not args.no_analysis and readable:
         from cdsm_core.io.analysis.cli import analyze_bags
         from cdsm_core.io.analysis.metrics import run_problems
-        analysed = analyze_bags([r.bag for r in readable], robot_path=c.config_path('robot.yaml'),
+        analysed = analyze_bags([r.bag for r in readable], robot=setup.robot,
                                 figures_dir=Path(args.out) / 'figures')
         reference = headless_rms([r.law for r in readable], args.duration, setup)
         for r, m in zip(readable, analysed):

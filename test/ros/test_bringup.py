@@ -155,3 +155,43 @@ def test_a_killed_robot_state_node_is_noted_and_spoils_no_metric(bringup):
     poses = recorded.get('/end_effector')
     assert poses is None or poses.stamp.max() - recorded.t0 < 2.5
     assert path_error(recorded, load_robot(ROOT / 'config' / 'robot.yaml'))['t'].max() > 3.9
+
+
+def test_another_robots_files_reach_every_node_and_a_bad_one_stops_the_run_before_any_motion(tmp_path):
+    """`cdsm run --robot/--experiment/--controllers/--plant/--hardware-backend`: each node's
+    config-file parameters and the backend are the files given (the parameter file the
+    bring-up writes), and a malformed robot config ends the run with exit 2 naming the
+    field before any node starts (no process, no bag).  Not a real-time test."""
+    import yaml
+    from types import SimpleNamespace
+    from cdsm_core.node_parameters import (HardwareParameters, HighLevelParameters, LowLevelParameters,
+                                           RobotStateParameters, TrajectoryPublisherParameters)
+    from cdsm_core.config import settings
+    from cdsm_ros import bringup
+    folder = ROOT / 'config' / 'generated3'
+    args = SimpleNamespace(control_cpus='', other_cpus='', realtime=True, reference=False,
+                           robot=str(folder / 'robot.yaml'), experiment=str(folder / 'experiment.yaml'),
+                           controllers=str(folder / 'controllers.yaml'), plant=str(folder / 'plant.yaml'),
+                           hardware_backend='my_arm.driver:MyArm')
+    written = yaml.safe_load(bringup.overlay('theorem1', args, tmp_path / 'overlay.yaml').read_text())
+    expected = {'robot_config': 'robot.yaml', 'experiment_config': 'experiment.yaml',
+                'controller_config': 'controllers.yaml', 'plant_config': 'plant.yaml'}
+    schemas = {'trajectory_publisher': TrajectoryPublisherParameters, 'high_level_controller': HighLevelParameters,
+               'low_level_controller': LowLevelParameters, 'hardware_node': HardwareParameters,
+               'robot_state_node': RobotStateParameters}
+    for node, schema in schemas.items():          # every config-file parameter the node has
+        params = written[node]['ros__parameters']
+        for field, _ in settings(schema):
+            if field.name in expected:
+                assert params.get(field.name) == str(folder / expected[field.name]), (node, field.name, params)
+    assert written['hardware_node']['ros__parameters']['hardware_backend'] == 'my_arm.driver:MyArm'
+
+    bad = tmp_path / 'robot.yaml'
+    bad.write_text((folder / 'robot.yaml').read_text().replace('mass: 2.0', 'mass: -2.0', 1))
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    done = subprocess.run([sys.executable, '-m', 'cdsm_ros.bringup', '--robot', str(bad), '--law', 'theorem1',
+                           '--out', str(tmp_path / 'run')], env=env, cwd=ROOT, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 2, (done.stdout, done.stderr)
+    assert 'configuration error' in done.stderr and 'mass' in done.stderr, done.stderr
+    assert not (tmp_path / 'run').exists()        # nothing started, nothing recorded
