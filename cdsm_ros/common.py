@@ -685,9 +685,6 @@ class Clock:
     def wall(self, mono_ns: int) -> int:
         return self.wall0 + (mono_ns - self.mono0)
 
-    def mono(self, wall_ns: int) -> int:
-        return self.mono0 + (wall_ns - self.wall0)
-
     def now(self) -> int:
         """This moment on the stamps' time base (what a received stamp is compared with)."""
         return self.wall(time.monotonic_ns())

@@ -77,12 +77,6 @@ class PathSpec:
         normal = np.array([-math.sin(self.phi1), math.cos(self.phi1)])
         return self.pre_plug_position + self.radius * normal
 
-    @property
-    def start_position(self) -> np.ndarray:
-        """P0."""
-        angle = self.phi1 - math.pi / 2 - self.central_angle
-        return self.arc_centre + self.radius * np.array([math.cos(angle), math.sin(angle)])
-
 
 def _cubic(t: float, duration: float, start: float, end: float) -> tuple[float, float, float]:
     """Rest-to-rest cubic: value, rate, acceleration."""
@@ -112,8 +106,9 @@ def _trapezoid(t: float, duration: float, length: float, accel_fraction: float) 
     return length - 0.5 * a * remaining ** 2, a * remaining, -a
 
 
-class Path:
-    """The planar end-effector reference (x, z, phi) and its first two derivatives."""
+class EndEffectorPath:
+    """The planar end-effector reference (x, z, phi) and its first two derivatives (named so
+    as not to shadow pathlib.Path)."""
 
     def __init__(self, spec: PathSpec):
         self.spec = spec
@@ -161,7 +156,7 @@ class JointTrajectory:
                               f'robot has n = {robot.n}')
         self.robot = robot
         self.spec = spec
-        self.path = Path(spec)
+        self.path = EndEffectorPath(spec)
         self.duration = spec.duration
         self._q_guess = self.solve_position(self.path.pose(0.0)[0], np.asarray(spec.ik_seed, float))
         self.q0 = self._q_guess.copy()

@@ -168,13 +168,6 @@ class Robot:
         """F of (1): the diagonal viscous friction matrix [N m s/rad]."""
         return np.diag(self.viscous_friction)
 
-    def mass_matrix_derivative(self, q, dq) -> np.ndarray:
-        """M'(q, q') = dM/dt, from Pinocchio's analytical derivative data."""
-        # dM/dt = C + C^T for the Christoffel C (follows from Property 3); the tests
-        # check this against finite differences of M.
-        C = self.coriolis_matrix(q, dq)
-        return C + C.T
-
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
         """M q'' + C q' + F q' + g: the joint torque mu of (6)."""
         tau = pin.rnea(self.model, self.data, np.asarray(q, float), np.asarray(dq, float),

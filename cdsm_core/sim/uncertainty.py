@@ -283,11 +283,3 @@ def draw(settings: UncertaintySettings, seed: int, robot_data: dict, plant_data:
                  initial_offset=float(offset[0]), mean_coulomb=float(coulomb.mean()),
                  mean_viscous=float(viscous.mean()))
     return Realisation(int(seed), robot, plant, offset, drawn)
-
-
-def check_seed_sets(settings: UncertaintySettings) -> tuple[range, range]:
-    """(training, held-out) seeds; raises ConfigError if they overlap (the schema's check)."""
-    a, b = settings.seeds.training.seeds, settings.seeds.held_out.seeds
-    if set(a) & set(b):
-        raise ConfigError('uncertainty.seeds', 'training and held-out seeds overlap')
-    return a, b
