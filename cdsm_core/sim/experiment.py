@@ -25,6 +25,7 @@ from cdsm_core.control import registry
 from cdsm_core.control.low_level import DriveHoldBridge
 from cdsm_core.control.resume import HoldResume
 from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
+from cdsm_core.runtime.drive_supervisor import ESTOP, SAFE
 from cdsm_core.runtime.named_values import flatten_state, state_values
 from cdsm_core.model.robot import load_robot, robot_from_dict
 from cdsm_core.control.trajectory import JointViaPointTrajectory, load_path
@@ -73,6 +74,9 @@ class Recording:
     # The drives (the hardware node's ~/state at this sample, same names)
     drive_state_names: list[str] = field(default_factory=list)
     drive_state: list = field(default_factory=list)
+    # Every change of the drives' state with the supervisor's reason: (t [s], state, reason),
+    # the bag's /diagnostics as the hardware node reports it (a trip's reason above all)
+    drive_events: list = field(default_factory=list)
     # Commands that reached the drives, one row per command: the sample row that reports
     # it (arrived since the previous sample), latency = arrival - its sample's stamp [s],
     # age = the reporting sample's stamp - its sample's stamp [s].
@@ -278,6 +282,9 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
             rec.low_state.append(state_values(low_state))
             status = drives.status
             rec.drive_state.append(state_values(status.values()))
+            supervisor = drives.supervisor
+            if not rec.drive_events or rec.drive_events[-1][1] != supervisor.state:
+                rec.drive_events.append((t, supervisor.state, supervisor.reason))
             for receipt in status.receipts:
                 rec.receipt_row.append(k)
                 rec.receipt_latency.append((receipt.arrival_ns - receipt.stamp_ns) / 1e9)
@@ -369,6 +376,12 @@ def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
                            'compute_time_p50_us': float(np.median(compute[window]) * 1e6),
                            'compute_time_max_us': float(compute[window].max() * 1e6),
                            'infeasible_cycles': int((status[window] != 0).sum())}}])
+        # the drives' state changes as the hardware node reports them (its name, state and
+        # reason): the analysis reads a trip's reason from here, in a headless bag as in a graph's
+        for t_event, state, reason in rec.drive_events:
+            bag.diagnostics(float(t_event), [{
+                'name': 'hardware_node: drives (headless)', 'level': 2 if state in (SAFE, ESTOP) else 0,
+                'message': f'{state}: {reason}', 'values': {'state': state, 'reason': reason}}])
     return path
 
 

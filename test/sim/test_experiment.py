@@ -75,3 +75,17 @@ def test_the_drives_run_the_whole_experiment(recordings):
         # the modelled latency's tail (config/plant.yaml loop) puts ~0.1 % past the next tick
         in_time = np.isclose(a['receipt_age'], 0.004)
         assert in_time.mean() >= 0.99 and np.all(a['receipt_age'] <= 0.008 + 1e-12), law
+
+
+def test_a_headless_trip_is_in_its_bag_with_its_reason(tmp_path):
+    """A 200 ms controller stall (longer than the 100 ms watchdog) trips the drives headless;
+    the bag carries the supervisor's reason on /diagnostics as the hardware node reports it,
+    so the analysis names the watchdog instead of 'reason not in /diagnostics'."""
+    from cdsm_core.io.analysis.metrics import analyze_bag, run_problems
+    from cdsm_core.sim.loop_model import LoopModel, Stall
+    setup = experiment.ExperimentSetup.load(FILES)
+    rec = experiment.run_law('pid', setup, duration=1.5, loop=LoopModel(delay=1.0e-3, stalls=(Stall(0.5, 0.2),)))
+    assert [state for _, state, _ in rec.drive_events] == ['waiting', 'running', 'safe'], rec.drive_events
+    metrics = analyze_bag(experiment.write_bag(rec, tmp_path / 'pid'), robot=setup.robot, label='pid')
+    assert metrics.trip_state == 'safe' and 'watchdog' in metrics.trip_reason, metrics.trip_reason
+    assert any('watchdog' in line for line in run_problems(metrics)), run_problems(metrics)
