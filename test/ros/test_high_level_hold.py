@@ -11,7 +11,6 @@ Function, not timing: the samples come every 8 ms from a normal-priority process
 takes the measured dt), and every wait is for what the test needs (the node's counters, a
 number of references), never a fixed window.  Not a real-time test: it runs on any machine
 (test/ros/capacity_gate.py gates the graph's)."""
-import math
 import time
 from collections import defaultdict
 
@@ -19,20 +18,18 @@ import numpy as np
 import pytest
 import yaml
 
+from node_harness import SAMPLE_NS, NodeHarness
 from test_graph import ROOT, log_tail, start, stop
 
 RUNNING, ESTOP = 1.0, 3.0
 HELD, REENTRY, FOLLOWING = 3, 4, 1
-SAMPLE_NS = 8_000_000
 
 
-class Hardware:
+class Hardware(NodeHarness):
     """This test as the hardware node: samples, drive state, and a trajectory publisher."""
 
     def __init__(self, domain: int):
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.experimental import EventsExecutor
+        super().__init__(domain, 'high_level_controller')
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory
@@ -42,9 +39,6 @@ class Hardware:
         self.JointState = JointState
         self.robot = load_robot(ROOT / 'config' / 'robot.yaml')
         self.path = load_path(ROOT / 'config' / 'experiment.yaml', self.robot)
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node('test_probe', context=self.context)
         best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.samples = self.node.create_publisher(JointState, 'joint_states', best_effort)
         self.drives = self.node.create_publisher(JointState, 'hardware_node/state', best_effort)
@@ -52,18 +46,13 @@ class Hardware:
             JointTrajectory, 'joint_trajectory',
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.rx = defaultdict(list)
-        self.diagnostics = {}
         reader = QoSProfile(depth=500, reliability=ReliabilityPolicy.BEST_EFFORT)
         for topic, kind in (('joint_reference', JointTrajectory), ('high_level_controller/state', JointState)):
             self.node.create_subscription(kind, topic, self._keep(topic), reader)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 50)
-        self.executor = EventsExecutor(context=self.context)
-        self.executor.add_node(self.node)
         self.q = np.array(self.path.table(0.004)['q'][0], float)   # where the arm is
         self.dq = np.zeros(self.robot.n)                            # and how it moves
         self.sent_q = {}                                            # stamp -> the q sent
         self.state = RUNNING
-        self.next_ns = time.monotonic_ns()
         self.sent = 0
 
     def _keep(self, topic):
@@ -71,12 +60,6 @@ class Hardware:
             self.rx[topic].append((msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec, msg))
         return callback
 
-    def _diag(self, msg):
-        for status in msg.status:
-            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
-
-    def high_level(self) -> dict:
-        return next((v for k, v in self.diagnostics.items() if k.startswith('/high_level_controller')), {})
 
     def publish_sample(self) -> None:
         stamp = time.time_ns()
@@ -103,19 +86,6 @@ class Hardware:
         self.trajectories.publish(trajectory_message(self.robot.joint_names, table,
                                                      time.time_ns() + int(start_in * 1e9)))
 
-    def run(self, timeout: float, until) -> bool:
-        """Samples every 8 ms (and the node's messages taken) until ``until()`` or ``timeout``."""
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            now = time.monotonic_ns()
-            if now >= self.next_ns:
-                self.publish_sample()
-                self.next_ns = max(self.next_ns + SAMPLE_NS, now)
-            self.executor.spin_once(timeout_sec=max(0.0, (self.next_ns - time.monotonic_ns()) * 1e-9))
-            if until():
-                return True
-        return False
-
     def states(self) -> list[dict]:
         """The high level's ~/state, one dict per sample, in arrival order."""
         return [{'stamp': stamp, **dict(zip(msg.name, msg.position))}
@@ -127,9 +97,6 @@ class Hardware:
                              for f in ('positions', 'velocities', 'accelerations'))
                 for stamp, msg in self.rx['joint_reference']}
 
-    def close(self):
-        self.node.destroy_node()
-        self.context.try_shutdown()
 
 
 @pytest.fixture(scope='module')
@@ -141,7 +108,7 @@ def high_level(module_ros_domain, tmp_path_factory):
     hw = Hardware(module_ros_domain)
     try:
         # the node is up once it reports on /diagnostics and has subscribed to the samples
-        if not hw.run(300, lambda: hw.high_level() and hw.samples.get_subscription_count() > 0
+        if not hw.run(300, lambda: hw.report() and hw.samples.get_subscription_count() > 0
                       and hw.drives.get_subscription_count() > 0):
             pytest.fail(f'the high level did not start: {log_tail(log)}')
         hw.log = log
@@ -152,14 +119,13 @@ def high_level(module_ros_domain, tmp_path_factory):
 
 
 def counter(hw, key) -> float:
-    value = hw.high_level().get(key)
-    return math.nan if value is None else float(value)
+    return hw.counter(key)
 
 
 def test_a_hold_freezes_clock_and_adaptation_holds_the_measured_pose_and_the_resume_starts_there(high_level):
     hw = high_level
     hw.send_trajectory(start_in=0.3)
-    assert hw.run(120, lambda: counter(hw, 'trajectories_loaded') == 1), (hw.high_level(), log_tail(hw.log))
+    assert hw.run(120, lambda: counter(hw, 'trajectories_loaded') == 1), (hw.report(), log_tail(hw.log))
     # following: the reference moves on with the trajectory (the arm stands still: the law works)
     assert hw.run(60, lambda: sum(s.get('phase') == FOLLOWING for s in hw.states()) >= 100), log_tail(hw.log)
     following = [s for s in hw.states() if s.get('phase') == FOLLOWING]
@@ -171,7 +137,7 @@ def test_a_hold_freezes_clock_and_adaptation_holds_the_measured_pose_and_the_res
     # e-stop: the drives do not apply; the arm is then moved by hand while held (a tracking
     # error the law would integrate: sigma_q = dq, not 0)
     hw.state = ESTOP
-    assert hw.run(30, lambda: counter(hw, 'holds') == 1), (hw.high_level(), log_tail(hw.log))
+    assert hw.run(30, lambda: counter(hw, 'holds') == 1), (hw.report(), log_tail(hw.log))
     hw.dq = np.array([0.02, -0.015, 0.01])
     pushed_ns = time.time_ns()                           # samples stamped from now on move
 
@@ -194,7 +160,7 @@ def test_a_hold_freezes_clock_and_adaptation_holds_the_measured_pose_and_the_res
     # reset: the arm re-enters from where it stands, within the re-entry bounds
     hw.state = RUNNING
     count = len(hw.states())
-    assert hw.run(60, lambda: counter(hw, 'resumes') == 1), (hw.high_level(), log_tail(hw.log))
+    assert hw.run(60, lambda: counter(hw, 'resumes') == 1), (hw.report(), log_tail(hw.log))
     assert hw.run(60, lambda: sum(s.get('phase') == REENTRY for s in hw.states()[count:]) >= 20)
     after = [s for s in hw.states()[count:] if s.get('phase') in (REENTRY, FOLLOWING)]
     first = after[0]
@@ -225,14 +191,14 @@ def test_a_trajectory_past_a_joint_limit_or_far_ahead_is_refused_naming_it_and_t
 
     def past_the_limit(table):
         table['q'][1200:, 1] = upper[1] + 0.05      # from point 1200 on: past joint 2's upper limit
-    before = hw.high_level().get('rejected.joint_trajectory.limit')
+    before = hw.report().get('rejected.joint_trajectory.limit')
     count = len(hw.states())
     hw.send_trajectory(start_in=0.3, edit=past_the_limit)
-    assert hw.run(120, lambda: counter(hw, 'rejected.joint_trajectory.limit') == 1), (hw.high_level(), before)
+    assert hw.run(120, lambda: counter(hw, 'rejected.joint_trajectory.limit') == 1), (hw.report(), before)
     text = hw.log.read_text()
     assert 'trajectory refused (limit)' in text and 'points[1200]' in text, log_tail(hw.log, 4000)
     hw.send_trajectory(start_in=3600.0)             # an hour ahead: a clock mistake, not a plan
-    assert hw.run(60, lambda: counter(hw, 'rejected.joint_trajectory.stamp') == 1), hw.high_level()
+    assert hw.run(60, lambda: counter(hw, 'rejected.joint_trajectory.stamp') == 1), hw.report()
     assert counter(hw, 'trajectories_loaded') == loaded
     # the held trajectory went on: its clock moved on through both refusals
     assert hw.run(30, lambda: len(hw.states()) > count + 50)
@@ -248,15 +214,15 @@ def test_a_drive_state_out_of_range_or_stamped_ahead_is_refused_and_never_acted_
     holds = counter(hw, 'holds')
     accepted = counter(hw, 'accepted.hardware_state')
     hw.publish_state(7.0, time.time_ns())
-    assert hw.run(30, lambda: counter(hw, 'rejected.hardware_state.range') == 1), hw.high_level()
+    assert hw.run(30, lambda: counter(hw, 'rejected.hardware_state.range') == 1), hw.report()
     hw.publish_state(ESTOP, time.time_ns() + 2_000_000_000)
-    assert hw.run(30, lambda: counter(hw, 'rejected.hardware_state.future') == 1), hw.high_level()
+    assert hw.run(30, lambda: counter(hw, 'rejected.hardware_state.future') == 1), hw.report()
     # the genuine states after it are taken (a trusted future stamp would refuse them as old)
-    assert hw.run(30, lambda: counter(hw, 'accepted.hardware_state') > accepted + 100), hw.high_level()
-    refusals = {k: v for k, v in hw.high_level().items() if k.startswith('rejected.hardware_state.')}
+    assert hw.run(30, lambda: counter(hw, 'accepted.hardware_state') > accepted + 100), hw.report()
+    refusals = {k: v for k, v in hw.report().items() if k.startswith('rejected.hardware_state.')}
     assert refusals['rejected.hardware_state.range'] == '1' and refusals['rejected.hardware_state.future'] == '1', \
         refusals
-    assert counter(hw, 'holds') == holds and hw.high_level()['drive_state'] == 'applying'
+    assert counter(hw, 'holds') == holds and hw.report()['drive_state'] == 'applying'
 
 
 def test_a_second_publisher_of_the_drive_state_makes_the_arm_hold_until_it_leaves(high_level):
@@ -266,27 +232,20 @@ def test_a_second_publisher_of_the_drive_state_makes_the_arm_hold_until_it_leave
     held where it is.  Once the rogue leaves, the genuine state is taken again and the arm
     resumes from where it is."""
     from sensor_msgs.msg import JointState
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
     hw = high_level
     holds, resumes = counter(hw, 'holds'), counter(hw, 'resumes')
-    import rclpy
-    rogue = rclpy.create_node('rogue', context=hw.context)
-    hw.executor.add_node(rogue)
-    pub = rogue.create_publisher(JointState, 'hardware_node/state',
-                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    rogue, pub = hw.rogue(JointState, 'hardware_node/state')
     try:
         def rogue_running():
             msg = JointState(name=['state', 'guard_hold'], position=[RUNNING, 0.0])
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(time.time_ns(), 10**9)
             pub.publish(msg)
             return counter(hw, 'rejected.hardware_state.second_publisher') > 20 and counter(hw, 'holds') > holds
-        assert hw.run(60, rogue_running), hw.high_level()
-        report = hw.high_level()
+        assert hw.run(60, rogue_running), hw.report()
+        report = hw.report()
         assert '/rogue' in report['source.hardware_node/state'], report
         assert report['drive_state'] == 'not applying', report
     finally:
-        rogue.destroy_publisher(pub)
-        hw.executor.remove_node(rogue)
-        rogue.destroy_node()
+        hw.drop_rogue(rogue, pub)
     assert hw.run(60, lambda: counter(hw, 'resumes') > resumes
-                  and hw.high_level().get('source.hardware_node/state', '').startswith('only')), hw.high_level()
+                  and hw.report().get('source.hardware_node/state', '').startswith('only')), hw.report()

@@ -11,26 +11,24 @@ the held tension and move toward the set-point by at most slew_rate x dt per sam
 
 Function, not timing: samples every 8 ms from a normal-priority process, every wait for the
 node's own counters.  Runs on any machine."""
-import math
 import time
-from collections import defaultdict
 
 import numpy as np
 import pytest
 
+from node_harness import NodeHarness
 from test_graph import ROOT, log_tail, start, stop
 
 RUNNING, ESTOP = 1.0, 3.0
-SAMPLE_NS = 8_000_000
 SLEW = 500.0         # [N/s] not the default (1000): the node must take the parameter
 STEP = 120.0         # [N] the set-point above the held tension, on the first cable
 
 
-class Drives:
+class Drives(NodeHarness):
+    """This test as the hardware node and the high level."""
+
     def __init__(self, domain: int):
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.experimental import EventsExecutor
+        super().__init__(domain, 'low_level_controller')
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -38,41 +36,22 @@ class Drives:
         from cdsm_core.model.robot import load_robot
         self.JointState, self.JointTrajectory, self.Point = JointState, JointTrajectory, JointTrajectoryPoint
         self.robot = load_robot(ROOT / 'config' / 'robot.yaml')
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node('test_probe', context=self.context)
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.pubs = {topic: self.node.create_publisher(kind, topic, qos) for topic, kind in (
             ('joint_states', JointState), ('motor_states', JointState), ('cable_tensions', JointState),
             ('hardware_node/state', JointState), ('tension_setpoint', JointTrajectory))}
         self.rx = []
-        self.diagnostics = {}
         self.node.create_subscription(JointState, 'low_level_controller/state', self._state,
                                       QoSProfile(depth=500, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 50)
-        self.executor = EventsExecutor(context=self.context)
-        self.executor.add_node(self.node)
         m = self.robot.m
         self.held = np.full(m, 150.0)            # the tensions the drives hold [N]
         self.setpoint = self.held.copy()
         self.setpoint[0] += STEP
         self.state = RUNNING
-        self.next_ns = time.monotonic_ns()
 
     def _state(self, msg):
         self.rx.append((msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec,
                         dict(zip(msg.name, msg.position))))
-
-    def _diag(self, msg):
-        for status in msg.status:
-            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
-
-    def low_level(self) -> dict:
-        return next((v for k, v in self.diagnostics.items() if k.startswith('/low_level_controller')), {})
-
-    def counter(self, key) -> float:
-        value = self.low_level().get(key)
-        return math.nan if value is None else float(value)
 
     def _joint_state(self, stamp, names, position, velocity, effort=()):
         msg = self.JointState(name=list(names), position=list(position), velocity=list(velocity),
@@ -96,27 +75,12 @@ class Drives:
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
         self.pubs['tension_setpoint'].publish(msg)
 
-    def run(self, timeout: float, until) -> bool:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            now = time.monotonic_ns()
-            if now >= self.next_ns:
-                self.publish_sample()
-                self.next_ns = max(self.next_ns + SAMPLE_NS, now)
-            self.executor.spin_once(timeout_sec=max(0.0, (self.next_ns - time.monotonic_ns()) * 1e-9))
-            if until():
-                return True
-        return False
-
     def tracked(self, since_ns: int) -> list[tuple[int, np.ndarray]]:
         """(stamp, the set-point Theorem 3 tracked: tau0_tilde + tau0) of the samples after ``since_ns``."""
         m = self.robot.m
         return [(stamp, np.array([s[f'tau0_tilde.{i + 1}'] for i in range(m)]) + self.held)
                 for stamp, s in self.rx if stamp >= since_ns]
 
-    def close(self):
-        self.node.destroy_node()
-        self.context.try_shutdown()
 
 
 @pytest.fixture(scope='module')
@@ -127,7 +91,7 @@ def low_level(module_ros_domain, tmp_path_factory):
                  '-p', 'diagnostics_period:=0.2', log=log)
     drives = Drives(module_ros_domain)
     try:
-        if not drives.run(300, lambda: drives.low_level()
+        if not drives.run(300, lambda: drives.report()
                           and all(p.get_subscription_count() > 0 for p in drives.pubs.values())):
             pytest.fail(f'the low level did not start: {log_tail(log)}')
         drives.log = log
@@ -140,15 +104,15 @@ def low_level(module_ros_domain, tmp_path_factory):
 def test_after_a_hold_the_setpoint_is_slewed_from_the_held_tensions_at_the_set_rate(low_level):
     d = low_level
     # running: the law tracks the high level's set-point
-    assert d.run(60, lambda: len(d.rx) >= 50), (d.low_level(), log_tail(d.log))
+    assert d.run(60, lambda: len(d.rx) >= 50), (d.report(), log_tail(d.log))
     assert np.allclose(d.tracked(0)[-1][1], d.setpoint, atol=1e-9)
     d.state = ESTOP
     estop_ns = time.time_ns()
-    assert d.run(30, lambda: d.counter('drive_holds_bridged') == 1), d.low_level()
+    assert d.run(30, lambda: d.counter('drive_holds_bridged') == 1), d.report()
     d.run(0.3, lambda: False)                    # held a while (any length will do)
     d.state = RUNNING
     resumed_ns = time.time_ns()
-    assert d.run(60, lambda: d.counter('setpoint_slews') == 1), d.low_level()
+    assert d.run(60, lambda: d.counter('setpoint_slews') == 1), d.report()
     # until the slew has had time to cover STEP at SLEW, and a second more
     assert d.run(60, lambda: d.tracked(resumed_ns) and d.tracked(resumed_ns)[-1][0]
                  > resumed_ns + int((STEP / SLEW + 1.0) * 1e9))
@@ -171,13 +135,8 @@ def test_a_setpoint_from_another_node_never_reaches_the_law(low_level):
     refused while it is listed (they cannot be told apart without message info), counted,
     and the rogue named; the law never tracks 600 N; once it leaves, the genuine set-point is
     tracked again."""
-    import rclpy
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
     d = low_level
-    rogue = rclpy.create_node('rogue', context=d.context)
-    d.executor.add_node(rogue)
-    pub = rogue.create_publisher(d.JointTrajectory, 'tension_setpoint',
-                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    rogue, pub = d.rogue(d.JointTrajectory, 'tension_setpoint')
     began = time.time_ns()
     try:
         def rogue_sends():
@@ -187,14 +146,12 @@ def test_a_setpoint_from_another_node_never_reaches_the_law(low_level):
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(time.time_ns(), 10**9)
             pub.publish(msg)
             return d.counter('rejected.tension_setpoint.second_publisher') > 50
-        assert d.run(60, rogue_sends), d.low_level()
-        assert '/rogue' in d.low_level()['source.tension_setpoint'], d.low_level()
+        assert d.run(60, rogue_sends), d.report()
+        assert '/rogue' in d.report()['source.tension_setpoint'], d.report()
     finally:
-        rogue.destroy_publisher(pub)
-        d.executor.remove_node(rogue)
-        rogue.destroy_node()
+        d.drop_rogue(rogue, pub)
     left = time.time_ns()
-    assert d.run(60, lambda: d.low_level().get('source.tension_setpoint', '').startswith('only')
+    assert d.run(60, lambda: d.report().get('source.tension_setpoint', '').startswith('only')
                  and any(stamp > left and np.allclose(t, d.setpoint, atol=1e-9) for stamp, t in d.tracked(left))), \
-        d.low_level()
+        d.report()
     assert all(np.max(t) < 600.0 - 1e-6 for _, t in d.tracked(began)), 'a rogue set-point reached the law'
