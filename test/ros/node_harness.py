@@ -72,3 +72,20 @@ class NodeHarness:
     def close(self):
         self.node.destroy_node()
         self.context.try_shutdown()
+
+
+def serve(harness: NodeHarness, proc, log, publishers, what: str):
+    """A module fixture's body: wait (up to 300 s) until the node reports on /diagnostics and
+    has subscribed to every one of ``publishers``, yield the harness, then close it and stop
+    the node's process (``proc``, started by the fixture; ``log`` its log file)."""
+    import pytest
+    from test_graph import log_tail, stop
+    try:
+        if not harness.run(300, lambda: harness.report()
+                           and all(p.get_subscription_count() > 0 for p in publishers)):
+            pytest.fail(f'the {what} did not start: {log_tail(log)}')
+        harness.log = log
+        yield harness
+    finally:
+        harness.close()
+        stop([proc])

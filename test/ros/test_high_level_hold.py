@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 import yaml
 
-from node_harness import SAMPLE_NS, NodeHarness
-from test_graph import ROOT, log_tail, start, stop
+from node_harness import SAMPLE_NS, NodeHarness, serve
+from test_graph import ROOT, log_tail, start
 
 RUNNING, ESTOP = 1.0, 3.0
 HELD, REENTRY, FOLLOWING = 3, 4, 1
@@ -106,16 +106,7 @@ def high_level(module_ros_domain, tmp_path_factory):
                  '-p', 'trajectory_source:=[test_probe]',
                  '-p', 'hardware_source:=test_probe', '-p', 'diagnostics_period:=0.2', log=log)
     hw = Hardware(module_ros_domain)
-    try:
-        # the node is up once it reports on /diagnostics and has subscribed to the samples
-        if not hw.run(300, lambda: hw.report() and hw.samples.get_subscription_count() > 0
-                      and hw.drives.get_subscription_count() > 0):
-            pytest.fail(f'the high level did not start: {log_tail(log)}')
-        hw.log = log
-        yield hw
-    finally:
-        hw.close()
-        stop([proc])
+    yield from serve(hw, proc, log, (hw.samples, hw.drives), 'high level')
 
 
 def counter(hw, key) -> float:

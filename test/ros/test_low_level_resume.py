@@ -16,8 +16,8 @@ import time
 import numpy as np
 import pytest
 
-from node_harness import NodeHarness
-from test_graph import ROOT, log_tail, start, stop
+from node_harness import NodeHarness, serve
+from test_graph import ROOT, log_tail, start
 
 RUNNING, ESTOP = 1.0, 3.0
 SLEW = 500.0         # [N/s] not the default (1000): the node must take the parameter
@@ -90,15 +90,7 @@ def low_level(module_ros_domain, tmp_path_factory):
                  '-p', 'hardware_source:=test_probe', '-p', 'setpoint_source:=test_probe',
                  '-p', 'diagnostics_period:=0.2', log=log)
     drives = Drives(module_ros_domain)
-    try:
-        if not drives.run(300, lambda: drives.report()
-                          and all(p.get_subscription_count() > 0 for p in drives.pubs.values())):
-            pytest.fail(f'the low level did not start: {log_tail(log)}')
-        drives.log = log
-        yield drives
-    finally:
-        drives.close()
-        stop([proc])
+    yield from serve(drives, proc, log, drives.pubs.values(), 'low level')
 
 
 def test_after_a_hold_the_setpoint_is_slewed_from_the_held_tensions_at_the_set_rate(low_level):
