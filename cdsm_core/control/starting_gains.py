@@ -40,6 +40,11 @@ prototype's numbers:
   tau_min + 2.5 %, reference tau_min + 16.7 %, trajectory margin 12.5 % (the prototype's 40,
   150 and 100 N of [20, 800]).
 
+The laws come from the registry (cdsm_core/control/registry.py): a registered law without a
+rule here gets a comment in the file saying its section must be written by hand (a new law
+is one file, one registry line, its section -- and, if it should start from the model, its
+rule here).
+
 What this does not do: tune, or shape gains across joints.  It gives a start that runs a
 new robot without a trip (test/control/test_starting_gains.py runs the generated 3-link arm,
 config/generated3/, which nobody tuned, through the headless loop with it), which `cdsm
@@ -208,6 +213,11 @@ def derive(robot, table: dict) -> tuple[dict, dict, PathFacts]:
     why['low_level', 'K_r'] = "the paper's value"
     why['low_level', 'active_damping'] = 'damping ratio 0.7 of the slider-cable mode: 2 x 0.7 sqrt(k m_r)'
     why['low_level', 'damping_stiffness'] = 'the nominal cable stiffness (robot config)'
+    from cdsm_core.control import registry
+    sections = {law.section for law in registry.LAWS.values()}
+    unknown = set(out) - sections - {'tension_distribution', 'trajectory_acceptance'}
+    if unknown:                          # a rule for a law the registry no longer has
+        raise RuntimeError(f'starting rules for unregistered sections: {sorted(unknown)}')
     return out, why, f
 
 
@@ -245,4 +255,7 @@ def controllers_yaml(robot, table: dict, source: str = '') -> str:
             reason = why.get((section, key))
             lines.append(f'  {key}: {value(v)}' + (f'    # {reason}' if reason else ''))
         lines.append('')
+    from cdsm_core.control import registry
+    for section in (law.section for law in registry.LAWS.values() if law.section not in data):
+        lines.append(f'# {section}: no starting rule (cdsm_core/control/starting_gains.py): write its section by hand')
     return '\n'.join(lines)

@@ -34,6 +34,47 @@ def forward_kinematics(q, placements, axes, parents, out):
         out[k] = out[parents[k]] @ placements[k] @ rot
 
 
+@njit(cache=True, inline='always')
+def segment_geometry(T, a, point_body, point_local, pa, pb, u) -> float:
+    """The segment from point a to point a + 1 at placements T: its end points pa, pb in the
+    base frame and its unit vector u (filled in), and its length (< 1e-12: degenerate, u is
+    then left unnormalised).  Shared by every kernel that walks the segments."""
+    ba = point_body[a]
+    bb = point_body[a + 1]
+    for r in range(3):
+        pa[r] = (T[ba, r, 0] * point_local[a, 0] + T[ba, r, 1] * point_local[a, 1]
+                 + T[ba, r, 2] * point_local[a, 2] + T[ba, r, 3])
+        pb[r] = (T[bb, r, 0] * point_local[a + 1, 0] + T[bb, r, 1] * point_local[a + 1, 1]
+                 + T[bb, r, 2] * point_local[a + 1, 2] + T[bb, r, 3])
+    u[0] = pb[0] - pa[0]
+    u[1] = pb[1] - pa[1]
+    u[2] = pb[2] - pa[2]
+    length = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    if length >= 1e-12:
+        u[0] /= length
+        u[1] /= length
+        u[2] /= length
+    return length
+
+
+@njit(cache=True, inline='always')
+def length_rate(T, axes, j, moving_end_b, pa, pb, u) -> float:
+    """dl_s/dq_j of a segment that joint j moves at one end only: u . (w_j x (p - o_j)) of
+    its moving end p (pb if ``moving_end_b``, else pa, with the opposite sign), written as
+    (p - o) . (u x w)."""
+    k = j + 1
+    w0 = T[k, 0, axes[k]]
+    w1 = T[k, 1, axes[k]]
+    w2 = T[k, 2, axes[k]]
+    if moving_end_b:
+        d0 = pb[0] - T[k, 0, 3]; d1 = pb[1] - T[k, 1, 3]; d2 = pb[2] - T[k, 2, 3]
+        sign = 1.0
+    else:
+        d0 = pa[0] - T[k, 0, 3]; d1 = pa[1] - T[k, 1, 3]; d2 = pa[2] - T[k, 2, 3]
+        sign = -1.0
+    return sign * (d0 * (u[1] * w2 - u[2] * w1) + d1 * (u[2] * w0 - u[0] * w2) + d2 * (u[0] * w1 - u[1] * w0))
+
+
 @njit(cache=True)
 def cable_terms(q, placements, axes, parents, support, point_body, point_local, segment_a,
                  segment_cable, segment_has_bend, mu, lengths, dl, J):
@@ -52,34 +93,24 @@ def cable_terms(q, placements, axes, parents, support, point_body, point_local, 
     J[:, :] = 0.0
     pa = np.empty(3)
     pb = np.empty(3)
+    u = np.empty(3)
     prev = np.zeros(3)
     cumulative = 0.0
     for s in range(segment_a.shape[0]):
         a = segment_a[s]
         ba = point_body[a]
         bb = point_body[a + 1]
-        for r in range(3):
-            pa[r] = (T[ba, r, 0] * point_local[a, 0] + T[ba, r, 1] * point_local[a, 1]
-                     + T[ba, r, 2] * point_local[a, 2] + T[ba, r, 3])
-            pb[r] = (T[bb, r, 0] * point_local[a + 1, 0] + T[bb, r, 1] * point_local[a + 1, 1]
-                     + T[bb, r, 2] * point_local[a + 1, 2] + T[bb, r, 3])
-        u0 = pb[0] - pa[0]
-        u1 = pb[1] - pa[1]
-        u2 = pb[2] - pa[2]
-        length = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        length = segment_geometry(T, a, point_body, point_local, pa, pb, u)
         if length < 1e-12:
             return False
-        u0 /= length
-        u1 /= length
-        u2 /= length
         if segment_has_bend[s]:
-            c = min(1.0, max(-1.0, prev[0] * u0 + prev[1] * u1 + prev[2] * u2))
+            c = min(1.0, max(-1.0, prev[0] * u[0] + prev[1] * u[1] + prev[2] * u[2]))
             cumulative += math.acos(c)
         else:
             cumulative = 0.0
-        prev[0] = u0
-        prev[1] = u1
-        prev[2] = u2
+        prev[0] = u[0]
+        prev[1] = u[1]
+        prev[2] = u[2]
         factor = math.exp(-mu * cumulative)
         cable = segment_cable[s]
         lengths[cable] += length
@@ -88,18 +119,7 @@ def cable_terms(q, placements, axes, parents, support, point_body, point_local, 
             sb = support[bb, j]
             if sa == sb:
                 continue  # both ends ride on joint j (or neither): its rotation keeps the length
-            k = j + 1
-            w0 = T[k, 0, axes[k]]
-            w1 = T[k, 1, axes[k]]
-            w2 = T[k, 2, axes[k]]
-            # u . (w x (p - o)) = (p - o) . (u x w): only the moving end contributes.
-            if sb != 0.0:
-                d0 = pb[0] - T[k, 0, 3]; d1 = pb[1] - T[k, 1, 3]; d2 = pb[2] - T[k, 2, 3]
-                sign = 1.0
-            else:
-                d0 = pa[0] - T[k, 0, 3]; d1 = pa[1] - T[k, 1, 3]; d2 = pa[2] - T[k, 2, 3]
-                sign = -1.0
-            g = sign * (d0 * (u1 * w2 - u2 * w1) + d1 * (u2 * w0 - u0 * w2) + d2 * (u0 * w1 - u1 * w0))
+            g = length_rate(T, axes, j, sb != 0.0, pa, pb, u)   # only the moving end contributes
             dl[cable, j] += g
             J[j, cable] -= factor * g
     return True

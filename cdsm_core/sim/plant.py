@@ -85,7 +85,7 @@ import pinocchio as pin
 from numba import njit
 
 from cdsm_core.model._cable_kernel import (cable_terms as _cable_terms, chain_arrays, forward_kinematics,
-                                          support_matrix)
+                                          length_rate, segment_geometry, support_matrix)
 from cdsm_core.config import ConfigError, Fields, load_yaml, parse, setting
 from cdsm_core.model.robot import Robot, robot_from_dict
 from cdsm_core.sim.loop_model import LoopModel
@@ -99,8 +99,9 @@ def _segment_terms(q, placements, axes, parents, support, point_body, point_loca
     """Per segment s: its length rate per joint dl_s/dq_j (seg_dl, S x n) and the contact angle
     phi_s of the bend at its start (seg_phi; 0 for a cable's first segment), (A4).
 
-    The same geometry as cdsm_core/model/_cable_kernel.py's cable_terms, kept per segment so
-    that the direction-dependent capstan factor can be formed from the current q'.
+    The geometry of cdsm_core/model/_cable_kernel.py's cable_terms (its segment_geometry and
+    length_rate), kept per segment so that the direction-dependent capstan factor can be
+    formed from the current q'.
     Returns False if a segment has zero length."""
     nb = placements.shape[0]
     n = q.shape[0]
@@ -109,50 +110,26 @@ def _segment_terms(q, placements, axes, parents, support, point_body, point_loca
     seg_dl[:, :] = 0.0
     pa = np.empty(3)
     pb = np.empty(3)
+    u = np.empty(3)
     prev = np.zeros(3)
     for s in range(segment_a.shape[0]):
         a = segment_a[s]
         ba = point_body[a]
         bb = point_body[a + 1]
-        for r in range(3):
-            pa[r] = (T[ba, r, 0] * point_local[a, 0] + T[ba, r, 1] * point_local[a, 1]
-                     + T[ba, r, 2] * point_local[a, 2] + T[ba, r, 3])
-            pb[r] = (T[bb, r, 0] * point_local[a + 1, 0] + T[bb, r, 1] * point_local[a + 1, 1]
-                     + T[bb, r, 2] * point_local[a + 1, 2] + T[bb, r, 3])
-        u0 = pb[0] - pa[0]
-        u1 = pb[1] - pa[1]
-        u2 = pb[2] - pa[2]
-        length = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-        if length < 1e-12:
+        if segment_geometry(T, a, point_body, point_local, pa, pb, u) < 1e-12:
             return False
-        u0 /= length
-        u1 /= length
-        u2 /= length
         if segment_has_bend[s]:
-            c = min(1.0, max(-1.0, prev[0] * u0 + prev[1] * u1 + prev[2] * u2))
+            c = min(1.0, max(-1.0, prev[0] * u[0] + prev[1] * u[1] + prev[2] * u[2]))
             seg_phi[s] = math.acos(c)
         else:
             seg_phi[s] = 0.0
-        prev[0] = u0
-        prev[1] = u1
-        prev[2] = u2
+        prev[0] = u[0]
+        prev[1] = u[1]
+        prev[2] = u[2]
         for j in range(n):
-            sa = support[ba, j]
-            sb = support[bb, j]
-            if sa == sb:
+            if support[ba, j] == support[bb, j]:
                 continue
-            k = j + 1
-            w0 = T[k, 0, axes[k]]
-            w1 = T[k, 1, axes[k]]
-            w2 = T[k, 2, axes[k]]
-            if sb != 0.0:
-                d0 = pb[0] - T[k, 0, 3]; d1 = pb[1] - T[k, 1, 3]; d2 = pb[2] - T[k, 2, 3]
-                sign = 1.0
-            else:
-                d0 = pa[0] - T[k, 0, 3]; d1 = pa[1] - T[k, 1, 3]; d2 = pa[2] - T[k, 2, 3]
-                sign = -1.0
-            seg_dl[s, j] = sign * (d0 * (u1 * w2 - u2 * w1) + d1 * (u2 * w0 - u0 * w2)
-                                   + d2 * (u0 * w1 - u1 * w0))
+            seg_dl[s, j] = length_rate(T, axes, j, support[bb, j] != 0.0, pa, pb, u)
     return True
 
 

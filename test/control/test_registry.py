@@ -35,7 +35,12 @@ def text_files():
 def test_pd_gravity_is_one_file_one_registry_line_and_its_config_section():
     name = 'pd_gravity'
     found = {path.relative_to(ROOT).as_posix() for path in text_files() if name in path.read_text()}
-    allowed = {'cdsm_core/control/pd_gravity.py', 'cdsm_core/control/registry.py', 'config/controllers.yaml'}
+    # and, beside its own file, the registry and its section: its section in another robot's
+    # controllers file, and its starting rule (cdsm gains), which the registry's laws are
+    # checked against (a law without one gets a comment in the file it writes)
+    allowed = {'cdsm_core/control/pd_gravity.py', 'cdsm_core/control/registry.py', 'config/controllers.yaml',
+               'cdsm_core/control/starting_gains.py'}
+    found = {f for f in found if not (f.startswith('config/') and f.count('/') == 2 and f.endswith('/controllers.yaml'))}
     assert {'cdsm_core/control/registry.py', 'config/controllers.yaml'} <= found <= allowed, found
     assert (ROOT / 'cdsm_core/control/pd_gravity.py').is_file()
     lines = [line for line in (ROOT / 'cdsm_core/control/registry.py').read_text().splitlines() if name in line]

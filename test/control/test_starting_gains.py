@@ -123,3 +123,13 @@ def test_a_robot_nobody_tuned_runs_the_comparison_with_them(law, tmp_path):
     assert run_problems(metrics, require_hardware_topics=True) == []
     assert metrics.commanded >= 0.995 and metrics.samples >= 2400
     assert metrics.q_rms < 0.15          # the wave is 0.15 rad: it follows it, not just survives
+
+
+def test_a_registered_law_without_a_rule_is_named_in_the_file(monkeypatch):
+    """The laws come from the registry: one registered without a starting rule here is not
+    left out silently -- the file says its section must be written by hand."""
+    from cdsm_core.control.registry import HIGH, LAWS, Law
+    extra = Law('my_law', HIGH, 'cdsm_core.control.pd_gravity:PDGravityController', 'my_law', False)
+    monkeypatch.setitem(LAWS, 'my_law', extra)
+    robot, table = setup(GENERATED)
+    assert '# my_law: no starting rule' in controllers_yaml(robot, table)
