@@ -417,6 +417,23 @@ class Theorem1Controller(_SlotineLiController):
                     'pi_hat': self.pi_hat.copy(), 'rho': self.rho}
 
 
+def condition_24(Lambda, K_D, F) -> list[str]:
+    """Theorem 2's sufficient condition (24), per joint i with alpha = Lambda (16):
+    alpha_ii > 1/2; K_D,ii > 0 if 1/2 < alpha_ii <= 1; K_D,ii < F_ii / (alpha_ii - 1) if
+    alpha_ii > 1.  One line per joint that violates it ([] inside the theorem); F the
+    diagonal of the viscous friction the law's model has (robot.yaml)."""
+    out = []
+    for i, (alpha, k_d, f) in enumerate(zip(np.broadcast_to(Lambda, np.shape(K_D)), K_D, F)):
+        if alpha <= 0.5:
+            out.append(f'joint {i + 1}: alpha = Lambda = {alpha:.4g} <= 1/2')
+        elif alpha <= 1.0 and k_d <= 0.0:
+            out.append(f'joint {i + 1}: K_D = {k_d:.4g} <= 0')
+        elif alpha > 1.0 and not k_d < f / (alpha - 1.0):
+            out.append(f'joint {i + 1}: alpha = {alpha:.4g} > 1 needs K_D < F / (alpha - 1) = {f / (alpha - 1.0):.4g}, '
+                       f'K_D = {k_d:.4g}')
+    return out
+
+
 class Theorem2Controller(_SlotineLiController):
     """Theorem 2: (15)-(17) with the adaptive robust term (20) and laws (21)-(22).
 
@@ -444,6 +461,7 @@ class Theorem2Controller(_SlotineLiController):
     def __init__(self, robot, tension, *, beta0, beta, lambda_, epsilon2, zeta_hat0, zeta_min,
                  zeta_max, zeta_layer=None, leakage_toward='nominal', **kwargs):
         super().__init__(robot, tension, **kwargs)
+        self._viscous_friction = np.asarray(robot.viscous_friction, float)   # F of (24): the model's
         if leakage_toward not in ('nominal', 'zero', 'printed'):
             raise ValueError(f"leakage_toward must be 'nominal', 'zero' or 'printed', got {leakage_toward!r}")
         self.leakage_toward = leakage_toward
@@ -460,6 +478,12 @@ class Theorem2Controller(_SlotineLiController):
             zeta_layer = 0.1 * (zeta_max - zeta_min)
         self.zeta_projection = SmoothBoxProjection([zeta_min], [zeta_max], [zeta_layer])
         self.zeta_hat = self.zeta_hat0
+
+    @property
+    def outside_condition_24(self) -> list[str]:
+        """The joints where the gains in force violate (24) (:func:`condition_24`): outside it
+        the law still runs, but it is not Theorem 2's -- said, never hidden."""
+        return condition_24(self.Lambda, self.K_D, self._viscous_friction)
 
     def _reset_law(self) -> None:
         super()._reset_law()

@@ -256,6 +256,23 @@ def edge_table(tuned: dict) -> str:
     return '\n'.join(lines)
 
 
+def theorem_table(tuned: dict, friction) -> str:
+    """Each tuned Theorem 2 section against its theorem's condition (24)
+    (cdsm_core.control.high_level.condition_24), F the model's viscous friction: what is
+    compared is the paper's law only where it holds."""
+    from cdsm_core.control.high_level import condition_24
+    lines = ['| law | Lambda | K_D | inside (24)? |', '|---|---|---|---|']
+    for law, entry in tuned.items():
+        section = entry.get('section', {})
+        if 'zeta_max' not in section:           # Theorem 2's sections only (it has the bound estimate)
+            continue
+        lam, k_d = np.asarray(section['Lambda'], float), np.asarray(section['K_D'], float)
+        outside = condition_24(lam, k_d, friction)
+        lines.append(f'| {law} | {_fmt(float(lam.max()))} | [{", ".join(_fmt(float(x)) for x in k_d)}] | '
+                     + ('yes' if not outside else 'no: ' + '; '.join(outside)) + ' |')
+    return '\n'.join(lines)
+
+
 def write_report(results: Path, out: Path, tuning_dir: Path | None = None) -> Path:
     rows = read_csv(results)
     db = tuning_dir / 'tuning.db' if tuning_dir is not None else None
@@ -275,6 +292,12 @@ def write_report(results: Path, out: Path, tuning_dir: Path | None = None) -> Pa
         text += ['## Where the optima are', '', 'An optimum at an edge of the search box says the law\'s best lies '
                  'beyond it: its figures are what the box allows.', '',
                  edge_table(yaml.safe_load(gains.read_text()) or {}), '']
+        from cdsm_core.config import config_file
+        from cdsm_core.model.robot import load_robot
+        friction = load_robot(config_file('robot.yaml')).viscous_friction
+        text += ['## The tuned laws against their theorems', '', 'Theorem 2 holds for gains inside its '
+                 'condition (24); outside it the tuned law is a re-parametrised variant, not the paper\'s.', '',
+                 theorem_table(yaml.safe_load(gains.read_text()) or {}, friction), '']
     text += seeds_section(rows, out / 'seed_ledger.yaml')
     if failed:
         text += ['## Failed runs', '', '| law | seed | error |', '|---|---|---|']
