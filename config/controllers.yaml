@@ -85,7 +85,7 @@ theorem1:
   # first update sees dt = the whole gap; integrating it in one step is what made a 48 ms
   # stall diverge (the low level's integrators above all); 8 ms bridges ordinary jitter.
   max_dt: 0.008
-  projection:                  # not in (19); keeps pi_hat in a box around nominal (see high_level.py)
+  projection:                  # not in (19); keeps pi_hat in a box around nominal (see adaptive.py)
     enabled: true
     relative_width: 0.5        # +-50 % of |pi_i| ...
     absolute_width: 0.05       # ... + 0.05 (so near-zero parameters can still change sign)
@@ -109,7 +109,7 @@ theorem2:
   K_D: [20.0, 4.0, 0.3]        # same inertia-scaled reasoning as theorem1 (Table 4's 5 on joint 3: ~120 rad/s)
   K_pi: [0.1, 0.2, 0.8, 0.01, 0.04, 2.2, 2.6, 0.01, 0.4, 52.0, 12.8, 0.01, 0.01]  # as theorem1
   lambda: 0.5                  # paper's value (zeta_hat' = 2 ||sigma_q|| - 0.02 zeta_hat)
-  beta0: 0.01                  # paper's value; sign is -beta0 (sigma-modification, see high_level.py)
+  beta0: 0.01                  # paper's value; sign is -beta0 (sigma-modification, see adaptive.py)
   beta: 0.01                   # paper's value
   # (20) is a linear gain zeta_hat^2/epsilon2 for small sigma: Table 4's 15^2/0.04 = 5600 N m s/rad
   # (worse than Theorem 1's).  epsilon2 = 2 with zeta_hat in [0, 1] caps that gain at 0.5, as rho/eps1.

@@ -258,9 +258,9 @@ def edge_table(tuned: dict) -> str:
 
 def theorem_table(tuned: dict, friction) -> str:
     """Each tuned Theorem 2 section against its theorem's condition (24)
-    (cdsm_core.control.high_level.condition_24), F the model's viscous friction: what is
+    (cdsm_core.control.adaptive.condition_24), F the model's viscous friction: what is
     compared is the paper's law only where it holds."""
-    from cdsm_core.control.high_level import condition_24
+    from cdsm_core.control.adaptive import condition_24
     lines = ['| law | Lambda | K_D | inside (24)? |', '|---|---|---|---|']
     for law, entry in tuned.items():
         section = entry.get('section', {})

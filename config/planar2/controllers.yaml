@@ -53,7 +53,7 @@ theorem2:
   K_D: [4.0, 0.9]              # as theorem1
   K_pi: [0.1, 0.3, 4.0, 0.01, 0.05, 5.7, 42.0, 0.024, 0.06]   # as theorem1
   lambda: 0.5                  # the paper's value
-  beta0: 0.01                  # the paper's value; sign -beta0 (sigma-modification, high_level.py)
+  beta0: 0.01                  # the paper's value; sign -beta0 (sigma-modification, adaptive.py)
   beta: 0.01                   # the paper's value
   # zeta_hat^2 / epsilon2 is a linear gain for small sigma, capped by zeta_max: 1.8^2 / 2 =
   # 1.6 N m s/rad, theorem1's rho / epsilon1 inside its layer.  The prototype's cap of 0.5

@@ -1,10 +1,10 @@
-"""Theorem 2's sufficient condition (24) (cdsm_core.control.high_level.condition_24), on the
+"""Theorem 2's sufficient condition (24) (cdsm_core.control.adaptive.condition_24), on the
 closed-form cases the condition itself states, and on the law built from a config."""
 import numpy as np
 
 from cdsm_core import load_robot
 from cdsm_core.control import registry
-from cdsm_core.control.high_level import condition_24
+from cdsm_core.control.adaptive import condition_24
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from cdsm_core import ConfigError, load_robot
 from cdsm_core.control import registry
-from cdsm_core.control.high_level import SmoothBoxProjection, Theorem1Controller
+from cdsm_core.control.adaptive import SmoothBoxProjection, Theorem1Controller
 from cdsm_core.control.interface import HighLevelOutput, JointReference, JointSample
 from cdsm_core.control.tension_distribution import TensionStatus
 from cdsm_core.control.trajectory import load_path
