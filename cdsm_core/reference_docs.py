@@ -95,7 +95,7 @@ def config_files() -> list[tuple[str, str, list[tuple[str, str, type]]]]:
     from cdsm_core.control.trajectory import JointViaPointSpec, PathSpec
     from cdsm_core.model.closure import ClosureSettings
     from cdsm_core.model.robot import RobotFile
-    from cdsm_core.sim.plant import PlantSettings
+    from cdsm_core.sim.plant_settings import PlantSettings
     from cdsm_core.sim.uncertainty import UncertaintySettings
     laws = [(f'{law.section} ({law.level}-level law {law.name})', law.section + '.',
              law.controller_class().Settings) for law in registry.LAWS.values()]

@@ -109,7 +109,7 @@ PLANT_CASES = {
 
 @pytest.mark.parametrize('case', sorted(PLANT_CASES))
 def test_bad_plant_config_names_field_and_file(tmp_path, nominal, case):
-    """plant.yaml against its schema (cdsm_core/sim/plant.py: PlantSettings): a misspelt key
+    """plant.yaml against its schema (cdsm_core/sim/plant_settings.py: PlantSettings): a misspelt key
     is refused, not ignored (the value it meant to set would silently keep its default)."""
     from cdsm_core.sim.plant import Plant
     change, field = PLANT_CASES[case]

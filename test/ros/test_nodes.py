@@ -124,13 +124,13 @@ def test_a_kernel_compiled_after_the_warm_up_is_reported_once():
         def get_logger(self):
             return type('L', (), {'error': lambda _, text: self.errors.append(text)})()
     kernels = numba_kernels()
-    assert 'cdsm_core.sim.plant._integrate' in kernels
+    assert 'cdsm_core.sim.plant_kernels._integrate' in kernels
     node = Node()
     node._kernels = {name: (kernel, len(kernel.signatures)) for name, kernel in kernels.items()}
     assert c.compiled_in_loop(node) == []
-    kernel, count = node._kernels['cdsm_core.sim.plant._sensor_kernel']
-    node._kernels['cdsm_core.sim.plant._sensor_kernel'] = (kernel, count - 1)   # as if it compiled since
-    assert c.compiled_in_loop(node) == ['cdsm_core.sim.plant._sensor_kernel']
+    kernel, count = node._kernels['cdsm_core.sim.plant_kernels._sensor_kernel']
+    node._kernels['cdsm_core.sim.plant_kernels._sensor_kernel'] = (kernel, count - 1)   # as if it compiled since
+    assert c.compiled_in_loop(node) == ['cdsm_core.sim.plant_kernels._sensor_kernel']
     c.compiled_in_loop(node)
     assert len(node.errors) == 1 and 'compiled inside the loop' in node.errors[0]
 
