@@ -59,10 +59,14 @@ def pose_row(placement) -> np.ndarray:
 
 
 def quaternion(rotation) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation matrix."""
+    """(x, y, z, w) of a rotation matrix, w >= 0: the convention of the bags the headless
+    loop writes (cdsm_core.model.robot.rotation_to_quaternion), so a pose the graph
+    publishes and the same pose recorded headless carry the same four numbers."""
     import pinocchio as pin
+    # per sample: Pinocchio takes 3 us here, the batch form 150 us for one matrix
     quat = pin.Quaternion(np.asarray(rotation, float))
-    return float(quat.x), float(quat.y), float(quat.z), float(quat.w)
+    sign = -1.0 if quat.w < 0.0 else 1.0
+    return sign * float(quat.x), sign * float(quat.y), sign * float(quat.z), sign * float(quat.w)
 
 
 # ---------------------------------------------------------------------- ROS side

@@ -247,3 +247,4 @@ def test_rotation_to_quaternion_every_pivot():
     for rotation, quaternion in zip(R, back):
         assert np.allclose(pin.Quaternion(quaternion[3], *quaternion[:3]).toRotationMatrix(), rotation,
                            atol=1e-12)
+

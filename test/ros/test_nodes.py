@@ -237,3 +237,28 @@ def test_robot_state_node_matches_inputs_by_name_in_any_order():
     finally:
         node.destroy_node()
         rclpy.shutdown()
+
+
+def test_one_quaternion_convention_for_the_graph_and_the_headless_bags():
+    """The nodes' single pose (cdsm_ros.common.quaternion) and the headless loop's batch
+    (Robot.end_effector_poses) give the same four numbers, w >= 0, for rotations whose
+    Pinocchio quaternion has w < 0 too (both signs are the same rotation)."""
+    import pinocchio as pin
+    from cdsm_core.model.robot import load_robot
+    from cdsm_ros.common import quaternion
+    robot = load_robot(ROOT / 'config' / 'robot.yaml')
+    rng = np.random.default_rng(7)
+    negative = 0
+    for _ in range(200):
+        axis = rng.normal(size=3)
+        R = pin.exp3(axis / np.linalg.norm(axis) * rng.uniform(0.0, 2 * np.pi))
+        mine = np.array(quaternion(R))
+        pin_q = pin.Quaternion(R)
+        negative += pin_q.w < 0
+        assert mine[3] >= 0.0
+        assert np.allclose(pin.Quaternion(mine[3], *mine[:3]).toRotationMatrix(), R, atol=1e-12)
+    assert negative > 0            # the case exists: Pinocchio's own sign would differ
+    Q = rng.uniform(-0.5, 0.5, size=(20, robot.n))
+    rows = robot.end_effector_poses(Q)
+    for q, row in zip(Q, rows):
+        assert np.allclose(quaternion(robot.end_effector_placement(q).rotation), row[3:], atol=1e-12)
