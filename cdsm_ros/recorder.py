@@ -132,6 +132,7 @@ class Recorder(Node):
         self.writer.set_custom_data('cdsm.source', 'graph')
         self.writer.set_custom_data('cdsm.commit', commit())
         self._run_params: dict[str, object] = {}    # node -> future of its parameters
+        self._param_clients: dict[str, tuple] = {}  # node -> (client, when its request went out)
         self.robot = None           # the nominal robot, once the high level names it: /tf from /joint_states
         self._tf_conn = None
         self._first_log = None
@@ -161,17 +162,31 @@ class Recorder(Node):
                                                 ('controller_config', 'controllers.yaml')),
                       'hardware_node': (('experiment_config', 'experiment.yaml'), ('plant_config', 'plant.yaml'))}
 
+    #: a request unanswered this long is sent again (a request sent before the service's
+    #: reader matched this client is lost, and the run was never named: seen on a loaded machine)
+    ASK_AGAIN_NS = 2_000_000_000
+
     def ask_run_parameters(self) -> None:
-        """Ask the high level and the hardware node (once each, when they appear) for the
-        parameters that name the run; :meth:`name_run` writes them as custom data."""
+        """Ask the high level and the hardware node, once their parameter services are
+        discovered, for the parameters that name the run (again if unanswered after
+        ``ASK_AGAIN_NS``); :meth:`name_run` writes them as custom data."""
         from rclpy.parameter_client import AsyncParameterClient
 
+        now = time.monotonic_ns()
         for name, namespace in self.get_node_names_and_namespaces():
-            if name in self.RUN_PARAMETERS and name not in self._run_params:
-                full = namespace.rstrip('/') + '/' + name
-                client = AsyncParameterClient(self, full)
-                self._run_params[name] = client.get_parameters(
-                    [p for p, _ in self.RUN_PARAMETERS[name]], callback=lambda _future: self.name_run())
+            if name not in self.RUN_PARAMETERS:
+                continue
+            future = self._run_params.get(name)
+            if future is not None and future.done() and future.result() is not None:
+                continue
+            if name not in self._param_clients:
+                self._param_clients[name] = (AsyncParameterClient(self, namespace.rstrip('/') + '/' + name), None)
+            client, sent = self._param_clients[name]
+            if not client.services_are_ready() or (sent is not None and now - sent < self.ASK_AGAIN_NS):
+                continue
+            self._param_clients[name] = (client, now)
+            self._run_params[name] = client.get_parameters(
+                [p for p, _ in self.RUN_PARAMETERS[name]], callback=lambda _future: self.name_run())
 
     def name_run(self) -> None:
         futures = self._run_params
@@ -253,7 +268,7 @@ class Recorder(Node):
     def discover(self) -> None:
         """Subscribe to every wanted topic that has a publisher and is not recorded yet."""
         self.handled += 1
-        if len(self._run_params) < len(self.RUN_PARAMETERS):
+        if not getattr(self, '_named', False):
             self.ask_run_parameters()
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs or topic in self._skipped:
