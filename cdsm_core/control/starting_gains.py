@@ -103,17 +103,15 @@ class PathFacts:
         q, dq, ddq = (np.asarray(table[k], float)[::every] for k in ('q', 'dq', 'ddq'))
         self.samples = len(q)
         masses = [robot.mass_matrix(x) for x in q]
-        # the inertia each joint feels with the others free, and the modes of M^-1 W
-        self.effective_inertia = np.median([1.0 / np.diag(np.linalg.inv(M)) for M in masses], axis=0)
+        inverses = [np.linalg.inv(M) for M in masses]
+        # the inertia each joint feels with the others free, and the modes of M^-1 W along the
+        # path (the eigenvalues of W^1/2 M^-1 W^1/2, similar to M^-1 W), once per sample
+        self.effective_inertia = np.median([1.0 / np.diag(Minv) for Minv in inverses], axis=0)
         root = np.sqrt(self.effective_inertia)
-        self.fastest_mode = max(float(np.linalg.eigvalsh(root[:, None] * np.linalg.inv(M) * root[None, :])[-1])
-                                for M in masses)       # lambda_W: W^1/2 M^-1 W^1/2 ~ M^-1 W
+        modes = [np.linalg.eigvalsh(root[:, None] * Minv * root[None, :]) for Minv in inverses]
+        self.fastest_mode = max(float(m[-1]) for m in modes)                 # lambda_W
+        self.mode_spread = max(float(m[-1] / m[0]) for m in modes)           # how far one diagonal scale is from placing them all
         self.lightest_mode_inertia = min(float(np.linalg.eigvalsh(M)[0]) for M in masses)
-        spreads = []
-        for M in masses:
-            modes = np.linalg.eigvalsh(root[:, None] * np.linalg.inv(M) * root[None, :])
-            spreads.append(float(modes[-1] / modes[0]))
-        self.mode_spread = max(spreads)      # how far one diagonal scale is from placing them all
         self.gravity = np.max([np.abs(robot.gravity(x)) for x in q], axis=0)
         phi = np.array([robot.regressor(a, b, b, c) for a, b, c in zip(q, dq, ddq)])   # (N, n, p)
         self.regressor_rms = np.sqrt(np.mean(phi ** 2, axis=0))                      # (n, p)
