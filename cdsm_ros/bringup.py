@@ -179,7 +179,7 @@ REFERENCE_TOPICS = (T.JOINT_STATES, T.CABLE_TENSIONS, T.JOINT_REFERENCE, T.TENSI
                     T.MOTOR_COMMAND, T.END_EFFECTOR, T.END_EFFECTOR_REFERENCE)
 
 
-#: the config-file parameters of each node (cdsm_core/node_parameters.py) -> run_files' key
+#: the config-file parameters of each node (cdsm_core/node_parameters.py) -> the run_files field
 CONFIG_PARAMETERS = {
     'trajectory_publisher': {'robot_config': 'robot', 'experiment_config': 'experiment'},
     'high_level_controller': {'robot_config': 'robot', 'controller_config': 'controllers'},
@@ -189,12 +189,13 @@ CONFIG_PARAMETERS = {
 }
 
 
-def run_files(args) -> dict[str, Path]:
-    """The run's config files, absolute (the nodes run from any directory): ``--robot`` etc.,
-    or the prototype's where not given (bench scripts that build their own ``args``)."""
-    names = {'robot': 'robot.yaml', 'experiment': 'experiment.yaml', 'controllers': 'controllers.yaml',
-             'plant': 'plant.yaml'}
-    return {key: Path(getattr(args, key, None) or c.config_path(name)).resolve() for key, name in names.items()}
+def run_files(args):
+    """The run's config files (cdsm_core.sim.experiment.ExperimentFiles), absolute (the nodes
+    run from any directory): ``--robot`` etc., or the prototype's where not given (bench
+    scripts that build their own ``args``)."""
+    from cdsm_core.sim.experiment import ExperimentFiles
+    return ExperimentFiles(*(Path(getattr(args, key, None) or c.config_path(f'{key}.yaml')).resolve()
+                             for key in ('robot', 'experiment', 'controllers', 'plant')))
 
 
 def overlay(law: str, args, path: Path) -> Path:
@@ -208,7 +209,7 @@ def overlay(law: str, args, path: Path) -> Path:
     for name, priority in PRIORITIES.items():
         cpus = args.control_cpus if name in CONTROL else args.other_cpus
         sections[name] = {'realtime_priority': priority if args.realtime else 0, 'cpu_affinity': str(cpus)}
-        sections[name].update({param: str(files[key]) for param, key in CONFIG_PARAMETERS.get(name, {}).items()})
+        sections[name].update({param: str(getattr(files, key)) for param, key in CONFIG_PARAMETERS.get(name, {}).items()})
     if getattr(args, 'hardware_backend', None):
         sections['hardware_node']['hardware_backend'] = args.hardware_backend
     sections['high_level_controller']['law'] = law
@@ -369,9 +370,7 @@ def experiment_setup(args):
     """The experiment the graph runs (the run's config files, :func:`run_files`), loaded once
     for the headless runs of the bring-up: the capacity probe and the comparison."""
     from cdsm_core.sim import experiment
-    files = run_files(args)
-    return experiment.ExperimentSetup.load(experiment.ExperimentFiles(
-        files['robot'], files['experiment'], files['controllers'], files['plant']))
+    return experiment.ExperimentSetup.load(run_files(args))
 
 
 def headless_rms(laws, duration: float, setup) -> dict[str, float]:
