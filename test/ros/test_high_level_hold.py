@@ -109,14 +109,10 @@ def high_level(module_ros_domain, tmp_path_factory):
     yield from serve(hw, proc, log, (hw.samples, hw.drives), 'high level')
 
 
-def counter(hw, key) -> float:
-    return hw.counter(key)
-
-
 def test_a_hold_freezes_clock_and_adaptation_holds_the_measured_pose_and_the_resume_starts_there(high_level):
     hw = high_level
     hw.send_trajectory(start_in=0.3)
-    assert hw.run(120, lambda: counter(hw, 'trajectories_loaded') == 1), (hw.report(), log_tail(hw.log))
+    assert hw.run(120, lambda: hw.counter('trajectories_loaded') == 1), (hw.report(), log_tail(hw.log))
     # following: the reference moves on with the trajectory (the arm stands still: the law works)
     assert hw.run(60, lambda: sum(s.get('phase') == FOLLOWING for s in hw.states()) >= 100), log_tail(hw.log)
     following = [s for s in hw.states() if s.get('phase') == FOLLOWING]
@@ -128,7 +124,7 @@ def test_a_hold_freezes_clock_and_adaptation_holds_the_measured_pose_and_the_res
     # e-stop: the drives do not apply; the arm is then moved by hand while held (a tracking
     # error the law would integrate: sigma_q = dq, not 0)
     hw.state = ESTOP
-    assert hw.run(30, lambda: counter(hw, 'holds') == 1), (hw.report(), log_tail(hw.log))
+    assert hw.run(30, lambda: hw.counter('holds') == 1), (hw.report(), log_tail(hw.log))
     hw.dq = np.array([0.02, -0.015, 0.01])
     pushed_ns = time.time_ns()                           # samples stamped from now on move
 
@@ -151,7 +147,7 @@ def test_a_hold_freezes_clock_and_adaptation_holds_the_measured_pose_and_the_res
     # reset: the arm re-enters from where it stands, within the re-entry bounds
     hw.state = RUNNING
     count = len(hw.states())
-    assert hw.run(60, lambda: counter(hw, 'resumes') == 1), (hw.report(), log_tail(hw.log))
+    assert hw.run(60, lambda: hw.counter('resumes') == 1), (hw.report(), log_tail(hw.log))
     assert hw.run(60, lambda: sum(s.get('phase') == REENTRY for s in hw.states()[count:]) >= 20)
     after = [s for s in hw.states()[count:] if s.get('phase') in (REENTRY, FOLLOWING)]
     first = after[0]
@@ -176,7 +172,7 @@ def test_a_hold_freezes_clock_and_adaptation_holds_the_measured_pose_and_the_res
 
 def test_a_trajectory_past_a_joint_limit_or_far_ahead_is_refused_naming_it_and_the_held_one_goes_on(high_level):
     hw = high_level
-    loaded = counter(hw, 'trajectories_loaded')
+    loaded = hw.counter('trajectories_loaded')
     assert loaded >= 1      # the first test's trajectory is held (run alone: it sends one)
     upper = hw.robot.joint_limits.upper
 
@@ -185,12 +181,12 @@ def test_a_trajectory_past_a_joint_limit_or_far_ahead_is_refused_naming_it_and_t
     before = hw.report().get('rejected.joint_trajectory.limit')
     count = len(hw.states())
     hw.send_trajectory(start_in=0.3, edit=past_the_limit)
-    assert hw.run(120, lambda: counter(hw, 'rejected.joint_trajectory.limit') == 1), (hw.report(), before)
+    assert hw.run(120, lambda: hw.counter('rejected.joint_trajectory.limit') == 1), (hw.report(), before)
     text = hw.log.read_text()
     assert 'trajectory refused (limit)' in text and 'points[1200]' in text, log_tail(hw.log, 4000)
     hw.send_trajectory(start_in=3600.0)             # an hour ahead: a clock mistake, not a plan
-    assert hw.run(60, lambda: counter(hw, 'rejected.joint_trajectory.stamp') == 1), hw.report()
-    assert counter(hw, 'trajectories_loaded') == loaded
+    assert hw.run(60, lambda: hw.counter('rejected.joint_trajectory.stamp') == 1), hw.report()
+    assert hw.counter('trajectories_loaded') == loaded
     # the held trajectory went on: its clock moved on through both refusals
     assert hw.run(30, lambda: len(hw.states()) > count + 50)
     later = [s for s in hw.states()[count:] if s.get('phase') in (REENTRY, FOLLOWING, 2)]
@@ -202,18 +198,18 @@ def test_a_drive_state_out_of_range_or_stamped_ahead_is_refused_and_never_acted_
     (then the genuine states go on): both refused and counted; the e-stop ahead neither holds
     the arm nor becomes the reference for the order of the genuine states after it."""
     hw = high_level
-    holds = counter(hw, 'holds')
-    accepted = counter(hw, 'accepted.hardware_state')
+    holds = hw.counter('holds')
+    accepted = hw.counter('accepted.hardware_state')
     hw.publish_state(7.0, time.time_ns())
-    assert hw.run(30, lambda: counter(hw, 'rejected.hardware_state.range') == 1), hw.report()
+    assert hw.run(30, lambda: hw.counter('rejected.hardware_state.range') == 1), hw.report()
     hw.publish_state(ESTOP, time.time_ns() + 2_000_000_000)
-    assert hw.run(30, lambda: counter(hw, 'rejected.hardware_state.future') == 1), hw.report()
+    assert hw.run(30, lambda: hw.counter('rejected.hardware_state.future') == 1), hw.report()
     # the genuine states after it are taken (a trusted future stamp would refuse them as old)
-    assert hw.run(30, lambda: counter(hw, 'accepted.hardware_state') > accepted + 100), hw.report()
+    assert hw.run(30, lambda: hw.counter('accepted.hardware_state') > accepted + 100), hw.report()
     refusals = {k: v for k, v in hw.report().items() if k.startswith('rejected.hardware_state.')}
     assert refusals['rejected.hardware_state.range'] == '1' and refusals['rejected.hardware_state.future'] == '1', \
         refusals
-    assert counter(hw, 'holds') == holds and hw.report()['drive_state'] == 'applying'
+    assert hw.counter('holds') == holds and hw.report()['drive_state'] == 'applying'
 
 
 def test_a_second_publisher_of_the_drive_state_makes_the_arm_hold_until_it_leaves(high_level):
@@ -224,19 +220,19 @@ def test_a_second_publisher_of_the_drive_state_makes_the_arm_hold_until_it_leave
     resumes from where it is."""
     from sensor_msgs.msg import JointState
     hw = high_level
-    holds, resumes = counter(hw, 'holds'), counter(hw, 'resumes')
+    holds, resumes = hw.counter('holds'), hw.counter('resumes')
     rogue, pub = hw.rogue(JointState, 'hardware_node/state')
     try:
         def rogue_running():
             msg = JointState(name=['state', 'guard_hold'], position=[RUNNING, 0.0])
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(time.time_ns(), 10**9)
             pub.publish(msg)
-            return counter(hw, 'rejected.hardware_state.second_publisher') > 20 and counter(hw, 'holds') > holds
+            return hw.counter('rejected.hardware_state.second_publisher') > 20 and hw.counter('holds') > holds
         assert hw.run(60, rogue_running), hw.report()
         report = hw.report()
         assert '/rogue' in report['source.hardware_node/state'], report
         assert report['drive_state'] == 'not applying', report
     finally:
         hw.drop_rogue(rogue, pub)
-    assert hw.run(60, lambda: counter(hw, 'resumes') > resumes
+    assert hw.run(60, lambda: hw.counter('resumes') > resumes
                   and hw.report().get('source.hardware_node/state', '').startswith('only')), hw.report()
