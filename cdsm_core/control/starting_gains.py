@@ -101,7 +101,6 @@ class PathFacts:
 
     def __init__(self, robot, table: dict, every: int = 5):
         q, dq, ddq = (np.asarray(table[k], float)[::every] for k in ('q', 'dq', 'ddq'))
-        self.samples = len(q)
         masses = [robot.mass_matrix(x) for x in q]
         inverses = [np.linalg.inv(M) for M in masses]
         # the inertia each joint feels with the others free, and the modes of M^-1 W along the
@@ -120,7 +119,6 @@ class PathFacts:
         self.stiffness = float(cables.stiffness)
         self.omega_c = math.sqrt(self.stiffness / self.reflected_mass)
         self.tension = (float(cables.tension_min), float(cables.tension_max))
-        self.friction = np.asarray(robot.viscous_friction, float)
         self.parameter_names = robot.parameter_names()
 
 
