@@ -3,9 +3,10 @@
 On the hardware a motor command does not act at its sample instant: it reaches the drives
 ``delay`` plus a random ``jitter`` after the sample it was computed from, some commands
 never arrive (``loss``), and the whole controller side can stall (the controllers skip every
-sample of the stall; the drives keep running on what they had).  The drives wrap every
-command in the hardware's :class:`~cdsm_core.runtime.drive_supervisor.Supervisor` (watchdog,
-stale-command hold, limits), built exactly as the hardware node builds it.
+sample of the stall; the drives keep running on what they had).  The drives are the
+hardware node's own cycle (:class:`~cdsm_core.runtime.drive_cycle.DriveCycle`: the
+supervisor's watchdog, stale-command hold and limits, the receipts, the counters) around the
+plant backend: only the link in front of them is modelled here.
 
 Timing (integer nanoseconds, sample k at ``k * period_ns``).  From sample k to sample k + 1
 the drives hold the torque they had up to the first arrival inside the period, then the
@@ -28,13 +29,14 @@ from __future__ import annotations
 
 import heapq
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from cdsm_core.config import Fields, parse, setting
-from cdsm_core.runtime.drive_supervisor import STATE_CODES, Supervisor, SupervisorSettings
+from cdsm_core.runtime.drive_cycle import DriveCycle
+from cdsm_core.runtime.drive_supervisor import SupervisorSettings
 
 JITTER_DISTRIBUTIONS = ('uniform', 'half_normal')
 
@@ -118,69 +120,52 @@ def _ns(seconds: float) -> int:
     return int(round(seconds * 1e9))
 
 
-def make_supervisor(robot, plant, settings: SupervisorSettings | None = None) -> Supervisor:
-    """The drive supervisor as the hardware node builds it (``settings``: its parameters,
-    default their defaults; ``robot``: the nominal model; ``plant``: just reset)."""
-    measurement = plant.measure()
-    return (settings or SupervisorSettings()).supervisor(robot, measurement.motor_position,
-                                                         plant.holding_torque / robot.drive.lead)
-
-
-@dataclass
-class Receipt:
-    """A command that reached the drives: its sample stamp and arrival time [ns]."""
-
-    stamp_ns: int
-    arrival_ns: int
-
-
-@dataclass
-class DriveStatus:
-    """What the hardware node publishes on ~/state at a sample (same names)."""
-
-    state: int
-    trips: int
-    torque_clipped: int
-    stale: int
-    stale_events: int
-    command_latency: float
-    applied_torque: np.ndarray
-    receipts: list[Receipt] = field(default_factory=list)   # accepted since the previous sample
-
-    def values(self) -> dict:
-        return {'state': self.state, 'trips': self.trips, 'torque_clipped': self.torque_clipped,
-                'stale': self.stale,
-                'stale_events': self.stale_events, 'command_latency': self.command_latency,
-                'tick_late': 0.0, 'applied_torque': self.applied_torque}
-
-
 class ModelledDrives:
-    """The plant behind the modelled link and the drive supervisor.
+    """The plant behind the modelled link, ticked through the drives' own cycle.
 
-    Life cycle: build after ``plant.reset``; per sample k read :attr:`measurement` and
-    :attr:`status`, :meth:`send` the command computed from it (if any), then :meth:`advance`
-    to sample k + 1."""
+    The drives are :class:`~cdsm_core.runtime.drive_cycle.DriveCycle` around the plant
+    backend (cdsm_core/sim/plant_backend.py), built as the hardware node builds them: the
+    supervisor, its receipts and counters are the node's own code.  The link in front of it
+    delays, jitters and loses commands and e-stops and resets the drives (the operator).
 
-    def __init__(self, plant, supervisor: Supervisor, model: LoopModel, period: float,
-                 run_seed: int = 0):
+    Life cycle: build after ``plant.reset(q0)``; per sample k read :attr:`measurement`,
+    :attr:`state` and :attr:`receipts`, :meth:`send` the command computed from it (if any),
+    then :meth:`advance` to sample k + 1."""
+
+    def __init__(self, plant, robot, model: LoopModel, period: float, run_seed: int = 0,
+                 settings: SupervisorSettings | None = None):
+        from cdsm_core.sim.plant_backend import PlantBackend
+        settings = settings or SupervisorSettings()
+        torque_limit, tension_limit = settings.limits(robot)
         self.plant = plant
-        self.supervisor = supervisor
         self.model = model
         self.period_ns = _ns(period)
+        self.backend = PlantBackend.around(plant, robot, period, torque_limit, tension_limit,
+                                           settings.hold_stiffness, settings.hold_damping)
+        self.cycle = DriveCycle(self.backend, robot, period, settings)
+        q0 = plant.state.q
+        self.measurement = self.cycle.activate(q0)
         seed = run_seed if model.seed is None else model.seed
         # A stream of its own (the plant uses children 0 and 1 of the same seed).
         self.rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
         self.k = 0
         self.queue: list[tuple[int, int, int, np.ndarray]] = []   # (arrival, order, stamp, tau)
         self._order = 0
-        self.measurement = plant.measure()
-        self.latency = 0.0
         self.sent = self.lost = 0
-        self.status = self._status(np.array(plant.holding_torque, float), [])
+        self.receipts: list[tuple[int, int]] = []   # (sample stamp, arrival) since the previous sample
+
+    @property
+    def supervisor(self):
+        return self.cycle.supervisor
 
     @property
     def stamp_ns(self) -> int:
         return self.k * self.period_ns
+
+    @property
+    def state(self) -> dict:
+        """The drives' ~/state values at this sample, as the hardware node publishes them."""
+        return self.cycle.state_values()
 
     def send(self, tau_m, stamp_ns: int) -> None:
         """The controllers publish the command for the sample stamped ``stamp_ns``."""
@@ -199,44 +184,30 @@ class ModelledDrives:
         self._order += 1
 
     def advance(self) -> None:
-        """Integrate the plant from sample k to k + 1, delivering the commands due in between.
+        """The drives' tick that integrates sample k to k + 1, with the commands due in between.
 
-        The supervisor judges every arrival with the sample of the period's start: it sees
-        the sensors once per tick, as the hardware node does; the plant integrates the
-        period in one step, each accepted command acting from its arrival."""
-        sup, plant = self.supervisor, self.plant
+        The operator's e-stops and resets and the commands that arrived by sample k act
+        before the tick decides (as between two of the node's ticks); a command arriving
+        inside the period is judged on sample k and acts from its arrival."""
+        cycle = self.cycle
         start = self.stamp_ns
         end = start + self.period_ns
-        tick = end                  # the node's tick that integrates this period
-        m = self.measurement
-        receipts: list[Receipt] = []
         for estop in self.model.estops:     # the operator, judged on the period's sample
             if start <= _ns(estop.at) < end:
-                sup.trip('estop', 'e-stop (loop model)', m.motor_position, m.tau0)
+                cycle.estop('loop model')
             if start <= _ns(estop.at + estop.hold) < end:
-                sup.reset()
-
-        def deliver(now: int) -> None:
-            while self.queue and self.queue[0][0] <= now:
-                arrival, _, stamp, tau = heapq.heappop(self.queue)
-                if sup.command_received(tau, start, stamp):    # ignored while safe: no receipt
-                    self.latency = (arrival - stamp) * 1e-9
-                    receipts.append(Receipt(stamp, arrival))
-
-        deliver(start)
-        torque = first = sup.torque(tick, m.motor_position, m.motor_velocity, m.tau0)
-        then = []
-        while self.queue and self.queue[0][0] < end:
-            arrival = self.queue[0][0]
-            deliver(arrival)
-            torque = sup.torque(tick, m.motor_position, m.motor_velocity, m.tau0)
-            then.append(((arrival - start) / 1e9, torque))
-        plant.step(first, self.period_ns / 1e9, then)
-        self.measurement = plant.measure()
+                cycle.reset()
+        queue = self.queue
+        while queue and queue[0][0] <= start:
+            arrival, _, stamp, tau = heapq.heappop(queue)
+            cycle.command(tau, stamp, arrival)
+        later = []
+        while queue and queue[0][0] < end:
+            arrival, _, stamp, tau = heapq.heappop(queue)
+            later.append((arrival, stamp, tau))
+        measurement = cycle.tick(end, later)
+        if measurement is None:     # the plant backend's read does not fail while active
+            raise RuntimeError(f'the plant backend gave no sample at {end * 1e-9:.3f} s')
+        self.measurement = measurement
         self.k += 1
-        self.status = self._status(np.asarray(torque, float).copy(), receipts)
-
-    def _status(self, torque: np.ndarray, receipts: list[Receipt]) -> DriveStatus:
-        sup = self.supervisor
-        return DriveStatus(STATE_CODES[sup.state], sup.trips, sup.torque_clipped, int(sup.stale), sup.stale_events, self.latency, torque, receipts)
-
+        self.receipts = cycle.take_receipts()

@@ -120,15 +120,32 @@ class PlantBackend(HardwareInterface):
         self._last: Measurement | None = None
         self.realisation = None    # cdsm_core.sim.uncertainty.Realisation, when hardware_config names one
         self._estop: str | None = None     # the simulated e-stop chain: None closed, else why open
+        self._staged: list = []    # (time into the coming period [s], command or None: hold)
 
-    # ------------------------------------------------------------------ life cycle
-    def configure(self, robot, period: float, settings: Mapping[str, object]) -> None:
+    @classmethod
+    def around(cls, plant: Plant, robot, period: float, torque_limit, tension_limit: float,
+               hold_stiffness: float, hold_damping: float) -> 'PlantBackend':
+        """A configured backend around a plant already built (the headless run's, a
+        campaign realisation's): the limits and the hold's gains as the supervisor's."""
+        backend = cls()
+        backend._take_robot(robot, period)
+        backend.plant = plant
+        backend._take_limits(torque_limit, tension_limit)
+        backend.hold_stiffness, backend.hold_damping = float(hold_stiffness), float(hold_damping)
+        return backend
+
+    def _take_robot(self, robot, period: float) -> None:
         self.robot = robot
         self.period = float(period)
         self.m = robot.m
         self.joint_names = tuple(robot.joint_names)
         self.motor_names = motor_names(robot)
         self.cable_names = tuple(robot.cable_names)
+        self.lead = np.asarray(robot.drive.lead, float)
+
+    # ------------------------------------------------------------------ life cycle
+    def configure(self, robot, period: float, settings: Mapping[str, object]) -> None:
+        self._take_robot(robot, period)
         robot_config = settings['robot_config']
         seed = settings.get('seed')
         config_path = settings.get('hardware_config') or ''
@@ -147,7 +164,6 @@ class PlantBackend(HardwareInterface):
             # as the campaign builds a run's plant (cdsm_core/sim/campaign.py run_task)
             self.plant = Plant.from_config(real.robot_data, real.plant_data, plant_path=plant_path,
                                            nominal=robot)
-        self.lead = np.asarray(robot.drive.lead, float)
         self._take_limits(settings.get('torque_limit', robot.drive.torque_limit),
                           settings.get('tension_limit', 1.25 * robot.cables.tension_max))
         self.hold_stiffness = float(settings.get('hold_stiffness', 0.05))
@@ -170,23 +186,44 @@ class PlantBackend(HardwareInterface):
         self._hold = (np.array(self._last.motor_position, float), np.array(plant.holding_torque / self.lead))
         self._holding = True
         self._command = None
+        self._staged = []
         self.active = True
         return self._last
 
     def read(self) -> Measurement:
         self._require_active('read')
-        last = self._last
-        if self._holding:
-            angle, tension = self._hold
-            # Supervisor.hold_torque and its clip, term for term (drive_supervisor.py)
-            raw = (self.lead * tension + self.hold_stiffness * (angle - np.asarray(last.motor_position))
-                   - self.hold_damping * np.asarray(last.motor_velocity))
-            tau = np.clip(raw, -self.torque_limit, self.upper)
-        else:
-            tau = self._command
-        self.plant.step(tau, self.period)
+        tau = self._torque()
+        then = []
+        staged, self._staged = self._staged, []
+        for at, command in staged:
+            if command is None:
+                self.hold()
+            else:
+                self.write(command)
+            then.append((at, self._torque()))
+        self.plant.step(tau, self.period, then)
         self._last = self._sample()
         return self._last
+
+    def stage(self, at: float, motor_torques=None) -> None:
+        """Simulation only: from ``at`` [s] into the period the next :meth:`read` integrates,
+        the drives take this command (None: they hold) -- a command reaching them inside the
+        cycle (cdsm_core/runtime/drive_cycle.py, a modelled link's).  Checked as write's."""
+        self._require_active('stage')
+        if motor_torques is not None:
+            motor_torques = check_command(motor_torques, self.m, self.torque_limit)
+        self._staged.append((float(at), motor_torques))
+
+    def _torque(self) -> np.ndarray:
+        """The torque in force: the command, or the hold's servo on the latest sample."""
+        if not self._holding:
+            return self._command
+        last = self._last
+        angle, tension = self._hold
+        # Supervisor.hold_torque and its clip, term for term (drive_supervisor.py)
+        raw = (self.lead * tension + self.hold_stiffness * (angle - np.asarray(last.motor_position))
+               - self.hold_damping * np.asarray(last.motor_velocity))
+        return np.clip(raw, -self.torque_limit, self.upper)
 
     def write(self, motor_torques) -> None:
         self._require_active('write')

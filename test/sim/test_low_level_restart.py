@@ -18,7 +18,7 @@ from cdsm_core.control.interface import CableSample, JointReference, JointSample
 from cdsm_core.control.low_level import DriveHoldBridge
 from cdsm_core.runtime.drive_supervisor import STATE_CODES
 from cdsm_core.sim.experiment import SAMPLE_TIME, ExperimentFiles, ExperimentSetup
-from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
+from cdsm_core.sim.loop_model import LoopModel, ModelledDrives
 from cdsm_core.sim.plant import Plant
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
@@ -40,12 +40,12 @@ def restart(setup, bridged: bool):
     plant = Plant.from_config(setup.robot_data, setup.plant_data, seed=1, nominal=robot)
     q_d = ref['q'][-1]
     plant.reset(q_d + 0.05)        # at rest off the reference, held by the drives
-    drives = ModelledDrives(plant, make_supervisor(robot, plant), LoopModel(), SAMPLE_TIME)
+    drives = ModelledDrives(plant, robot, LoopModel(), SAMPLE_TIME)
     high = registry.make('theorem1', robot, CONFIG / 'controllers.yaml', registry.HIGH, data=setup.controllers_data)
     low = registry.make('theorem3', robot, CONFIG / 'controllers.yaml', registry.LOW, data=setup.controllers_data)
     bridge = DriveHoldBridge()
     m = drives.measurement
-    high.reset(0.0, JointSample(m.q, m.dq))
+    high.reset(0.0, JointSample(m.joint_position, m.joint_velocity))
     zero = np.zeros(robot.n)
     period_ns = int(round(SAMPLE_TIME * 1e9))
     held = setpoint = None
@@ -53,22 +53,22 @@ def restart(setup, bridged: bool):
     for k in range(int(round((HOLD + REFUSED + AFTER) / SAMPLE_TIME))):
         t = k * SAMPLE_TIME
         m = drives.measurement
-        out = high.update(t, SAMPLE_TIME, JointSample(m.q, m.dq), JointReference(q_d, zero, zero))
+        out = high.update(t, SAMPLE_TIME, JointSample(m.joint_position, m.joint_velocity), JointReference(q_d, zero, zero))
         if t >= HOLD - 1e-9:
-            sample = CableSample(m.tau0, m.motor_velocity, robot.cable_rate(m.q, m.dq))
+            sample = CableSample(m.cable_tension, m.motor_velocity, robot.cable_rate(m.joint_position, m.joint_velocity))
             target = TensionSetpoint(out.tau0_d, out.dtau0_d)
             if held is None:
-                held, setpoint = m.tau0.copy(), out.tau0_d.copy()
+                held, setpoint = m.cable_tension.copy(), out.tau0_d.copy()
                 low.reset(t, sample)       # main's node: the law starts on its first sample
             if bridged:
-                bridge.drive_state(drives.status.state)
+                bridge.drive_state(drives.state['state'])
                 tau_m = bridge.update(low, t, SAMPLE_TIME, sample, target).tau_m
             else:
                 tau_m = low.update(t, SAMPLE_TIME, sample, target).tau_m
             if t >= HOLD + REFUSED - 1e-9:
                 drives.send(tau_m, k * period_ns)
-            tensions.append(plant._tension.copy())      # the plant's exact tensions
-            states.append(drives.status.state)
+            tensions.append(drives.backend.truth().cable_tension)      # the plant's exact tensions
+            states.append(drives.state['state'])
         drives.advance()
     return held, setpoint, np.array(tensions), np.array(states)
 
