@@ -1,7 +1,7 @@
 """What a bag says about the run that made it: law, commit, configs (custom_data), and the
 robot's description and frames (/robot_description, /tf, /tf_static) for a 3D viewer.
 
-No ROS import.  The headless writer (cdsm_core/sim/experiment.py ``write_bag``) and the
+No ROS import.  The headless writer (cdsm_core/sim/recording.py ``write_bag``) and the
 recorder (cdsm_ros/recorder.py) name the same keys:
 
 * ``cdsm.law``: the high-level law;

@@ -1,7 +1,7 @@
 """The topic contract of a run: every topic's name, message type and field layout, in one place.
 
 The nodes (``cdsm_ros``) publish and subscribe under these names, the headless writer
-(:func:`cdsm_core.sim.experiment.write_bag`) writes them, the recorder checks what it
+(:func:`cdsm_core.sim.recording.write_bag`) writes them, the recorder checks what it
 records against them, and the analysis (:mod:`cdsm_core.io.analysis`) reads them.  README
 ("Topics") is the human-readable table of the same contract; ``test/io/test_topics.py``
 keeps the two in step and checks the headless and the recorded reference bags against it.

@@ -7,15 +7,15 @@ measured tensions into motor torques; the command travels to the drives through
 the modelled loop (cdsm_core/sim/loop_model.py: delay, jitter, loss, controller stalls,
 ``plant.loop`` in plant.yaml) and the hardware's drive supervisor (watchdog,
 stale-command hold, limits) before the plant integrates it.  Every quantity is
-recorded and written to a rosbag2 (MCAP) bag with the graph's topics (README, "Topics"), stamped
-at the simulated sample times.
+recorded (cdsm_core/sim/recording.py) and written to a rosbag2 (MCAP) bag with the graph's
+topics (docs/INTERFACES.md), stamped at the simulated sample times.
 """
 from __future__ import annotations
 
 import copy
 import gc
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,16 +24,15 @@ from cdsm_core.config import CONTROL_PERIOD, load_yaml
 from cdsm_core.control import registry
 from cdsm_core.control.low_level import DriveHoldBridge
 from cdsm_core.control.resume import HoldResume
-from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
-from cdsm_core.runtime.drive_supervisor import ESTOP, SAFE
+from cdsm_core.sim.loop_model import LoopModel, ModelledDrives
 from cdsm_core.runtime.named_values import flatten_state, state_values
 from cdsm_core.model.robot import load_robot, robot_from_dict
 from cdsm_core.control.trajectory import JointViaPointTrajectory, load_path
 from cdsm_core.io.analysis.run import JOINT_VIA_POINTS, PLUG_PATH, PathInfo
+from cdsm_core.sim.recording import Recording, write_bag
 
 LAWS = registry.names(registry.HIGH, comparison_only=True)   # what `cdsm sim --law all` runs
 SAMPLE_TIME = CONTROL_PERIOD  # the paper's 4 ms control cycle (section 6.1)
-FRAME = 'base'  # frame of the end-effector poses, as the hardware node publishes them (frame_id)
 
 
 @dataclass
@@ -42,70 +41,6 @@ class ExperimentFiles:
     experiment: Path
     controllers: Path
     plant: Path
-
-
-@dataclass
-class Recording:
-    """Arrays of one run, one row per 4 ms sample."""
-
-    law: str
-    joint_names: list[str]
-    cable_names: list[str]
-    t: list = field(default_factory=list)
-    q: list = field(default_factory=list)
-    dq: list = field(default_factory=list)
-    tau0: list = field(default_factory=list)
-    motor_position: list = field(default_factory=list)
-    motor_velocity: list = field(default_factory=list)
-    motor_effort: list = field(default_factory=list)
-    q_d: list = field(default_factory=list)
-    dq_d: list = field(default_factory=list)
-    ddq_d: list = field(default_factory=list)
-    tau0_d: list = field(default_factory=list)
-    dtau0_d: list = field(default_factory=list)
-    tau_m: list = field(default_factory=list)
-    ee_pose: list = field(default_factory=list)      # (x, y, z, qx, qy, qz, qw) from measured q
-    ee_reference: list = field(default_factory=list)  # the same for q_d
-    high_state_names: list[str] = field(default_factory=list)
-    high_state: list = field(default_factory=list)
-    low_state_names: list[str] = field(default_factory=list)
-    low_state: list = field(default_factory=list)
-    controlled: list = field(default_factory=list)    # the controllers ran at this sample
-    # The drives (the hardware node's ~/state at this sample, same names)
-    drive_state_names: list[str] = field(default_factory=list)
-    drive_state: list = field(default_factory=list)
-    # Every change of the drives' state with the supervisor's reason: (t [s], state, reason),
-    # the bag's /diagnostics as the hardware node reports it (a trip's reason above all)
-    drive_events: list = field(default_factory=list)
-    # Commands that reached the drives, one row per command: the sample row that reports
-    # it (arrived since the previous sample), latency = arrival - its sample's stamp [s],
-    # age = the reporting sample's stamp - its sample's stamp [s].
-    receipt_row: list = field(default_factory=list)
-    receipt_latency: list = field(default_factory=list)
-    receipt_age: list = field(default_factory=list)
-    commands_sent: int = 0
-    drive_holds_bridged: int = 0   # holds the low level restarted its law through
-    holds: int = 0                 # holds that interrupted the trajectory (cdsm_core.control.resume)
-    resumes: int = 0               # re-entries begun after them
-    events: tuple = ()             # (kind, stamp ns, what) of the holds and resumes
-    phase: list = field(default_factory=list)   # the reference's phase per sample (resume.PHASE_NAMES)
-    commands_lost: int = 0
-    wall_time: float = 0.0
-    compute_time: list = field(default_factory=list)  # controller wall time per cycle [s] (0: skipped)
-    trajectory: PathInfo = field(default_factory=PathInfo)  # the path followed (the bag's custom_data)
-    robot: object = None        # the nominal model: the bag's /robot_description, /tf, cable lengths
-    config_files: tuple = ()    # the run's config files (the bag's cdsm.config_sha256)
-    # The plant's exact state (truth=True only): for analysis, never seen by a controller
-    q_true: list = field(default_factory=list)
-    dq_true: list = field(default_factory=list)
-    tau0_true: list = field(default_factory=list)
-
-    def drive(self, name: str) -> np.ndarray:
-        """One named drive value per sample ('state', 'trips', 'applied_torque.1', ...)."""
-        return np.asarray(self.drive_state)[:, self.drive_state_names.index(name)]
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {k: np.asarray(v) for k, v in self.__dict__.items() if isinstance(v, list)}
 
 
 @dataclass
@@ -191,15 +126,15 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     offset = trajectory.spec.initial_offset if initial_offset is None else initial_offset
     q0 = trajectory.q0 + np.asarray(offset, float)
     plant.reset(q0)
-    drives = ModelledDrives(plant, make_supervisor(robot, plant), loop, dt, run_seed=plant.seed)
+    drives = ModelledDrives(plant, robot, loop, dt, run_seed=plant.seed)
     measurement = drives.measurement
-    high.reset(0.0, JointSample(measurement.q, measurement.dq))
+    high.reset(0.0, JointSample(measurement.joint_position, measurement.joint_velocity))
     # the low level starts through its drive-hold bridge: reset on the first sample it computes
 
     rec = Recording(law, list(robot.joint_names), list(robot.cable_names),
                     trajectory=path_info(trajectory), robot=robot,
                     config_files=(files.robot, files.experiment, files.controllers, files.plant))
-    rec.drive_state_names = flatten_state(drives.status.values())[0]
+    rec.drive_state_names = flatten_state(drives.state)[0]
     out = tau_m = high_state = low_state = None
     last_ns = -period_ns        # as if the sample before the first one had been controlled
     bridge = DriveHoldBridge()
@@ -226,8 +161,9 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
             t = k * dt
             stamp_ns = k * period_ns
             measurement = drives.measurement
-            gate.drive_state(drives.status.state)
-            ref = gate.reference(stamp_ns, measurement.q, evaluate)
+            drive_state = drives.state
+            gate.drive_state(drive_state['state'])
+            ref = gate.reference(stamp_ns, measurement.joint_position, evaluate)
             q_d, dq_d, ddq_d = ref.q_d, ref.dq_d, ref.ddq_d
             controlled = not loop.stalled(stamp_ns)
             if not controlled and k == 0:
@@ -239,13 +175,13 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
                 last_ns = stamp_ns
                 tic = time.perf_counter()
                 high.integrating = ref.integrate
-                out = high.update(t, dt_k, JointSample(measurement.q, measurement.dq),
+                out = high.update(t, dt_k, JointSample(measurement.joint_position, measurement.joint_velocity),
                                   JointReference(q_d, dq_d, ddq_d))
-                cable_rate = robot.cable_rate(measurement.q, measurement.dq)   # J(q; 0)^T q' = -l'
-                cables = CableSample(measurement.tau0, measurement.motor_velocity, cable_rate)
+                cable_rate = robot.cable_rate(measurement.joint_position, measurement.joint_velocity)   # J(q; 0)^T q' = -l'
+                cables = CableSample(measurement.cable_tension, measurement.motor_velocity, cable_rate)
                 # as the low-level node: its law restarts from the measured tensions on every
                 # sample the drives do not apply commands (no second publisher here: no guard hold)
-                bridge.drive_state(drives.status.state)
+                bridge.drive_state(drive_state['state'])
                 tau_m = bridge.update(low, t, dt_k, cables, TensionSetpoint(out.tau0_d, out.dtau0_d)).tau_m
                 rec.compute_time.append(time.perf_counter() - tic)
                 high_state, low_state = high.state(), low.state()
@@ -255,20 +191,19 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
 
             rec.t.append(t)
             rec.controlled.append(controlled)
-            rec.q.append(measurement.q)
-            rec.dq.append(measurement.dq)
-            rec.tau0.append(measurement.tau0)
+            rec.q.append(measurement.joint_position)
+            rec.dq.append(measurement.joint_velocity)
+            rec.tau0.append(measurement.cable_tension)
             rec.motor_position.append(measurement.motor_position)
             rec.motor_velocity.append(measurement.motor_velocity)
-            rec.motor_effort.append(measurement.motor_effort)
+            rec.motor_effort.append(measurement.motor_torque)
             rec.q_d.append(q_d)
             rec.phase.append(ref.phase)
             if truth:
-                x = plant._x
-                n = plant.n
-                rec.q_true.append(x[:n].copy())
-                rec.dq_true.append(x[n:2 * n].copy())
-                rec.tau0_true.append(plant._tension.copy())
+                exact = drives.backend.truth()
+                rec.q_true.append(exact.joint_position)
+                rec.dq_true.append(exact.joint_velocity)
+                rec.tau0_true.append(exact.cable_tension)
             rec.dq_d.append(dq_d)
             rec.ddq_d.append(ddq_d)
             # a skipped sample repeats the controllers' last outputs (not written to the bag)
@@ -280,15 +215,14 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
                 rec.low_state_names = flatten_state(low_state)[0]
             rec.high_state.append(state_values(high_state))
             rec.low_state.append(state_values(low_state))
-            status = drives.status
-            rec.drive_state.append(state_values(status.values()))
+            rec.drive_state.append(state_values(drive_state))
             supervisor = drives.supervisor
             if not rec.drive_events or rec.drive_events[-1][1] != supervisor.state:
                 rec.drive_events.append((t, supervisor.state, supervisor.reason))
-            for receipt in status.receipts:
+            for stamp, arrival in drives.receipts:
                 rec.receipt_row.append(k)
-                rec.receipt_latency.append((receipt.arrival_ns - receipt.stamp_ns) / 1e9)
-                rec.receipt_age.append((stamp_ns - receipt.stamp_ns) / 1e9)
+                rec.receipt_latency.append((arrival - stamp) / 1e9)
+                rec.receipt_age.append((stamp_ns - stamp) / 1e9)
             if k < steps - 1:
                 drives.advance()
     finally:
@@ -304,85 +238,6 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
         rec.ee_reference = list(robot.end_effector_poses(np.array(rec.q_d)))
     rec.wall_time = time.perf_counter() - start
     return rec
-
-
-def write_bag(rec: Recording, path: Path, compress: bool = False) -> Path:
-    """Write a recording as a rosbag2 (MCAP) bag with the graph's topics (cdsm_core/io/topics.py).
-
-    Header stamps and receive times are the simulated sample times; a command carries
-    the stamp of the sample it was computed from, as in the ROS graph.  The per-cycle
-    trajectories (/joint_reference, /tension_setpoint) carry the sample's time in
-    header.stamp and time_from_start = 0 on their single point.  The controllers'
-    topics have no message at a sample they skipped (a stall), as in the graph.  The
-    drives publish /hardware_node/state (the node's named values) and
-    /hardware_node/command_receipts: per sample, one entry ``command_<i>`` per command
-    that reached the drives since the previous sample, position = its latency (arrival
-    - its sample's stamp) [s], velocity = this sample's stamp - its sample's stamp [s].
-    ``custom_data``: ``cdsm.law``, ``cdsm.source`` = headless and the path the run followed
-    (:meth:`cdsm_core.io.analysis.run.PathInfo.custom_data`)."""
-    from cdsm_core.io import topics as T
-    from cdsm_core.io.bag_writer import BagWriter
-
-    a = rec.arrays()
-    joints, cables = rec.joint_names, rec.cable_names
-    motors = [f'motor_{i + 1}' for i in range(len(cables))]
-    t = a['t']
-    ran = a['controlled'].astype(bool)
-    tc = t[ran]
-    path = Path(path)
-    from cdsm_core.io.provenance import run_custom_data, write_robot_frames
-
-    custom = {'cdsm.source': 'headless', **run_custom_data(rec.law, rec.config_files), **rec.trajectory.custom_data()}
-    with BagWriter(path, custom_data=custom, compress=compress) as bag:
-        bag.joint_states(T.JOINT_STATES, t, joints, a['q'], a['dq'])
-        length, rate = write_robot_frames(bag, rec.robot, t, a['q'], a['dq'])   # /tf, /tf_static, URDF
-        bag.joint_states(T.CABLE_TENSIONS, t, cables, length, rate, a['tau0'])
-        bag.joint_states(T.MOTOR_STATES, t, motors, a['motor_position'], a['motor_velocity'],
-                         a['motor_effort'])
-        if len(rec.q_true):       # run_law(..., truth=True): the plant's exact state, as the graph's ~/truth
-            bag.joint_states(T.TRUTH, t, joints, a['q_true'], a['dq_true'])
-            bag.joint_states(T.TRUTH_TENSIONS, t, cables, effort=a['tau0_true'])
-        bag.joint_trajectories(T.JOINT_REFERENCE, t, joints, a['q_d'], a['dq_d'], a['ddq_d'],
-                               time_from_start=0.0)
-        bag.joint_trajectories(T.TENSION_SETPOINT, tc, cables, a['tau0_d'][ran], a['dtau0_d'][ran],
-                               time_from_start=0.0)
-        bag.joint_states(T.MOTOR_COMMAND, tc, motors, effort=a['tau_m'][ran])
-        bag.poses(T.END_EFFECTOR, t, a['ee_pose'][:, :3], a['ee_pose'][:, 3:], frame_id=FRAME)
-        bag.poses(T.END_EFFECTOR_REFERENCE, t, a['ee_reference'][:, :3], a['ee_reference'][:, 3:],
-                  frame_id=FRAME)
-        # the high level's state as the node publishes it: the law's, then the reference's phase
-        bag.joint_states(T.HIGH_STATE, tc, rec.high_state_names + ['phase'],
-                         np.column_stack([a['high_state'], a['phase']])[ran])
-        bag.joint_states(T.LOW_STATE, tc, rec.low_state_names, a['low_state'][ran])
-        bag.joint_states(T.HARDWARE_STATE, t, rec.drive_state_names, a['drive_state'])
-        # variable length per message: one by one
-        rows = a['receipt_row'].astype(int)
-        first = np.searchsorted(rows, np.arange(t.size + 1))
-        for k, stamp in enumerate(t.tolist()):
-            lo, hi = first[k], first[k + 1]
-            bag.joint_state(T.COMMAND_RECEIPTS, stamp,
-                            [f'command_{i + 1}' for i in range(hi - lo)],
-                            a['receipt_latency'][lo:hi], a['receipt_age'][lo:hi])
-        # /diagnostics at 1 Hz, as the nodes publish it: the controllers' compute time.
-        compute = a['compute_time']
-        status = a['high_state'][:, rec.high_state_names.index('status')]
-        for second in range(int(t[-1]) + 1):
-            window = (t > second - 1.0) & (t <= second) & ran
-            if not window.any():
-                continue
-            bag.diagnostics(float(t[window][-1]), [{
-                'name': f'headless/{rec.law}', 'message': 'headless simulation',
-                'values': {'samples': int(window.sum()),
-                           'compute_time_p50_us': float(np.median(compute[window]) * 1e6),
-                           'compute_time_max_us': float(compute[window].max() * 1e6),
-                           'infeasible_cycles': int((status[window] != 0).sum())}}])
-        # the drives' state changes as the hardware node reports them (its name, state and
-        # reason): the analysis reads a trip's reason from here, in a headless bag as in a graph's
-        for t_event, state, reason in rec.drive_events:
-            bag.diagnostics(float(t_event), [{
-                'name': 'hardware_node: drives (headless)', 'level': 2 if state in (SAFE, ESTOP) else 0,
-                'message': f'{state}: {reason}', 'values': {'state': state, 'reason': reason}}])
-    return path
 
 
 def rms_joint_error(rec: Recording) -> float:

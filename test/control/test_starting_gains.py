@@ -115,7 +115,8 @@ def test_the_file_warns_where_one_gain_per_joint_cannot_place_the_modes():
 @pytest.mark.parametrize('law', registry.names(registry.HIGH, comparison_only=True))
 def test_a_robot_nobody_tuned_runs_the_comparison_with_them(law, tmp_path):
     from cdsm_core.io.analysis.metrics import analyze_bag, run_problems
-    from cdsm_core.sim.experiment import ExperimentFiles, ExperimentSetup, run_law, write_bag
+    from cdsm_core.sim.experiment import ExperimentFiles, ExperimentSetup, run_law
+    from cdsm_core.sim.recording import write_bag
     setup_ = ExperimentSetup.load(ExperimentFiles(*(GENERATED / name for name in (
         'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml'))))
     rec = run_law(law, setup_)

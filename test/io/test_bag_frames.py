@@ -15,7 +15,7 @@ from cdsm_core import load_robot
 from cdsm_core.io import topics as T
 from cdsm_core.io.provenance import config_digest
 from cdsm_core.model import urdf as U
-from cdsm_core.sim import experiment
+from cdsm_core.sim import experiment, recording
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config'
@@ -26,7 +26,7 @@ def bag(tmp_path_factory):
     files = experiment.ExperimentFiles(CONFIG / 'robot.yaml', CONFIG / 'experiment.yaml',
                                        CONFIG / 'controllers.yaml', CONFIG / 'plant.yaml')
     rec = experiment.run_law('theorem1', files, duration=0.4)
-    return experiment.write_bag(rec, tmp_path_factory.mktemp('frames') / 'bag'), files
+    return recording.write_bag(rec, tmp_path_factory.mktemp('frames') / 'bag'), files
 
 
 def _messages(path, topic):

@@ -10,7 +10,7 @@ import pytest
 from cdsm_core.io import topics as T
 from cdsm_core.io.bag_reader import read_bag
 from cdsm_core.io.bag_writer import BagWriter
-from cdsm_core.sim import experiment
+from cdsm_core.sim import experiment, recording
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config'
@@ -61,7 +61,7 @@ def test_a_headless_bag_keeps_the_contract(tmp_path):
     files = experiment.ExperimentFiles(CONFIG / 'robot.yaml', CONFIG / 'experiment.yaml',
                                        CONFIG / 'controllers.yaml', CONFIG / 'plant.yaml')
     rec = experiment.run_law('theorem1', files, duration=0.1, truth=True)
-    data = read_bag(experiment.write_bag(rec, tmp_path / 'bag'))
+    data = read_bag(recording.write_bag(rec, tmp_path / 'bag'))
     assert set(data) <= set(T.TOPICS), sorted(set(data) - set(T.TOPICS))
     assert T.layout_problems(data) == []
     # what the contract fills is there, one value per name

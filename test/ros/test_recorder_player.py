@@ -445,11 +445,11 @@ def test_player_replays_a_reference_bag_skipping_what_cannot_be_published(bag, t
 def test_player_replays_a_fresh_headless_bag(tmp_path, ros_domain):
     """A bag cdsm sim's writer has just written (cdsm_core/io/bag_writer.py, with /tf and
     /tf_static as every run has them), replayed with the player's defaults."""
-    from cdsm_core.sim import experiment
+    from cdsm_core.sim import experiment, recording
     config = ROOT / 'config'
     files = experiment.ExperimentFiles(config / 'robot.yaml', config / 'experiment.yaml',
                                        config / 'controllers.yaml', config / 'plant.yaml')
-    bag = experiment.write_bag(experiment.run_law('theorem1', files, duration=2.0), tmp_path / 'headless')
+    bag = recording.write_bag(experiment.run_law('theorem1', files, duration=2.0), tmp_path / 'headless')
     procs = Procs(ros_domain, tmp_path)
     try:
         heard, log = replay_and_listen(bag, procs, tmp_path)

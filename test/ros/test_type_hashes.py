@@ -12,7 +12,7 @@ import yaml
 from mcap.reader import make_reader
 
 from cdsm_core.io import topics as T
-from cdsm_core.sim import experiment
+from cdsm_core.sim import experiment, recording
 from test_recorder_player import Procs, recorder_argv, wait_for_line, wait_for_log
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -90,7 +90,7 @@ def test_recorded_and_headless_bags_carry_the_hashes_rclpy_reports(tmp_path, ros
     # a headless bag: the same hash for every type it shares with rclpy
     files = experiment.ExperimentFiles(CONFIG / 'robot.yaml', CONFIG / 'experiment.yaml',
                                        CONFIG / 'controllers.yaml', CONFIG / 'plant.yaml')
-    bag = experiment.write_bag(experiment.run_law('theorem1', files, duration=0.1), tmp_path / 'headless')
+    bag = recording.write_bag(experiment.run_law('theorem1', files, duration=0.1), tmp_path / 'headless')
     headless = _channel_hashes(bag)
     checked = 0
     for topic, (schema, digest) in headless.items():

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cdsm_core.sim import experiment
+from cdsm_core.sim import experiment, recording
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config'
@@ -86,6 +86,6 @@ def test_a_headless_trip_is_in_its_bag_with_its_reason(tmp_path):
     setup = experiment.ExperimentSetup.load(FILES)
     rec = experiment.run_law('pid', setup, duration=1.5, loop=LoopModel(delay=1.0e-3, stalls=(Stall(0.5, 0.2),)))
     assert [state for _, state, _ in rec.drive_events] == ['waiting', 'running', 'safe'], rec.drive_events
-    metrics = analyze_bag(experiment.write_bag(rec, tmp_path / 'pid'), robot=setup.robot, label='pid')
+    metrics = analyze_bag(recording.write_bag(rec, tmp_path / 'pid'), robot=setup.robot, label='pid')
     assert metrics.trip_state == 'safe' and 'watchdog' in metrics.trip_reason, metrics.trip_reason
     assert any('watchdog' in line for line in run_problems(metrics)), run_problems(metrics)

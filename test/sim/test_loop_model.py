@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from cdsm_core.sim import experiment
+from cdsm_core.sim import experiment, recording
 from cdsm_core.config import ConfigError, load_yaml
 from cdsm_core.runtime.drive_supervisor import STATE_CODES, Supervisor
 from cdsm_core.control import registry
@@ -207,7 +207,7 @@ def test_headless_bag_has_the_drives_topics(reference, tmp_path):
     from rosbags.highlevel import AnyReader
     rec = experiment.run_law('pid', FILES, duration=0.1, reference=reference,
                              loop=LoopModel(delay=1.0e-3, stalls=(Stall(0.04, 0.008),)))
-    bag = experiment.write_bag(rec, tmp_path / 'bag')
+    bag = recording.write_bag(rec, tmp_path / 'bag')
     with AnyReader([bag]) as reader:
         msgs = {}
         for conn, _, raw in reader.messages():

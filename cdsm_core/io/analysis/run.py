@@ -10,7 +10,7 @@ from the first reference stamp, the trajectory's t = 0.
 
 The path a run followed (:class:`PathInfo`, ``Run.trajectory``) comes from the bag's
 ``custom_data`` (``cdsm.trajectory``, ``cdsm.switch_time``, ``cdsm.via_times``, written by
-:func:`cdsm_core.sim.experiment.write_bag`); a bag that names none followed the paper's path
+:func:`cdsm_core.sim.recording.write_bag`); a bag that names none followed the paper's path
 (the default experiment, the one ``cdsm run`` runs).
 """
 from __future__ import annotations

@@ -125,7 +125,7 @@ def test_metrics_do_not_depend_on_time_from_start(tmp_path):
 
 
 def test_the_bag_names_the_path_the_metrics_and_the_table_follow(tmp_path):
-    """custom_data names the path (cdsm_core.sim.experiment.write_bag): the "after" window
+    """custom_data names the path (cdsm_core.sim.recording.write_bag): the "after" window
     starts at the paper's switch, or at a via-point path's last via point; only the paper's
     path (also taken for a bag that names none) has P2."""
     t = np.arange(0, 2.0, DT)
