@@ -88,6 +88,10 @@ def test_cdsm_estop_takes_the_local_path_and_the_drives_report_estop(hardware):
     assert probe.spin(10, until=lambda: 'local control, pid' in hardware_diag(probe).get('reason', ''))
 
 
+# states heard before judging what the drives do (0.1 s of ticks): counted, not a fixed window
+STATES = 25
+
+
 def test_cdsm_reset_goes_to_waiting_and_a_second_is_refused(hardware):
     probe = hardware['probe']
     sent = time.time_ns()
@@ -97,7 +101,7 @@ def test_cdsm_reset_goes_to_waiting_and_a_second_is_refused(hardware):
     assert state_after(probe, sent, WAITING)
     # waiting, holding: nothing resumes by itself
     probe.rx.clear()
-    probe.spin(0.5)
+    assert probe.spin(10, until=lambda: len(probe.hardware_state()) >= STATES)
     assert {v for _, v in probe.hardware_state()} == {WAITING}
     again = console(hardware['domain'], 'reset')
     assert again.returncode == 1 and 'nothing to reset' in again.stdout, again.stdout + again.stderr
@@ -130,7 +134,7 @@ def test_a_process_of_another_user_is_refused_by_the_socket(hardware):
     os.close(read_end)
     assert reply.startswith('refused - ') and f'uid {NOBODY}' in reply, reply
     probe.rx.clear()
-    probe.spin(0.5)
+    assert probe.spin(10, until=lambda: len(probe.hardware_state()) >= STATES)
     assert {v for _, v in probe.hardware_state()} == {WAITING}       # nothing acted
     assert probe.spin(10, until=lambda: int(hardware_diag(probe).get('local_refused_peers', 0)) >= 1)
 
@@ -145,13 +149,13 @@ def test_the_hardware_button_trips_and_holds_the_reset_until_released(hardware):
         refused = console(hardware['domain'], 'reset')
         assert refused.returncode == 1 and 'still pressed' in refused.stdout, refused.stdout + refused.stderr
         probe.rx.clear()
-        probe.spin(0.3)
+        assert probe.spin(10, until=lambda: len(probe.hardware_state()) >= STATES)
         assert {v for _, v in probe.hardware_state()} == {ESTOP}
     finally:
         button.unlink()
     assert probe.spin(10, until=lambda: hardware_diag(probe).get('hardware_estop') == 'closed')
     probe.rx.clear()
-    probe.spin(0.3)
+    assert probe.spin(10, until=lambda: len(probe.hardware_state()) >= STATES)
     assert {v for _, v in probe.hardware_state()} == {ESTOP}          # released: still latched
     sent = time.time_ns()
     done = console(hardware['domain'], 'reset')
