@@ -8,7 +8,7 @@ prototype: n = 3 joints, m = 6 cables; ~/state with 30 named values); thousands 
 per second, median of ``--repeat`` repeats:
 
 * ``tpl one``: ``CdrTemplate.one`` -- what FixedPublisher / StatePublisher publish
-  (cdsm_ros/common.py) and the bag writer's one-message calls;
+  (cdsm_ros/messages.py) and the bag writer's one-message calls;
 * ``rosbags``: build the rosbags message and ``serialize_cdr`` it (the writer without templates);
 * ``rclpy``: fill an rclpy message and ``serialize_message`` it (a node publishing a message:
   rclpy validates each field in Python and converts it in C) -- only if rclpy imports;

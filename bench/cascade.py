@@ -7,7 +7,7 @@ publishes a sensor_msgs/JointState every 4 ms on an absolute-deadline loop, a "h
 that answers each with 60 us of busy work and a trajectory_msgs/JointTrajectory, a "low
 level" that answers that with 20 us and a JointState "command", which the hardware receives;
 best-effort QoS on every hop, EventsExecutor with spin_once, Fast DDS without shared memory
-(cdsm_ros.common.apply_middleware_environment: its only cdsm import), as the cdsm nodes do.  The
+(cdsm_ros.transport.apply_middleware_environment: its only cdsm import), as the cdsm nodes do.  The
 hardware records sample -> command latency at its own receive time and whether the command
 came before its next tick.  ``busy``: two normal-priority busy loops run beside it.  Prints
 p50 / p99 / max and the in-time fraction per run and the medians: the floor under cdsm's
@@ -44,7 +44,7 @@ def node_main(role: str, seconds: float, out: str) -> None:
         pass
     # the middleware settings the cdsm nodes use (no shared memory), for equal terms
     sys.path.insert(0, str(ROOT))
-    from cdsm_ros.common import apply_middleware_environment
+    from cdsm_ros.transport import apply_middleware_environment
     apply_middleware_environment()
     rclpy.init()
     node = rclpy.create_node(f'cascade_{role}')

@@ -325,8 +325,8 @@ def _trajectory_point(names, positions):
 def run_case(case: Case, law: str, out: Path, monitor, robot) -> tuple[str, bool, list]:
     import yaml
     from cdsm_ros import bringup
-    from cdsm_ros import common as c
-    params = Path(c.config_path('nodes.yaml'))
+    from cdsm_ros.parameters import config_path
+    params = Path(config_path('nodes.yaml'))
     if case.params:
         merged = yaml.safe_load(params.read_text())
         for node, values in case.params.items():
@@ -381,10 +381,11 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     from cdsm_ros import bringup
-    from cdsm_ros import common as c
+    from cdsm_ros.parameters import config_path
+    from cdsm_ros.spin import _STOP
     from cdsm_core.model.robot import load_robot
-    robot = load_robot(c.config_path('robot.yaml'))
-    signal.signal(signal.SIGINT, lambda s, f: c._STOP.append(s))
+    robot = load_robot(config_path('robot.yaml'))
+    signal.signal(signal.SIGINT, lambda s, f: _STOP.append(s))
     load = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2 if args.load else 0)]
     rows = []
     monitor = bringup.Monitor()
@@ -395,7 +396,7 @@ def main(argv=None) -> int:
             rows.append((case.name, case.expected, observed, ok))
             print(f'[{case.name}] {"PASS" if ok else "FAIL"} in {time.monotonic() - started:.0f} s: {observed}'
                   + (f' [{"; ".join(notes)}]' if notes else ''), flush=True)
-            if c._STOP:
+            if _STOP:
                 break
     finally:
         monitor.close()

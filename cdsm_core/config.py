@@ -178,7 +178,7 @@ class Fields:
 # ---------------------------------------------------------------------- schemas
 # A schema is a frozen dataclass whose fields are made with :func:`setting`: each field
 # carries its description, unit, bounds and default, so one definition validates a config
-# section (:func:`parse`), declares a node's ROS parameters (cdsm_ros/common.py) and writes
+# section (:func:`parse`), declares a node's ROS parameters (cdsm_ros/parameters.py) and writes
 # the documentation (cdsm_core/node_parameters.py renders config/nodes.yaml and README's
 # parameter table from it; a test keeps them equal).
 

@@ -1,6 +1,6 @@
 """The ROS parameters of the cdsm_ros nodes, one schema per node (ROS-free).
 
-Each node declares its parameters from its schema here (cdsm_ros/common.py:
+Each node declares its parameters from its schema here (cdsm_ros/parameters.py:
 declare_parameters): name, type, default, unit, range and description are written once.
 ``config/nodes.yaml`` (the standard ``node: ros__parameters:`` file) and the parameter table
 in README.md ("Parameters") are generated from the same schemas (cdsm_core/reference_docs.py;

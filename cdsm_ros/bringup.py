@@ -38,7 +38,10 @@ from pathlib import Path
 from cdsm_core.control import registry
 from cdsm_core.io import topics as T
 
-from . import common as c
+from .parameters import config_path
+from .qos import qos_profiles
+from .realtime import parse_cpus
+from .spin import _STOP, init_rclpy, running, spin_until
 
 LAWS = registry.names(registry.HIGH)                                    # what --law takes
 COMPARISON = registry.names(registry.HIGH, comparison_only=True)         # what --law all runs
@@ -84,16 +87,16 @@ class Monitor:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.experimental import EventsExecutor
         from trajectory_msgs.msg import JointTrajectory
-        c.init_rclpy([])
+        init_rclpy([])
         self.node = rclpy.create_node('cdsm_bringup')
         self.clients = {}
         self.start_ns = None
         self.hardware = {}
         self.hardware_message = ''
         self.node.create_subscription(JointTrajectory, T.relative(T.JOINT_TRAJECTORY_TOPIC), self.on_trajectory,
-                                      c.qos_profiles()['trajectory'])
+                                      qos_profiles()['trajectory'])
         self.node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self.on_diag,
-                                      c.qos_profiles()['status_sub'])
+                                      qos_profiles()['status_sub'])
         self.executor = EventsExecutor()
         self.executor.add_node(self.node)
 
@@ -130,7 +133,7 @@ class Monitor:
         while pending:                               # the services must be there first
             self.spin(0.05)
             pending = [n for n in pending if not self.lifecycle_client(n).service_is_ready()]
-            if alive() or not c.running() or time.monotonic() > deadline:
+            if alive() or not running() or time.monotonic() > deadline:
                 return alive() or f'{label}: no lifecycle service from {", ".join(pending)}'
         futures = {}
         for node in nodes:
@@ -139,14 +142,14 @@ class Monitor:
             futures[node] = self.lifecycle_client(node).call_async(request)
         while not all(f.done() for f in futures.values()):
             self.spin(0.05)
-            if alive() or not c.running() or time.monotonic() > deadline:
+            if alive() or not running() or time.monotonic() > deadline:
                 late = [n for n, f in futures.items() if not f.done()]
                 return alive() or f'{label}: no answer from {", ".join(late)} within {timeout:.0f} s'
         failed = [n for n, f in futures.items() if not f.result().success]
         return f'{label} failed on {", ".join(failed)} (see its log)' if failed else ''
 
     def spin(self, seconds: float) -> None:
-        c.spin_until(self.executor, self.node, time.monotonic_ns() + int(seconds * 1e9))
+        spin_until(self.executor, self.node, time.monotonic_ns() + int(seconds * 1e9))
 
     def close(self) -> None:
         import rclpy
@@ -194,7 +197,7 @@ def run_files(args):
     run from any directory): ``--robot`` etc., or the prototype's where not given (bench
     scripts that build their own ``args``)."""
     from cdsm_core.sim.experiment import ExperimentFiles
-    return ExperimentFiles(*(Path(getattr(args, key, None) or c.config_path(f'{key}.yaml')).resolve()
+    return ExperimentFiles(*(Path(getattr(args, key, None) or config_path(f'{key}.yaml')).resolve()
                              for key in ('robot', 'experiment', 'controllers', 'plant')))
 
 
@@ -305,7 +308,7 @@ def run_law(law: str, bag: Path, args, monitor: Monitor, inject=None) -> LawRun:
         last_print = 0.0
         while True:
             monitor.spin(0.1)
-            if not c.running():
+            if not running():
                 result.problems.append('interrupted')
                 print(f'[{law}] interrupted', flush=True)
                 break
@@ -400,7 +403,7 @@ def main(argv=None) -> int:
     parser.add_argument('--out', default='bags', help='bags go to OUT/<law>/ (default: bags)')
     parser.add_argument('--duration', type=float, default=None,
                         help='experiment time to run [s] (default: the whole trajectory)')
-    parser.add_argument('--params', default=c.config_path('nodes.yaml'), help='node parameter file')
+    parser.add_argument('--params', default=config_path('nodes.yaml'), help='node parameter file')
     parser.add_argument('--robot', default=None, help='robot config (default: the prototype\'s config/robot.yaml)')
     parser.add_argument('--experiment', default=None, help='experiment config (default: config/experiment.yaml)')
     parser.add_argument('--controllers', default=None, help='controllers config (default: config/controllers.yaml)')
@@ -437,7 +440,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.other_cpus:
         try:
-            os.sched_setaffinity(0, c.parse_cpus(args.other_cpus))
+            os.sched_setaffinity(0, parse_cpus(args.other_cpus))
         except (OSError, ValueError) as exc:
             print(f'warning: --other-cpus {args.other_cpus!r} not applied ({exc})', flush=True)
     from cdsm_core.config import ConfigError
@@ -448,8 +451,8 @@ def main(argv=None) -> int:
         return 2
     if args.duration is None:
         args.duration = setup.trajectory.duration
-    signal.signal(signal.SIGINT, lambda s, f: c._STOP.append(s))
-    signal.signal(signal.SIGTERM, lambda s, f: c._STOP.append(s))
+    signal.signal(signal.SIGINT, lambda s, f: _STOP.append(s))
+    signal.signal(signal.SIGTERM, lambda s, f: _STOP.append(s))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = (args.discovery or os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
                                                    or 'LOCALHOST')
     print(f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, discovery range '

@@ -16,7 +16,9 @@ import signal
 import sys
 import threading
 
-from . import common as c
+from .parameters import ParameterError
+from .realtime import prepare_loop
+from .spin import _STOP, init_rclpy
 
 NODES = ('hardware_node', 'low_level_controller', 'high_level_controller', 'trajectory_publisher')
 
@@ -35,9 +37,9 @@ def main(args=None) -> int:
     from rclpy.experimental import EventsExecutor
     from cdsm_core.config import ConfigError
 
-    c.init_rclpy(args)
+    init_rclpy(args)
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _frame: c._STOP.append(signum))
+        signal.signal(sig, lambda signum, _frame: _STOP.append(signum))
     # A thread holding the GIL keeps it up to the switch interval (5 ms by default) while
     # another wants it: longer than the cycle.  0.2 ms bounds what one node can make another wait.
     sys.setswitchinterval(2e-4)
@@ -53,13 +55,13 @@ def main(args=None) -> int:
             try:
                 executor = EventsExecutor()
                 executor.add_node(node)
-                c.prepare_loop(node, this_thread_only=True)
+                prepare_loop(node, this_thread_only=True)
                 node.run(executor)
             except SystemExit as exc:          # the trajectory publisher's "graph not ready"
                 errors.append(f'{node.get_name()}: exit {exc.code}')
             except Exception as exc:           # noqa: BLE001 -- reported, then everything stops
                 errors.append(f'{node.get_name()}: {exc!r}')
-                c._STOP.append(0)
+                _STOP.append(0)
         for node in nodes.values():
             thread = threading.Thread(target=loop, args=(node,), name=node.get_name(), daemon=True)
             thread.start()
@@ -67,11 +69,11 @@ def main(args=None) -> int:
         for thread in threads:
             while thread.is_alive():
                 thread.join(0.1)
-    except (c.ParameterError, ConfigError) as exc:
+    except (ParameterError, ConfigError) as exc:
         print(f'[FATAL] {exc}', file=sys.stderr, flush=True)
         code = 2
     finally:
-        c._STOP.append(0)
+        _STOP.append(0)
         for thread in threads:
             thread.join(2.0)
         for node in nodes.values():

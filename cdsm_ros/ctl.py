@@ -44,9 +44,9 @@ class Ctl:
 
     def __init__(self):
         import rclpy
-        from . import common as c
+        from .spin import init_rclpy
         os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        c.init_rclpy()
+        init_rclpy()
         self.rclpy = rclpy
         self.node = rclpy.create_node(f'cdsm_ctl_{os.getpid()}')
 
@@ -127,8 +127,8 @@ class Ctl:
         heard here is reported beside it."""
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
-        from . import common as c
-        qos = c.qos_profiles()
+        from .qos import qos_profiles
+        qos = qos_profiles()
         statuses: dict[str, object] = {}
         samples: list[tuple[int, int]] = []     # (stamp ns, receive ns)
         self.node.create_subscription(DiagnosticArray, '/diagnostics',

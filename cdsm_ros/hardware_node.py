@@ -15,7 +15,7 @@ last, cable_tensions go out, all stamped with the tick's scheduled time.  The ro
 node (cdsm_ros/robot_state_node.py) turns joint_states and cable_tensions into end_effector
 and robot_markers, for this node or any other driver.
 
-Safety (cdsm_ros.common.Supervisor): watchdog, torque and tension limits, ~/estop and ~/reset
+Safety (cdsm_core.runtime.drive_supervisor.Supervisor): watchdog, torque and tension limits, ~/estop and ~/reset
 (std_srvs/Trigger).  ~/state carries the supervisor state and the command latency.  Every
 change of the supervisor's state (a trip, the e-stop, a reset, entering or leaving the
 stale-command hold) is logged the moment it happens and /diagnostics goes out at once.
@@ -70,10 +70,17 @@ from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected,
                                                   estop_input_of, load_backend, motor_names, offers_truth,
                                                   set_limits_of)
 from cdsm_core.runtime.local_control import LocalControlError, LocalControlServer
+from cdsm_core.runtime.drive_supervisor import ESTOP, INACTIVE, RUNNING, SAFE, STATE_CODES, WAITING
+from cdsm_core.runtime.input_checks import InputGuard, Rejected, joint_state_fields, parse_joint_state
+from cdsm_core.runtime.loop_stats import LoopStats
 
-from . import common as c
 from .command_guard import CommandGuard
+from .diagnostics import Diagnostics, EventLog, Sections
 from .managed import ManagedNode
+from .messages import Clock, FixedPublisher, StatePublisher, set_stamp
+from .parameters import ParameterError
+from .qos import qos_profiles
+from .spin import run_node, running, spin_until
 
 
 
@@ -91,13 +98,13 @@ class HardwareNode(ManagedNode):
         p = self.p
         self.period = p.period
         if p.hardware_config and not os.path.isfile(p.hardware_config):
-            raise c.ParameterError(f'{self.get_fully_qualified_name()}: parameter \'hardware_config\': '
-                                   f'no such file {p.hardware_config}')
+            raise ParameterError(f'{self.get_fully_qualified_name()}: parameter \'hardware_config\': '
+                                 f'no such file {p.hardware_config}')
         where = f'{self.get_fully_qualified_name()}: parameter \'hardware_backend\''
         try:
             self.backend_class = load_backend(p.hardware_backend)
         except BackendError as exc:
-            raise c.ParameterError(f'{where}: {exc}') from None
+            raise ParameterError(f'{where}: {exc}') from None
         self.backend = self.supervisor = None
         self.ticking = False        # the drives' cycle runs: from the first activate to cleanup
         self.estop_input = lambda: None     # the backend's hardware e-stop (configure)
@@ -106,7 +113,7 @@ class HardwareNode(ManagedNode):
         try:
             self.local = LocalControlServer(self.get_fully_qualified_name(), self.context.get_domain_id())
         except LocalControlError as exc:
-            raise c.ParameterError(f'{self.get_fully_qualified_name()}: {exc}') from None
+            raise ParameterError(f'{self.get_fully_qualified_name()}: {exc}') from None
 
     def configure(self) -> None:
         p = self.p
@@ -127,9 +134,9 @@ class HardwareNode(ManagedNode):
         self.motors = list(motor_names(self.robot))
         self.cables = list(self.robot.cable_names)
 
-        qos = c.qos_profiles()
+        qos = qos_profiles()
         n, m_ = self.robot.n, self.robot.m
-        self.pubs = {name: c.FixedPublisher(self, JointState, name, names, lengths, qos['stream_pub'])
+        self.pubs = {name: FixedPublisher(self, JointState, name, names, lengths, qos['stream_pub'])
                      for name, names, lengths in (
                          (T.relative(T.JOINT_STATES), self.joints, (n, n, 0)),
                          (T.relative(T.MOTOR_STATES), self.motors, (m_, m_, m_)),
@@ -137,19 +144,19 @@ class HardwareNode(ManagedNode):
         # the simulation's truth, for analysis only (published after everything the cycle uses)
         self.truth_pubs = None
         if offers_truth(self.backend):
-            self.truth_pubs = (c.FixedPublisher(self, JointState, T.private(T.TRUTH), self.joints, (n, n, 0),
-                                                qos['stream_pub']),
-                               c.FixedPublisher(self, JointState, T.private(T.TRUTH_TENSIONS), self.cables,
-                                                (0, 0, m_), qos['stream_pub']))
-        self.state_pub = c.StatePublisher(self)
+            self.truth_pubs = (FixedPublisher(self, JointState, T.private(T.TRUTH), self.joints, (n, n, 0),
+                                              qos['stream_pub']),
+                               FixedPublisher(self, JointState, T.private(T.TRUTH_TENSIONS), self.cables,
+                                              (0, 0, m_), qos['stream_pub']))
+        self.state_pub = StatePublisher(self)
         # a command stamped ahead of the drives' clock is refused: it would never look stale
-        self.guard = c.InputGuard('motor_command', self.get_logger(), max_ahead=p.max_stamp_ahead,
-                                  clock=lambda: self.clock.now())
+        self.guard = InputGuard('motor_command', self.get_logger(), max_ahead=p.max_stamp_ahead,
+                                clock=lambda: self.clock.now())
         self.command_guard = CommandGuard(self, self.resolve_topic_name(T.relative(T.MOTOR_COMMAND)),
                                           p.command_source, self.get_namespace())
         self.guard_reported = ''
-        self.stats = c.LoopStats(self.period)
-        self.diag = c.Diagnostics(self, self.stats, [self.guard], p.diagnostics_period)
+        self.stats = LoopStats(self.period)
+        self.diag = Diagnostics(self, self.stats, [self.guard], p.diagnostics_period)
         self.diag.extra = self.diag_values
         self.device_monitor = DeviceMonitor(self.robot, self.robot.name, self.period, torque_limits)
         self.robot.cable_terms(self.q0)     # cable_tensions' length and rate: compiled now, not in the loop
@@ -168,17 +175,17 @@ class HardwareNode(ManagedNode):
         self.in_time = 0
         self.pending: dict[int, int] = {}   # stamp -> index, the last 64 samples not yet commanded
         self.publish_delay = []
-        self.clock = c.Clock()      # stamps: wall time at start + monotonic time since
+        self.clock = Clock()      # stamps: wall time at start + monotonic time since
         self.latency = 0.0          # of the newest command: its arrival here - its sample's stamp
         self.receipts: list[tuple[float, int]] = []    # (latency s, sample stamp) since the last tick
         self.receipt_msg = JointState()
         self.receipt_pub = self.create_publisher(JointState, T.private(T.COMMAND_RECEIPTS), qos['stream_pub'])
         self.receipt_names = [f'command_{i + 1}' for i in range(64)]
-        self.events = c.EventLog(self.get_logger())
+        self.events = EventLog(self.get_logger())
         self.backend_errors = 0     # ticks without a sample: the backend's read failed
         self.slack_seen = 0         # slack-cable faults logged (the supervisor counts them)
-        self.parts = c.Sections()
-        self.loop_parts = c.Sections()
+        self.parts = Sections()
+        self.loop_parts = Sections()
         self.get_logger().info(f'hardware configured ({self.backend_name}): q(0) = {np.round(self.q0, 4).tolist()} '
                                f'rad, {1 / self.period:.0f} Hz, watchdog {p.watchdog_timeout * 1e3:.0f} ms')
 
@@ -265,16 +272,16 @@ class HardwareNode(ManagedNode):
     # ------------------------------------------------------------------ inputs
     def on_command(self, msg: JointState, info=None) -> None:
         if not self.active:             # configured, not active: the drives take no command
-            self.guard.reject(c.Rejected('inactive', 'the hardware node is not active'))
+            self.guard.reject(Rejected('inactive', 'the hardware node is not active'))
             return
         refused = self.command_guard.check(info)
         if refused is not None:         # not from the one expected publisher: never applied
-            self.guard.reject(c.Rejected(refused, f'motor_command refused ({refused}): '
+            self.guard.reject(Rejected(refused, f'motor_command refused ({refused}): '
                                                   f'{self.command_guard.describe() or "not the expected writer"}'))
             self.guard_changed()
             return
-        stamp, names, fields = c.joint_state_fields(msg)
-        parsed = self.guard(c.parse_joint_state, stamp, names, fields, self.motors, ('effort',))
+        stamp, names, fields = joint_state_fields(msg)
+        parsed = self.guard(parse_joint_state, stamp, names, fields, self.motors, ('effort',))
         if parsed is None:
             return
         if self.supervisor.command_received(parsed['effort'], self.tick_ns, stamp):
@@ -303,11 +310,11 @@ class HardwareNode(ManagedNode):
                                       else 'the drives are not active')
         m = self.measurement
         if command == 'estop':
-            sup.trip(c.ESTOP, f'e-stop ({who})', m.motor_position, m.cable_tension)
+            sup.trip(ESTOP, f'e-stop ({who})', m.motor_position, m.cable_tension)
             return 'ok', sup.state, f'drives {sup.state} (quick stop and hold)'
         if command == 'reset':
             pressed = self.estop_input()
-            if pressed and sup.state == c.ESTOP:
+            if pressed and sup.state == ESTOP:
                 message = f'the hardware e-stop is still pressed ({pressed}): reset refused, drives holding'
                 self.get_logger().warning(message)
                 return 'refused', sup.state, message
@@ -360,24 +367,24 @@ class HardwareNode(ManagedNode):
             self.slack_seen = sup.slack_events
             self.events('slack_cable', f'{sup.slack_reason} at sample {stamp * 1e-9:.3f}', 'error')
         parts.mark('supervisor')
-        if sup.state == c.RUNNING:
+        if sup.state == RUNNING:
             try:
                 self.backend.write(tau)
             except CommandRejected as exc:   # the supervisor's own output: a bug, never hidden
-                sup.trip(c.SAFE, f'drives refused the command: {exc}', m.motor_position, m.cable_tension)
+                sup.trip(SAFE, f'drives refused the command: {exc}', m.motor_position, m.cable_tension)
                 self.backend.hold()
         else:
             self.backend.hold()
         parts.mark('write')
         try:
             m = self.measurement = self.aligned(self.backend.read())
-        except (HardwareError, c.Rejected) as exc:   # a device fault, or a sample misnamed
+        except (HardwareError, Rejected) as exc:   # a device fault, or a sample misnamed
             # no sample this tick: the drives hold, the controllers see none (their own
             # bounded ages act), and it is loud
             self.backend_errors += 1
             self.events('backend_error', f'hardware backend read failed at sample '
                         f'{stamp * 1e-9:.3f}: {exc}', 'error')
-            sup.trip(c.SAFE, f'hardware backend: {exc}', m.motor_position, m.cable_tension)
+            sup.trip(SAFE, f'hardware backend: {exc}', m.motor_position, m.cable_tension)
             self.backend.hold()
             if (sup.state, sup.stale) != self.last_state:
                 self.state_changed(stamp)
@@ -391,8 +398,8 @@ class HardwareNode(ManagedNode):
                 self.get_logger().error(f'hardware e-stop: {pressed}')
             else:
                 self.get_logger().warning('hardware e-stop released: the drives stay latched until a reset')
-        if pressed and sup.state != c.ESTOP:
-            sup.trip(c.ESTOP, f'hardware e-stop: {pressed}', m.motor_position, m.cable_tension)
+        if pressed and sup.state != ESTOP:
+            sup.trip(ESTOP, f'hardware e-stop: {pressed}', m.motor_position, m.cable_tension)
             self.backend.hold()
         parts.mark('estop_input')
         self.device_monitor.sample(stamp, m.joint_position, m.joint_velocity, m.cable_tension, m.motor_torque)
@@ -412,7 +419,7 @@ class HardwareNode(ManagedNode):
         del self.publish_delay[:-2500]
         self.publish_receipts(stamp)
         parts.mark('receipts')
-        self.state_pub.publish(stamp, {'state': c.STATE_CODES[sup.state], 'trips': sup.trips,
+        self.state_pub.publish(stamp, {'state': STATE_CODES[sup.state], 'trips': sup.trips,
                                        'torque_clipped': sup.torque_clipped, 'samples': self.samples_since_commanded(),
                                        'commanded': self.commanded, 'in_time': self.in_time,
                                        'stale': int(sup.stale), 'stale_events': sup.stale_events,
@@ -451,7 +458,7 @@ class HardwareNode(ManagedNode):
             msg.name = self.receipt_names[:len(receipts)]
             msg.position = [latency for latency, _ in receipts]
             msg.velocity = [(stamp - sample) * 1e-9 for _, sample in receipts]
-        c.set_stamp(msg.header.stamp, stamp)
+        set_stamp(msg.header.stamp, stamp)
         self.receipt_pub.publish(msg)
 
     def state_changed(self, stamp: int) -> None:
@@ -460,12 +467,12 @@ class HardwareNode(ManagedNode):
         (was, was_stale), self.last_state = self.last_state, (sup.state, sup.stale)
         when = f'sample {stamp * 1e-9:.3f}'
         if sup.state != was:
-            if sup.state in (c.SAFE, c.ESTOP):
+            if sup.state in (SAFE, ESTOP):
                 self.get_logger().error(f'drives {sup.state.upper()} (quick stop and hold) at {when}: '
                                         f'{sup.reason} [trips: {sup.trips}]')
             else:
                 self.get_logger().warning(f'drives {sup.state} at {when}: {sup.reason}')
-        elif sup.stale != was_stale and sup.state == c.RUNNING:
+        elif sup.stale != was_stale and sup.state == RUNNING:
             if sup.stale:
                 self.events('stale_hold', f'no fresh motor command for {sup.stale_ns * 1e-6:.0f} ms at '
                             f'{when}: drives holding their tensions until one arrives')
@@ -497,7 +504,7 @@ class HardwareNode(ManagedNode):
                   'note': 'latency_* = sample stamp -> motor_command received here'}
         if self.publish_delay:
             values['publish_delay_p99_ms'] = 1e3 * float(np.percentile(self.publish_delay, 99))
-        level = {c.RUNNING: 0, c.WAITING: 0, c.INACTIVE: 0, c.SAFE: 2, c.ESTOP: 2}[sup.state]
+        level = {RUNNING: 0, WAITING: 0, INACTIVE: 0, SAFE: 2, ESTOP: 2}[sup.state]
         if self.command_guard.holding and level < 2:
             return values, 2, f'{sup.state}, holding: {self.command_guard.describe() or "foreign command sequence"}'
         return values, level, f'{sup.state}: {sup.reason}'
@@ -511,15 +518,15 @@ class HardwareNode(ManagedNode):
     def run(self, executor) -> None:
         period_ns = int(self.period * 1e9)
         deadline = time.monotonic_ns()
-        while c.running():
+        while running():
             if not self.ticking:         # unconfigured, or configured and never activated
                 executor.spin_once(timeout_sec=0.05)
                 self.local_control()
                 self.answer_local()
                 deadline = time.monotonic_ns()
                 continue
-            c.spin_until(executor, self, deadline)
-            if not c.running() or not self.ticking:
+            spin_until(executor, self, deadline)
+            if not running() or not self.ticking:
                 continue
             now = time.monotonic_ns()
             if now - deadline > 100 * period_ns:     # stalled > 0.4 s: resynchronise, do not race
@@ -538,7 +545,7 @@ class HardwareNode(ManagedNode):
 
 
 def main(args=None) -> int:
-    return c.run_node(HardwareNode, args)
+    return run_node(HardwareNode, args)
 
 
 if __name__ == '__main__':

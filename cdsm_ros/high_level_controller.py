@@ -55,10 +55,17 @@ from cdsm_core.io.cdr import pose_template
 from cdsm_core.io.cdr_read import JointStateReader, from_raw
 from cdsm_core.model.robot import load_robot
 from cdsm_core.node_parameters import HighLevelParameters
+from cdsm_core.runtime.drive_supervisor import STATE_CODES, WAITING
+from cdsm_core.runtime.held_trajectory import HeldTrajectory, parse_trajectory_cdr
+from cdsm_core.runtime.input_checks import InputGuard, Rejected, parse_drive_state, parse_joint_state
+from cdsm_core.runtime.loop_stats import LoopStats, SampleGaps
 
-from . import common as c
+from .diagnostics import Diagnostics, EventLog, Sections, end_of_iteration
 from .managed import ManagedNode
+from .messages import Clock, FixedPublisher, StatePublisher, pose_row
+from .qos import qos_profiles
 from .source_guards import GuardedInputs
+from .spin import run_node, running
 
 
 class HighLevelController(ManagedNode):
@@ -87,7 +94,7 @@ class HighLevelController(ManagedNode):
         self.ctrl.reset(0.0, JointSample(zero, zero))
         self.ctrl.update(0.0, period, JointSample(zero, zero), JointReference(zero, zero, zero))
         self.robot.end_effector_placement(zero)
-        self.trajectory = c.HeldTrajectory()
+        self.trajectory = HeldTrajectory()
         # every trajectory is checked before it is taken (joint limits, tensions, its start),
         # with a Robot of its own (the law's Pinocchio data is not shared)
         self.acceptance = TrajectoryAcceptance.from_config(load_robot(robot_path), load_yaml(gains_path),
@@ -106,25 +113,25 @@ class HighLevelController(ManagedNode):
         self.publisher_lost = False
         self.last_phase = 0          # the reference's phase at the last sample (cdsm_core.control.resume)
 
-        qos = c.qos_profiles()
+        qos = qos_profiles()
         n, m = self.robot.n, self.robot.m
-        self.pub = c.FixedPublisher(self, JointTrajectory, T.relative(T.TENSION_SETPOINT), self.robot.cable_names,
-                                    (m, m, 0, 0), qos['stream_pub'])
-        self.ref_pub = c.FixedPublisher(self, JointTrajectory, T.relative(T.JOINT_REFERENCE), self.joints,
-                                        (n, n, n, 0), qos['stream_pub'])
+        self.pub = FixedPublisher(self, JointTrajectory, T.relative(T.TENSION_SETPOINT), self.robot.cable_names,
+                                  (m, m, 0, 0), qos['stream_pub'])
+        self.ref_pub = FixedPublisher(self, JointTrajectory, T.relative(T.JOINT_REFERENCE), self.joints,
+                                      (n, n, n, 0), qos['stream_pub'])
         self.pose = pose_template(frame_id)      # end_effector_reference as pre-serialized CDR
         self.pose_pub = self.create_publisher(PoseStamped, T.relative(T.END_EFFECTOR_REFERENCE), qos['stream_pub'])
-        self.state_pub = c.StatePublisher(self)
-        self.events = c.EventLog(self.get_logger())
-        self.clock = c.Clock()       # samples stamped ahead of it are refused (input_checks)
-        self.sample_guard = c.InputGuard('joint_states', self.get_logger(), max_ahead=p.max_stamp_ahead,
-                                         clock=self.clock.now)
-        self.trajectory_guard = c.InputGuard('joint_trajectory', self.get_logger())
-        self.controller_guard = c.InputGuard('controller', self.get_logger())
-        self.stats = c.LoopStats(period)
-        self.gaps = c.SampleGaps(period)     # samples that never reached this node
-        self.diag = c.Diagnostics(self, self.stats, [self.sample_guard, self.trajectory_guard,
-                                                     self.controller_guard], diag_period)
+        self.state_pub = StatePublisher(self)
+        self.events = EventLog(self.get_logger())
+        self.clock = Clock()       # samples stamped ahead of it are refused (input_checks)
+        self.sample_guard = InputGuard('joint_states', self.get_logger(), max_ahead=p.max_stamp_ahead,
+                                       clock=self.clock.now)
+        self.trajectory_guard = InputGuard('joint_trajectory', self.get_logger())
+        self.controller_guard = InputGuard('controller', self.get_logger())
+        self.stats = LoopStats(period)
+        self.gaps = SampleGaps(period)     # samples that never reached this node
+        self.diag = Diagnostics(self, self.stats, [self.sample_guard, self.trajectory_guard,
+                                                   self.controller_guard], diag_period)
         self.diag.extra = self.diag_values
         self.sources = GuardedInputs(self)
         self.create_subscription(
@@ -136,17 +143,17 @@ class HighLevelController(ManagedNode):
         self.gate = HoldResume(ResumeSettings(resume=p.resume, reentry_velocity=p.reentry_velocity,
                                               reentry_acceleration=p.reentry_acceleration),
                                (self.robot.joint_limits.lower, self.robot.joint_limits.upper))
-        self.drives_guard = c.InputGuard('hardware_state', self.get_logger(), max_ahead=p.max_stamp_ahead,
-                                         clock=self.clock.now)
+        self.drives_guard = InputGuard('hardware_state', self.get_logger(), max_ahead=p.max_stamp_ahead,
+                                       clock=self.clock.now)
         self.diag.guards.append(self.drives_guard)
-        self.parse_drives = from_raw(JointStateReader(), c.parse_drive_state)
+        self.parse_drives = from_raw(JointStateReader(), parse_drive_state)
         # a state that cannot be trusted (another publisher listed) is taken as "not applying":
         # the arm held where it is, the clock stopped, until the genuine state is heard again
         self.create_subscription(JointState, T.relative(T.HARDWARE_STATE), self.sources.wrap(
             T.relative(T.HARDWARE_STATE), p.hardware_source, self.drives_guard, self.on_drives,
-            refused=lambda: self.gate.drive_state(c.STATE_CODES[c.WAITING])), qos['control_sub'], raw=True)
+            refused=lambda: self.gate.drive_state(STATE_CODES[WAITING])), qos['control_sub'], raw=True)
         # the sample taken raw and read in its bytes (cdsm_core/io/cdr_read.py)
-        self.parse_sample = from_raw(JointStateReader(), c.parse_joint_state)
+        self.parse_sample = from_raw(JointStateReader(), parse_joint_state)
         self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.sources.wrap(
             T.relative(T.JOINT_STATES), p.hardware_source, self.sample_guard, self.on_sample),
             qos['control_sub'], raw=True)
@@ -176,8 +183,8 @@ class HighLevelController(ManagedNode):
         # (cdsm_core.runtime.held_trajectory.parse_trajectory_cdr: 5 ms)
         started = time.perf_counter()
         try:
-            parsed = c.parse_trajectory_cdr(raw, self.joints)
-        except c.Rejected as error:
+            parsed = parse_trajectory_cdr(raw, self.joints)
+        except Rejected as error:
             self.trajectory_guard.reject(error)
             return
         if self.job is not None:
@@ -205,7 +212,7 @@ class HighLevelController(ManagedNode):
         """One slice of the pending trajectory's check; its verdict taken or refused, loud."""
         try:
             parsed = self.job.advance(budget)
-        except c.Rejected as error:
+        except Rejected as error:
             self.job = None
             self.trajectory_guard.reject(error)
             self.get_logger().error(f'trajectory refused ({error.reason}): {error}; '
@@ -249,7 +256,7 @@ class HighLevelController(ManagedNode):
         try:
             out = self.ctrl.update(t, dt, sample, JointReference(q_d, dq_d, ddq_d))
         except ValueError as exc:          # a bad input the message checks did not catch
-            self.controller_guard.reject(c.Rejected('controller', str(exc)))
+            self.controller_guard.reject(Rejected('controller', str(exc)))
             return
         self.last_ns = stamp
         self.pub.publish(stamp, out.tau0_d, out.dtau0_d)
@@ -293,7 +300,7 @@ class HighLevelController(ManagedNode):
                                        'holds': float(self.gate.holds), 'resumes': float(self.gate.resumes)})
         self.ref_pub.publish(stamp, q_d, dq_d, ddq_d)
         placement = self.robot.end_effector_placement(q_d)
-        self.pose_pub.publish(self.pose.one(stamp, [c.pose_row(placement)]))
+        self.pose_pub.publish(self.pose.one(stamp, [pose_row(placement)]))
 
     def diag_values(self):
         publishers = self.count_publishers('joint_trajectory')
@@ -326,8 +333,8 @@ class HighLevelController(ManagedNode):
         (or at once when the next sample comes first), so this node's extra work does not
         compete with the low level and the hardware for the 2 cores while they finish the
         cycle."""
-        parts = c.Sections()
-        while c.running():
+        parts = Sections()
+        while running():
             if not self.configured:
                 executor.spin_once(timeout_sec=0.05)
                 continue
@@ -349,16 +356,11 @@ class HighLevelController(ManagedNode):
                 self.sliced_after, self.sliced_ns = self.last_arrival_ns, time.monotonic_ns()
                 self.check_trajectory(self.slice_budget())
                 parts.mark('trajectory check')
-            self.diag.maybe_publish()
-            parts.mark('diagnostics')
-            slow = parts.done(timeout + 0.02)      # a callback, or the wait overran by 20 ms
-            if slow:
-                self.events('slow_loop', f'loop iteration took {parts.total() * 1e3:.0f} ms '
-                            f'(waited for at most {timeout * 1e3:.0f} ms): {slow}')
+            end_of_iteration(self, parts, timeout)
 
 
 def main(args=None) -> int:
-    return c.run_node(HighLevelController, args)
+    return run_node(HighLevelController, args)
 
 
 if __name__ == '__main__':

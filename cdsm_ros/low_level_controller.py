@@ -48,11 +48,18 @@ from cdsm_core.io import topics as T
 from cdsm_core.io.cdr_read import JointStateReader, TrajectoryPointReader, from_raw
 from cdsm_core.model.robot import load_robot
 from cdsm_core.node_parameters import LowLevelParameters
-from cdsm_core.runtime.input_checks import parse_tension_setpoint
+from cdsm_core.runtime.input_checks import (InputGuard, Rejected, parse_drive_state, parse_joint_state,
+                                            parse_tension_setpoint)
+from cdsm_core.runtime.drive_supervisor import STATE_CODES, WAITING
+from cdsm_core.runtime.loop_stats import LoopStats, SampleGaps
+from cdsm_core.runtime.sample_pairing import SamplePairer
 
-from . import common as c
+from .diagnostics import Diagnostics, EventLog, Sections, end_of_iteration
 from .managed import ManagedNode
+from .messages import Clock, FixedPublisher, StatePublisher
+from .qos import qos_profiles
 from .source_guards import GuardedInputs
+from .spin import run_node, running
 
 
 class LowLevelController(ManagedNode):
@@ -73,7 +80,7 @@ class LowLevelController(ManagedNode):
         self.robot = load_robot(robot_path)
         self.ctrl = registry.make(self.law, self.robot, gains_path, registry.LOW)
         self.declare_gains(self.ctrl)      # gains.<name>: live parameters, and ~/gains
-        self.pairer = c.SamplePairer(p.setpoint_wait, max_age)
+        self.pairer = SamplePairer(p.setpoint_wait, max_age)
         m, zero = self.robot.m, np.zeros(self.robot.n)   # warm-up: compile the numba paths now
         self.ctrl.reset(0.0, CableSample(np.full(m, 100.0), np.zeros(m)))
         self.ctrl.update(0.0, period, CableSample(np.full(m, 100.0), np.zeros(m), self.robot.cable_rate(zero, zero)),
@@ -88,20 +95,20 @@ class LowLevelController(ManagedNode):
         self.motors = [f'motor_{i + 1}' for i in range(self.robot.m)]
         self.cables = list(self.robot.cable_names)
 
-        qos = c.qos_profiles()
-        self.pub = c.FixedPublisher(self, JointState, T.relative(T.MOTOR_COMMAND), self.motors, (0, 0, m),
-                                    qos['stream_pub'])
-        self.state_pub = c.StatePublisher(self)
+        qos = qos_profiles()
+        self.pub = FixedPublisher(self, JointState, T.relative(T.MOTOR_COMMAND), self.motors, (0, 0, m),
+                                  qos['stream_pub'])
+        self.state_pub = StatePublisher(self)
         # samples and set-points stamped ahead of this clock are refused (cdsm_core.runtime.input_checks)
-        self.clock = c.Clock()
-        self.inputs = {name: c.InputGuard(name, self.get_logger(), max_ahead=p.max_stamp_ahead, clock=self.clock.now)
+        self.clock = Clock()
+        self.inputs = {name: InputGuard(name, self.get_logger(), max_ahead=p.max_stamp_ahead, clock=self.clock.now)
                        for name in ('cable_tensions', 'joint_states', 'motor_states', 'tension_setpoint',
                                     'hardware_state')}
-        self.inputs['controller'] = c.InputGuard('controller', self.get_logger())
-        self.stats = c.LoopStats(period)
-        self.gaps = c.SampleGaps(period)     # samples that never reached this node
-        self.diag = c.Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
-        self.events = c.EventLog(self.get_logger())
+        self.inputs['controller'] = InputGuard('controller', self.get_logger())
+        self.stats = LoopStats(period)
+        self.gaps = SampleGaps(period)     # samples that never reached this node
+        self.diag = Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
+        self.events = EventLog(self.get_logger())
         self.diag.extra = lambda: ({'setpoint_late': self.pairer.late, 'setpoint_stale': self.pairer.stale,
                                     'aux_stale': self.aux_stale, 'aux_too_old': self.aux_dropped,
                                     'samples_missed': self.gaps.missed, 'samples_dropped': self.samples_dropped(),
@@ -123,7 +130,7 @@ class LowLevelController(ManagedNode):
                 topic, hardware, self.inputs[topic], self._aux_callback(topic, list(names), fields)),
                 qos['control_sub'], raw=True)
         self.parse_setpoint = from_raw(TrajectoryPointReader(), parse_tension_setpoint)
-        self.parse_tensions = from_raw(JointStateReader(), c.parse_joint_state)
+        self.parse_tensions = from_raw(JointStateReader(), parse_joint_state)
         self.create_subscription(JointTrajectory, T.relative(T.TENSION_SETPOINT), self.sources.wrap(
             T.relative(T.TENSION_SETPOINT), p.setpoint_source, self.inputs['tension_setpoint'], self.on_setpoint),
             qos['control_sub'], raw=True)
@@ -138,12 +145,12 @@ class LowLevelController(ManagedNode):
         # is slewed from the held tensions (setpoint_slew_rate).  The state is range-, order-
         # and stamp-checked like every input (rejected.hardware_state.*).
         self.bridge = DriveHoldBridge(p.setpoint_slew_rate)
-        self.parse_drives = from_raw(JointStateReader(), c.parse_drive_state)
+        self.parse_drives = from_raw(JointStateReader(), parse_drive_state)
         # a state that cannot be trusted (another publisher listed) is taken as "not applying":
         # the law holds the measured tensions, bumpless, until the genuine state is heard again
         self.create_subscription(JointState, T.relative(T.HARDWARE_STATE), self.sources.wrap(
             T.relative(T.HARDWARE_STATE), hardware, self.inputs['hardware_state'], self.on_drives,
-            refused=lambda: self.bridge.drive_state(c.STATE_CODES[c.WAITING])),
+            refused=lambda: self.bridge.drive_state(STATE_CODES[WAITING])),
             qos['control_sub'], raw=True)
         self.get_logger().info('low level configured')
 
@@ -154,7 +161,7 @@ class LowLevelController(ManagedNode):
         self.get_logger().info('low level ready')
 
     def _aux_callback(self, topic, names, fields):
-        parse = from_raw(JointStateReader(), c.parse_joint_state)
+        parse = from_raw(JointStateReader(), parse_joint_state)
 
         def callback(raw: bytes):
             parsed = self.inputs[topic](parse, raw, names, fields)
@@ -219,7 +226,7 @@ class LowLevelController(ManagedNode):
             tau_m = self.bridge.update(self.ctrl, t, dt, measured,     # bumpless from the held tension
                                        TensionSetpoint(setpoint['positions'], setpoint['velocities'])).tau_m
         except ValueError as exc:
-            self.inputs['controller'].reject(c.Rejected('controller', str(exc)))
+            self.inputs['controller'].reject(Rejected('controller', str(exc)))
             return
         self.last_ns = stamp
         self.pub.publish(stamp, (), (), tau_m)
@@ -238,8 +245,8 @@ class LowLevelController(ManagedNode):
         return self.pairer.stale + self.aux_dropped + self.inputs['controller'].rejected_total
 
     def run(self, executor) -> None:
-        parts = c.Sections()
-        while c.running():
+        parts = Sections()
+        while running():
             if not self.configured:
                 executor.spin_once(timeout_sec=0.05)
                 continue
@@ -251,16 +258,11 @@ class LowLevelController(ManagedNode):
             if deadline is not None:
                 self.compute(self.pairer.flush(time.monotonic_ns()))
             parts.mark('late samples')
-            self.diag.maybe_publish()
-            parts.mark('diagnostics')
-            slow = parts.done(timeout + 0.02)      # a callback, or the wait overran by 20 ms
-            if slow:
-                self.events('slow_loop', f'loop iteration took {parts.total() * 1e3:.0f} ms '
-                            f'(waited for at most {timeout * 1e3:.0f} ms): {slow}')
+            end_of_iteration(self, parts, timeout)
 
 
 def main(args=None) -> int:
-    return c.run_node(LowLevelController, args)
+    return run_node(LowLevelController, args)
 
 
 if __name__ == '__main__':

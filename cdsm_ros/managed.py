@@ -49,7 +49,9 @@ from cdsm_core.config import ConfigError, key_of, settings
 from cdsm_core.io import topics
 from cdsm_core.node_parameters import explain
 
-from . import common as c
+from .messages import StatePublisher
+from .parameters import ParameterError, declare_parameters
+from .realtime import mark_warm
 
 
 class ManagedNode(LifecycleNode):
@@ -61,7 +63,7 @@ class ManagedNode(LifecycleNode):
 
     def __init__(self, name: str):
         super().__init__(name)
-        self.p = c.declare_parameters(self, self.Parameters)
+        self.p = declare_parameters(self, self.Parameters)
         self.active = False
         self.configured = False
         self.transition_error: Exception | None = None   # why the last transition failed
@@ -78,7 +80,7 @@ class ManagedNode(LifecycleNode):
         from rcl_interfaces.msg import ParameterDescriptor
         self.gains_law = law
         specs = {key_of(f, s): s for f, s in settings(law.Settings)}
-        self.gains_pub = c.StatePublisher(self, topics.GAINS, 'trajectory')
+        self.gains_pub = StatePublisher(self, topics.GAINS, 'trajectory')
         self._declaring = True
         try:
             for key, value in law.live_gains().items():
@@ -156,24 +158,24 @@ class ManagedNode(LifecycleNode):
         before = self._entities()
         try:
             self.configure()
-        except (c.ParameterError, ConfigError, ValueError, OSError) as exc:
+        except (ParameterError, ConfigError, ValueError, OSError) as exc:
             self._made = [e for e in self._entities() if e not in before]
             self._destroy_made()
             return self._fail('configure', exc)
         self._made = [e for e in self._entities() if e not in before]
         self.configured = True
         self.transition_error = None
-        c.mark_warm(self)               # the kernels configure compiled are the warm-up
+        mark_warm(self)               # the kernels configure compiled are the warm-up
         self.get_logger().info('configured (inactive)')
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
         try:
             self.activate()
-        except (c.ParameterError, ConfigError, ValueError, OSError, RuntimeError) as exc:
+        except (ParameterError, ConfigError, ValueError, OSError, RuntimeError) as exc:
             return self._fail('activate', exc)
         self.active = True
-        c.mark_warm(self)               # what activate compiled (the plant backend's kernels) too
+        mark_warm(self)               # what activate compiled (the plant backend's kernels) too
         self.get_logger().info('active')
         return super().on_activate(state)
 
@@ -222,7 +224,7 @@ class ManagedNode(LifecycleNode):
         for name, trigger in (('configure', self.trigger_configure), ('activate', self.trigger_activate)):
             trigger()
             if self.transition_error is not None:
-                raise c.ParameterError(f'{self.get_fully_qualified_name()}: {name}: {self.transition_error}')
+                raise ParameterError(f'{self.get_fully_qualified_name()}: {name}: {self.transition_error}')
 
     def destroy_node(self):
         """Drives off / law stopped before the node goes, whatever its state."""

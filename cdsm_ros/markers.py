@@ -14,7 +14,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .common import set_stamp
+from .messages import set_stamp
 
 
 def tension_colour(tension: np.ndarray, low: float, high: float) -> np.ndarray:

@@ -31,8 +31,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 
 from cdsm_core.io.bag_format import BagError
 from cdsm_core.io.bag_reader import open_reader
-from cdsm_ros.common import (ParameterError, close_node, declare, declare_realtime, init_with_stop_flag,
-                             prepare_loop)
+from cdsm_ros.parameters import ParameterError, declare
+from cdsm_ros.realtime import declare_realtime, prepare_loop
+from cdsm_ros.spin import run_with_stop_flag
 from cdsm_ros.recorder import message_class
 
 LATE = 0.010     # [s] a message sent later than this after its time counts as late
@@ -162,26 +163,20 @@ class Player(Node):
         self.reader.close()
 
 
+def play(node: Player, stop: list) -> None:
+    """Replay the bag once, or again and again with loop:=true until SIGINT/SIGTERM (``stop``)."""
+    prepare_loop(node)       # realtime_priority, cpu_affinity (default: the normal scheduler)
+    while True:
+        node.play(stop)
+        if stop or not node.loop:
+            break
+        node.start_delay = node.wait_for_subscribers = 0.0
+    time.sleep(0.2)          # let reliable writers hand the last messages over before teardown
+
+
 def main(args=None) -> int:
     """Replay the bag once (or until SIGINT/SIGTERM with loop:=true); exit 0, or 2 on a bad parameter."""
-    stop = init_with_stop_flag(args)   # SIGINT/SIGTERM end the loop below, never mid-write
-    node = None
-    code = 0
-    try:
-        node = Player()
-        prepare_loop(node)       # realtime_priority, cpu_affinity (default: the normal scheduler)
-        while True:
-            node.play(stop)
-            if stop or not node.loop:
-                break
-            node.start_delay = node.wait_for_subscribers = 0.0
-        time.sleep(0.2)          # let reliable writers hand the last messages over before teardown
-    except ParameterError as err:
-        print(f'[FATAL] {err}', file=sys.stderr, flush=True)
-        code = 2
-    finally:
-        close_node(node)
-    return code
+    return run_with_stop_flag(Player, play, args)
 
 
 if __name__ == '__main__':

@@ -23,7 +23,7 @@ As rosbag2 Jazzy does, each MCAP channel carries ``topic_type_hash`` (the hash r
 for the topic's publishers) and ``/rosout`` is recorded.  ``custom_data``: ``cdsm.source`` =
 graph, ``cdsm.commit``; once the high level and the hardware node are up, their parameters
 give ``cdsm.law`` and the config files (robot, experiment, controllers, plant; '' resolved as
-the nodes resolve it, cdsm_ros.common.config_path) for ``cdsm.config_sha256``
+the nodes resolve it, cdsm_ros.parameters.config_path) for ``cdsm.config_sha256``
 (cdsm_core/io/provenance.py, the same keys as a headless bag).
 
 Frames for a 3D viewer with no graph running: when no node publishes ``/tf`` (tf2_msgs has no
@@ -58,8 +58,9 @@ from cdsm_core.runtime.input_checks import Rejected
 from cdsm_core.model import urdf as U
 from cdsm_core.model.robot import load_robot
 from cdsm_core.io.provenance import commit, run_custom_data
-from cdsm_ros.common import (ParameterError, close_node, config_path, declare, init_with_stop_flag, prepare_loop,
-                              take_queued, wait_and_take)
+from cdsm_ros.parameters import ParameterError, config_path, declare
+from cdsm_ros.realtime import prepare_loop
+from cdsm_ros.spin import run_with_stop_flag, take_queued, wait_and_take
 
 DEFAULT_EXCLUDE = ['/parameter_events']     # /rosout is recorded, as rosbag2 does
 
@@ -333,27 +334,21 @@ class Recorder(Node):
             self.get_logger().info(f'closed {self.output}: {total} messages on {len(self.counts)} topics')
 
 
+def record(node: Recorder, stop: list) -> None:
+    """Take what arrives until SIGINT or SIGTERM (``stop``)."""
+    from rclpy.experimental import EventsExecutor   # 3-4x less CPU than SingleThreadedExecutor
+    executor = EventsExecutor()
+    executor.add_node(node)
+    prepare_loop(node)
+    while not stop and rclpy.ok():
+        wait_and_take(executor, node.take_period, lambda: node.handled, 0.1)
+    if node.take_period and rclpy.ok():
+        take_queued(executor, lambda: node.handled)          # what arrived since the last take goes in too
+
+
 def main(args=None) -> int:
     """Run the recorder until SIGINT or SIGTERM, then close the bag (exit 0; 2 on a bad parameter)."""
-    stop = init_with_stop_flag(args)   # SIGINT/SIGTERM end the loop below, never mid-write
-    node = None
-    code = 0
-    try:
-        node = Recorder()
-        from rclpy.experimental import EventsExecutor   # 3-4x less CPU than SingleThreadedExecutor
-        executor = EventsExecutor()
-        executor.add_node(node)
-        prepare_loop(node)
-        while not stop and rclpy.ok():
-            wait_and_take(executor, node.take_period, lambda: node.handled, 0.1)
-        if node.take_period and rclpy.ok():
-            take_queued(executor, lambda: node.handled)          # what arrived since the last take goes in too
-    except ParameterError as err:
-        print(f'[FATAL] {err}', file=sys.stderr, flush=True)
-        code = 2
-    finally:
-        close_node(node)
-    return code
+    return run_with_stop_flag(Recorder, record, args)
 
 
 if __name__ == '__main__':

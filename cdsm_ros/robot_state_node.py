@@ -41,10 +41,15 @@ from cdsm_core.model import urdf as U
 from cdsm_core.model.robot import load_robot
 from cdsm_core.runtime.hardware_interface import name_order
 from cdsm_core.node_parameters import RobotStateParameters
-from cdsm_core.runtime.input_checks import Rejected, check_stamp, check_vector
+from cdsm_core.runtime.input_checks import InputGuard, Rejected, check_stamp, check_vector
+from cdsm_core.runtime.loop_stats import LoopStats
 
-from . import common as c
+from .diagnostics import Diagnostics
 from .markers import MarkerBuilder
+from .messages import pose_row, set_stamp
+from .parameters import declare_parameters
+from .qos import qos_profiles
+from .spin import run_node, running, wait_and_take
 
 
 def parse_named(ns: int, names, fields: dict, expected: list[str], key: str, last_ns: int | None) -> dict:
@@ -64,7 +69,7 @@ def parse_named(ns: int, names, fields: dict, expected: list[str], key: str, las
 class RobotStateNode(Node):
     def __init__(self):
         super().__init__('robot_state_node')
-        p = c.declare_parameters(self, RobotStateParameters)
+        p = declare_parameters(self, RobotStateParameters)
         robot_path, self.frame_id, marker_rate = p.robot_config, p.frame_id, p.marker_rate
         period, diag_period = p.period, p.diagnostics_period
         self.take_period = p.take_period
@@ -81,14 +86,14 @@ class RobotStateNode(Node):
         self.robot.end_effector_placement(zero)
         self.marker_period_ns = int(1e9 / marker_rate) if marker_rate > 0 else 0
 
-        qos = c.qos_profiles()
+        qos = qos_profiles()
         self.pose_template = pose_template(self.frame_id)     # end_effector as pre-serialized CDR
         self.pose_pub = self.create_publisher(PoseStamped, 'end_effector', qos['stream_pub'])
         self.marker_pub = self.create_publisher(MarkerArray, 'robot_markers', 1)
-        self.inputs = {topic: c.InputGuard(topic, self.get_logger())
+        self.inputs = {topic: InputGuard(topic, self.get_logger())
                        for topic in ('joint_states', 'cable_tensions')}
-        self.stats = c.LoopStats(period)
-        self.diag = c.Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
+        self.stats = LoopStats(period)
+        self.diag = Diagnostics(self, self.stats, list(self.inputs.values()), diag_period)
         self.publish_description(qos)
         # raw inputs read in their bytes (cdsm_core/io/cdr_read.py); a queue deep enough for
         # the samples of one take_period and some
@@ -113,7 +118,7 @@ class RobotStateNode(Node):
         stamp = parsed['stamp']
         self.q, self.q_ns = parsed['position'], stamp
         placement = self.robot.end_effector_placement(self.q)
-        self.pose_pub.publish(self.pose_template.one(stamp, [c.pose_row(placement)]))
+        self.pose_pub.publish(self.pose_template.one(stamp, [pose_row(placement)]))
         if self.tf_pub is not None:
             self.publish_tf(stamp, self.q)
         self.stats.compute(time.perf_counter() - started)
@@ -148,7 +153,7 @@ class RobotStateNode(Node):
         msg = self._tf_msg_class()
         for (parent, child), row in zip(pairs, rows):
             t = self._transform_class()
-            c.set_stamp(t.header.stamp, stamp)
+            set_stamp(t.header.stamp, stamp)
             t.header.frame_id, t.child_frame_id = parent, child
             tr, rot = t.transform.translation, t.transform.rotation
             tr.x, tr.y, tr.z, rot.x, rot.y, rot.z, rot.w = (float(v) for v in row)
@@ -166,8 +171,8 @@ class RobotStateNode(Node):
 
     def run(self, executor) -> None:
         next_marker = time.monotonic_ns()
-        while c.running():
-            c.wait_and_take(executor, self.take_period, lambda: self.handled, 0.05)
+        while running():
+            wait_and_take(executor, self.take_period, lambda: self.handled, 0.05)
             now = time.monotonic_ns()
             if (self.markers is not None and now >= next_marker and self.q is not None
                     and self.tension is not None):
@@ -177,7 +182,7 @@ class RobotStateNode(Node):
 
 
 def main(args=None) -> int:
-    return c.run_node(RobotStateNode, args)
+    return run_node(RobotStateNode, args)
 
 
 if __name__ == '__main__':

@@ -32,14 +32,19 @@ from cdsm_core.model.robot import load_robot
 from cdsm_core.control.trajectory import load_path
 from cdsm_core.io import topics as T
 from cdsm_core.node_parameters import TrajectoryPublisherParameters
+from cdsm_core.runtime.loop_stats import LoopStats
 
-from . import common as c
+from .diagnostics import Diagnostics
+from .messages import StatePublisher, set_stamp
+from .parameters import declare_parameters
+from .qos import qos_profiles
+from .spin import run_node, running, spin_until
 
 
 def trajectory_message(joint_names, table: dict, start_ns: int) -> JointTrajectory:
     """The tabulated trajectory as one JointTrajectory starting at ``start_ns``."""
     msg = JointTrajectory(joint_names=list(joint_names))
-    c.set_stamp(msg.header.stamp, start_ns)
+    set_stamp(msg.header.stamp, start_ns)
     points = []
     for t, q, dq, ddq in zip(table['t'], table['q'], table['dq'], table['ddq']):
         sec, nanosec = divmod(round(float(t) * 1e9), 1_000_000_000)
@@ -53,7 +58,7 @@ def trajectory_message(joint_names, table: dict, start_ns: int) -> JointTrajecto
 class TrajectoryPublisher(Node):
     def __init__(self):
         super().__init__('trajectory_publisher')
-        p = c.declare_parameters(self, TrajectoryPublisherParameters)
+        p = declare_parameters(self, TrajectoryPublisherParameters)
         robot_path, experiment_path, diag_period = p.robot_config, p.experiment_config, p.diagnostics_period
         self.period, self.start_delay, self.wait_for = p.period, p.start_delay, p.wait_for_nodes
         self.min_subscribers, self.ready_timeout = p.min_subscribers, p.ready_timeout
@@ -69,16 +74,16 @@ class TrajectoryPublisher(Node):
         self.table = trajectory.table(self.period)
 
         self.pub = self.create_publisher(JointTrajectory, T.relative(T.JOINT_TRAJECTORY_TOPIC),
-                                         c.qos_profiles()['trajectory'])
-        self.state_pub = c.StatePublisher(self)
+                                         qos_profiles()['trajectory'])
+        self.state_pub = StatePublisher(self)
         self.samples = 0
         self.sample_sub = self.create_subscription(JointState, T.relative(T.JOINT_STATES), self.on_sample,
-                                                   c.qos_profiles()['control_sub'])
+                                                   qos_profiles()['control_sub'])
         if self.wait_for_inputs:
             self.diag_sub = self.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self.on_diagnostics,
-                                                     c.qos_profiles()['status_sub'])
-        self.stats = c.LoopStats(0.1)
-        self.diag = c.Diagnostics(self, self.stats, [], diag_period)
+                                                     qos_profiles()['status_sub'])
+        self.stats = LoopStats(0.1)
+        self.diag = Diagnostics(self, self.stats, [], diag_period)
         self.t0 = None
         self.diag.extra = lambda: ({'phase': self.phase()[1], 'experiment_time': self.experiment_time()}, 0, '')
         self.get_logger().info(f'trajectory ready: {self.duration:.2f} s, {len(self.table["t"])} points; '
@@ -130,8 +135,8 @@ class TrajectoryPublisher(Node):
     def wait_until_ready(self, executor) -> bool:
         start = time.monotonic()
         last_log = start
-        while c.running():
-            c.spin_until(executor, self, time.monotonic_ns() + 100_000_000)
+        while running():
+            spin_until(executor, self, time.monotonic_ns() + 100_000_000)
             missing = self.missing()
             if not missing:
                 return True
@@ -157,14 +162,14 @@ class TrajectoryPublisher(Node):
         started = time.perf_counter()
         msg = trajectory_message(self.joint_names, self.table, 0)     # built first: ~0.1 s of Python
         self.t0 = time.time_ns() + int(self.start_delay * 1e9)
-        c.set_stamp(msg.header.stamp, self.t0)
+        set_stamp(msg.header.stamp, self.t0)
         self.pub.publish(msg)
         self.stats.compute(time.perf_counter() - started)
         self.get_logger().info(f'graph ready: trajectory sent ({len(self.table["t"])} points, built and '
                                f'sent in {(time.perf_counter() - started) * 1e3:.0f} ms); experiment '
                                f'time 0 in {self.start_delay:.2f} s')
-        while c.running():
-            c.spin_until(executor, self, time.monotonic_ns() + 100_000_000)
+        while running():
+            spin_until(executor, self, time.monotonic_ns() + 100_000_000)
             self.stats.tick(time.monotonic_ns())
             code, _ = self.phase()
             self.state_pub.publish(time.time_ns(), {'experiment_time': self.experiment_time(), 'phase': code})
@@ -172,7 +177,7 @@ class TrajectoryPublisher(Node):
 
 
 def main(args=None) -> int:
-    return c.run_node(TrajectoryPublisher, args)
+    return run_node(TrajectoryPublisher, args)
 
 
 if __name__ == '__main__':

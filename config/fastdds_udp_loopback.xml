@@ -2,7 +2,7 @@
 <!-- The cdsm processes' Fast DDS profile when discovery is limited to this machine
      (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST): one UDPv4 transport on the loopback interface
      and no shared memory, whose port health check can block a publish for 333 ms when a
-     new reader appears (cdsm_ros/common.py, docs/INTERFACES.md).  The nodes point
+     new reader appears (cdsm_ros/transport.py, docs/INTERFACES.md).  The nodes point
      FASTRTPS_DEFAULT_PROFILES_FILE here themselves; set it to your own file to override. -->
 <dds xmlns="http://www.eprosima.com">
   <profiles>

@@ -7,7 +7,7 @@ serializer whose float arrays hold marker values, then locating each marker; fil
 slots reproduces ``typestore().serialize_cdr`` byte for byte (test/io/test_bag.py checks it
 against rosbags for any names, lengths, stamps and floats).
 
-Three users: the control path's pre-serialized publishing (``cdsm_ros/common.py``
+Three users: the control path's pre-serialized publishing (``cdsm_ros/messages.py``
 FixedPublisher and StatePublisher, via :func:`cdr_serializer`), the bag writer
 (:mod:`cdsm_core.io.bag_writer`, a whole run's rows at once with :meth:`CdrTemplate.many`)
 and the bag reader's vectorized decode (:meth:`CdrTemplate.decode`).  What they gain over

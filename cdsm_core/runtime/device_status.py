@@ -1,7 +1,7 @@
 """Per-device health for /diagnostics: one status per drive, load cell and encoder.
 
 ROS-free; the hardware node feeds it every sample and publishes :meth:`DeviceMonitor.statuses`
-as DiagnosticStatus entries beside its loop status (cdsm_ros/common.py ``Diagnostics``).
+as DiagnosticStatus entries beside its loop status (cdsm_ros/diagnostics.py ``Diagnostics``).
 After diagnostic_updater's conventions:
 
 * one status per device, named ``<prefix>: <kind> <device>`` (the hardware node's prefix is the

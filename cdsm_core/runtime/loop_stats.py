@@ -53,7 +53,7 @@ class SampleGaps:
     """Samples of the hardware's period grid that never reached this reader, counted from
     the gaps between the stamps it received (``missed``).
 
-    The control path subscribes best effort with a short queue (cdsm_ros.common.qos_profiles):
+    The control path subscribes best effort with a short queue (cdsm_ros.qos.qos_profiles):
     after a stall the hardware catches up with a burst of samples, and a reader takes only
     the newest few.  This counts them where they are lost.  A stamp not newer than the last
     one (a duplicate, out of order) counts nothing."""

@@ -5,7 +5,7 @@ cdsm_core/control/interface.py); a node adds its own entries in a plain mapping.
 flattens alike: {'sigma_q': array([a, b, c]), 'zeta_hat': z, 'status': 0} becomes names
 ['sigma_q.1', 'sigma_q.2', 'sigma_q.3', 'zeta_hat', 'status'] (1-based, as the joints are
 named) and the matching float values.  The headless bags (cdsm_core/sim/experiment.py) and
-the nodes' StatePublisher (cdsm_ros/common.py) use these functions, so the analyzer reads
+the nodes' StatePublisher (cdsm_ros/messages.py) use these functions, so the analyzer reads
 both alike.
 """
 from __future__ import annotations

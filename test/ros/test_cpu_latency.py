@@ -1,4 +1,4 @@
-"""The CPU latency request a real-time node holds (cdsm_ros.common.hold_cpu_latency)."""
+"""The CPU latency request a real-time node holds (cdsm_ros.realtime.hold_cpu_latency)."""
 import os
 import struct
 import subprocess
@@ -7,13 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from cdsm_ros import common as c
+from cdsm_ros import realtime
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def _current() -> int:
-    with open(c.CPU_DMA_LATENCY, 'rb') as f:
+    with open(realtime.CPU_DMA_LATENCY, 'rb') as f:
         return struct.unpack('i', f.read(4))[0]
 
 
@@ -27,31 +27,31 @@ class Log:
 
 @pytest.fixture
 def fresh(monkeypatch):
-    monkeypatch.setattr(c, '_CPU_LATENCY', [])
+    monkeypatch.setattr(realtime, '_CPU_LATENCY', [])
 
 
 def test_the_request_is_zero_microseconds_and_made_once(fresh, tmp_path):
     target = tmp_path / 'latency'
     target.write_bytes(b'')
-    assert c.hold_cpu_latency(Log(), str(target)) == 'CPU idle states off'
-    assert c.hold_cpu_latency(Log(), str(target)) == 'CPU idle states off'
+    assert realtime.hold_cpu_latency(Log(), str(target)) == 'CPU idle states off'
+    assert realtime.hold_cpu_latency(Log(), str(target)) == 'CPU idle states off'
     assert target.read_bytes() == struct.pack('i', 0)        # one request, written once
-    os.close(c._CPU_LATENCY[0])
+    os.close(realtime._CPU_LATENCY[0])
 
 
 def test_without_the_device_it_warns_and_holds_nothing(fresh, tmp_path):
     log = Log()
-    assert c.hold_cpu_latency(log, str(tmp_path / 'missing')) == ''
-    assert c._CPU_LATENCY == [] and 'CPU idle states left on' in log.lines[0]
+    assert realtime.hold_cpu_latency(log, str(tmp_path / 'missing')) == ''
+    assert realtime._CPU_LATENCY == [] and 'CPU idle states left on' in log.lines[0]
 
 
-@pytest.mark.skipif(not os.access(c.CPU_DMA_LATENCY, os.R_OK | os.W_OK), reason='needs /dev/cpu_dma_latency')
+@pytest.mark.skipif(not os.access(realtime.CPU_DMA_LATENCY, os.R_OK | os.W_OK), reason='needs /dev/cpu_dma_latency')
 def test_the_kernel_holds_it_while_the_process_lives_and_drops_it_when_killed():
     before = _current()
     if before == 0:
         pytest.skip('another process holds a 0 us request already')
-    child = subprocess.Popen([sys.executable, '-c', 'import sys, time\nfrom cdsm_ros import common as c\n'
-                              'print(c.hold_cpu_latency(), flush=True)\nsys.stdin.read()'],
+    child = subprocess.Popen([sys.executable, '-c', 'import sys, time\nfrom cdsm_ros.realtime import hold_cpu_latency\n'
+                              'print(hold_cpu_latency(), flush=True)\nsys.stdin.read()'],
                              cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         assert child.stdout.readline().strip() == 'CPU idle states off'

@@ -1,4 +1,4 @@
-"""The nodes' /diagnostics report (cdsm_ros/common.py Diagnostics): between ticks the node's
+"""The nodes' /diagnostics report (cdsm_ros/diagnostics.py Diagnostics): between ticks the node's
 own status goes out first and its devices' on the next call, so neither half holds a tick
 past its period; a direct publish (a state change) sends the whole report in one message.
 The publisher is replaced by a list: what is checked is which statuses go out when."""
@@ -13,7 +13,7 @@ from cdsm_core.runtime.loop_stats import LoopStats
 @pytest.fixture
 def diagnostics(ros_domain):
     import rclpy
-    from cdsm_ros.common import Diagnostics
+    from cdsm_ros.diagnostics import Diagnostics
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain)
     node = rclpy.create_node('diagnostics_probe', context=context)

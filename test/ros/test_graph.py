@@ -174,7 +174,7 @@ def graph(module_ros_domain, tmp_path_factory):
 
 def test_the_nodes_keep_shared_memory_out_of_the_loop(graph):
     """Fast DDS's shared-memory transport can block a publish for 333 ms when a new reader
-    appears (cdsm_ros.common.init_rclpy): no node maps a Fast DDS shared-memory segment,
+    appears (cdsm_ros.spin.init_rclpy): no node maps a Fast DDS shared-memory segment,
     while this probe, on the middleware's defaults (shared memory and UDP), still hears them."""
     probe, procs = graph
     for name, proc in procs.items():

@@ -89,7 +89,7 @@ def test_quick_stop_hold_keeps_the_plant_still():
     from cdsm_core.sim.plant import Plant
     from cdsm_core.model.robot import robot_from_dict
     from cdsm_core.control.trajectory import load_path
-    from cdsm_ros import common as c
+    from cdsm_core.runtime.drive_supervisor import Supervisor
     data = load_yaml(ROOT / 'config' / 'robot.yaml')
     robot = robot_from_dict(data)
     q0 = load_path(ROOT / 'config' / 'experiment.yaml', robot).q0
@@ -97,7 +97,7 @@ def test_quick_stop_hold_keeps_the_plant_still():
     for dq0, tolerance in ((np.zeros(3), 1e-3), (np.array([0.3, -0.3, 0.3]), 0.1)):
         plant.reset(q0, dq0)
         m = plant.measure()
-        sup = c.Supervisor(0.1, robot.drive.torque_limit, 1000.0, robot.drive.lead, 0.05, 5e-3,
+        sup = Supervisor(0.1, robot.drive.torque_limit, 1000.0, robot.drive.lead, 0.05, 5e-3,
                            m.motor_position, m.tau0)
         q = []
         for _ in range(250):
@@ -114,7 +114,7 @@ def test_quick_stop_hold_keeps_the_plant_still():
 def test_a_kernel_compiled_after_the_warm_up_is_reported_once():
     """compiled_in_loop compares each numba kernel's signatures with the warm-up's."""
     from cdsm_core.runtime.loop_stats import numba_kernels
-    from cdsm_ros import common as c
+    from cdsm_ros.diagnostics import compiled_in_loop
     import cdsm_core.sim.plant  # noqa: F401 -- loads the kernels
 
     class Node:
@@ -127,11 +127,11 @@ def test_a_kernel_compiled_after_the_warm_up_is_reported_once():
     assert 'cdsm_core.sim.plant_kernels._integrate' in kernels
     node = Node()
     node._kernels = {name: (kernel, len(kernel.signatures)) for name, kernel in kernels.items()}
-    assert c.compiled_in_loop(node) == []
+    assert compiled_in_loop(node) == []
     kernel, count = node._kernels['cdsm_core.sim.plant_kernels._sensor_kernel']
     node._kernels['cdsm_core.sim.plant_kernels._sensor_kernel'] = (kernel, count - 1)   # as if it compiled since
-    assert c.compiled_in_loop(node) == ['cdsm_core.sim.plant_kernels._sensor_kernel']
-    c.compiled_in_loop(node)
+    assert compiled_in_loop(node) == ['cdsm_core.sim.plant_kernels._sensor_kernel']
+    compiled_in_loop(node)
     assert len(node.errors) == 1 and 'compiled inside the loop' in node.errors[0]
 
 
@@ -142,7 +142,7 @@ def test_pre_serialized_messages_are_what_rclpy_reads(kind):
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
-    from cdsm_ros import common as c
+    from cdsm_ros.messages import FixedPublisher
     rclpy.init(args=[])
     node = rclpy.create_node('serializer_check')
     try:
@@ -151,7 +151,7 @@ def test_pre_serialized_messages_are_what_rclpy_reads(kind):
         arrays = [rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)]
         sent = []
         msg_class = JointState if kind == 'JointState' else JointTrajectory
-        pub = c.FixedPublisher(node, msg_class, 'check', names, (3, 3, 3), 10)
+        pub = FixedPublisher(node, msg_class, 'check', names, (3, 3, 3), 10)
         pub.pub.publish = sent.append
         pub.publish(1_797_000_000_123_456_789, *arrays)
         msg = deserialize_message(sent[0], msg_class)
@@ -174,7 +174,7 @@ def test_pre_serialized_messages_are_what_rclpy_reads(kind):
 
 
 def test_middleware_environment_leaves_shared_memory_out_and_keeps_the_discovery_range():
-    from cdsm_ros.common import UDP_LOOPBACK_PROFILE, middleware_environment
+    from cdsm_ros.transport import UDP_LOOPBACK_PROFILE, middleware_environment
     # any range but LOCALHOST: Fast DDS's builtin transports, UDPv4 only
     assert middleware_environment({}) == {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
     assert middleware_environment({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}) == {
@@ -240,12 +240,12 @@ def test_robot_state_node_matches_inputs_by_name_in_any_order():
 
 
 def test_one_quaternion_convention_for_the_graph_and_the_headless_bags():
-    """The nodes' single pose (cdsm_ros.common.quaternion) and the headless loop's batch
+    """The nodes' single pose (cdsm_ros.messages.quaternion) and the headless loop's batch
     (Robot.end_effector_poses) give the same four numbers, w >= 0, for rotations whose
     Pinocchio quaternion has w < 0 too (both signs are the same rotation)."""
     import pinocchio as pin
     from cdsm_core.model.robot import load_robot
-    from cdsm_ros.common import quaternion
+    from cdsm_ros.messages import quaternion
     robot = load_robot(ROOT / 'config' / 'robot.yaml')
     rng = np.random.default_rng(7)
     negative = 0

@@ -283,7 +283,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from cdsm_core.io.bag_reader import open_reader
-from cdsm_ros.common import apply_realtime
+from cdsm_ros.realtime import apply_realtime
 from cdsm_ros.player import publisher_qos
 from cdsm_ros.recorder import message_class
 bag, samples, out, priority = sys.argv[1], sys.argv[2].split(','), sys.argv[3], int(sys.argv[4])
