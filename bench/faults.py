@@ -3,7 +3,7 @@
     PYTHONPATH=. .venv/bin/python bench/faults.py [--cases estop_reset,rogue_setpoint,...] \
         [--law theorem1] [--load] [--out runs/faults] [--list]
 
-Every case runs `cdsm run`'s own bring-up (cdsm_ros.bringup.run_law: the four nodes, the
+Every case runs `cdsm run`'s own bring-up (cdsm_ros.bringup_graph.run_law: the four nodes, the
 robot-state node and the recorder as separate processes, SCHED_FIFO as `cdsm run` sets
 them) for one law, injects its fault from this process at the case's times, and is judged
 from what the system recorded -- the hardware's ~/state (trips, their reasons), the
@@ -324,7 +324,7 @@ def _trajectory_point(names, positions):
 # ---------------------------------------------------------------------- the campaign
 def run_case(case: Case, law: str, out: Path, monitor, robot) -> tuple[str, bool, list]:
     import yaml
-    from cdsm_ros import bringup
+    from cdsm_ros.bringup_graph import run_law
     from cdsm_ros.parameters import config_path
     params = Path(config_path('nodes.yaml'))
     if case.params:
@@ -345,7 +345,7 @@ def run_case(case: Case, law: str, out: Path, monitor, robot) -> tuple[str, bool
             _, action = pending.pop(0)
             action(ctx)
     bag = out / case.name / law
-    result = bringup.run_law(law, bag, args, monitor, inject)
+    result = run_law(law, bag, args, monitor, inject)
     notes = ctx_box['ctx'].notes if 'ctx' in ctx_box else []
     if 'ctx' in ctx_box:
         ctx_box['ctx'].close()
@@ -380,7 +380,7 @@ def main(argv=None) -> int:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    from cdsm_ros import bringup
+    from cdsm_ros.bringup_monitor import Monitor
     from cdsm_ros.parameters import config_path
     from cdsm_ros.spin import _STOP
     from cdsm_core.model.robot import load_robot
@@ -388,7 +388,7 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGINT, lambda s, f: _STOP.append(s))
     load = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2 if args.load else 0)]
     rows = []
-    monitor = bringup.Monitor()
+    monitor = Monitor()
     try:
         for case in chosen:
             started = time.monotonic()

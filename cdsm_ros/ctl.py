@@ -226,7 +226,7 @@ def local_control():
 
 
 #: cdsm estop / reset run at this SCHED_FIFO priority where allowed: above every normal
-#: process, below every real-time node of the graph (cdsm_ros/bringup.py PRIORITIES: the
+#: process, below every real-time node of the graph (cdsm_ros/bringup_parameters.py PRIORITIES: the
 #: lowest, the recorder, at 40), so they never delay a tick
 CLIENT_PRIORITY = 1
 

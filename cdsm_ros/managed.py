@@ -33,7 +33,7 @@ Parameters change at run time by their schema's ``changes`` (cdsm_core/config.py
 * everything else is read once (read-only; rclpy refuses a set).
 
 Transitions come over the standard lifecycle_msgs services (``~/change_state``,
-``~/get_state``, ...): the bring-up (cdsm_ros/bringup.py) drives them as a lifecycle manager
+``~/get_state``, ...): the bring-up (cdsm_ros/bringup_monitor.py) drives them as a lifecycle manager
 does, ``cdsm lifecycle`` by hand.  With ``autostart`` (the default) a node configures and
 activates itself at start, so ``ros2 run`` of the nodes one by one still runs the arm.
 """

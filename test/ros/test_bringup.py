@@ -167,13 +167,13 @@ def test_another_robots_files_reach_every_node_and_a_bad_one_stops_the_run_befor
     from cdsm_core.node_parameters import (HardwareParameters, HighLevelParameters, LowLevelParameters,
                                            RobotStateParameters, TrajectoryPublisherParameters)
     from cdsm_core.config import settings
-    from cdsm_ros import bringup
+    from cdsm_ros.bringup_parameters import overlay
     folder = ROOT / 'config' / 'generated3'
     args = SimpleNamespace(control_cpus='', other_cpus='', realtime=True, reference=False,
                            robot=str(folder / 'robot.yaml'), experiment=str(folder / 'experiment.yaml'),
                            controllers=str(folder / 'controllers.yaml'), plant=str(folder / 'plant.yaml'),
                            hardware_backend='my_arm.driver:MyArm')
-    written = yaml.safe_load(bringup.overlay('theorem1', args, tmp_path / 'overlay.yaml').read_text())
+    written = yaml.safe_load(overlay('theorem1', args, tmp_path / 'overlay.yaml').read_text())
     expected = {'robot_config': 'robot.yaml', 'experiment_config': 'experiment.yaml',
                 'controller_config': 'controllers.yaml', 'plant_config': 'plant.yaml'}
     schemas = {'trajectory_publisher': TrajectoryPublisherParameters, 'high_level_controller': HighLevelParameters,

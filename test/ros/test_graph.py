@@ -150,7 +150,7 @@ def graph(module_ros_domain, tmp_path_factory):
     # As `cdsm run` starts them: the control processes on SCHED_FIFO (a node that may not
     # falls back to the normal scheduler with a warning).  Each logs to a file: a pipe nobody
     # reads fills up (64 KiB of warnings on a loaded machine) and blocks the node mid-tick.
-    from cdsm_ros.bringup import PRIORITIES
+    from cdsm_ros.bringup_parameters import PRIORITIES
     logs = tmp_path_factory.mktemp('graph_logs')
     # the probe sends a trajectory too (the mid-run test): an accepted source of the high level's
     extra = {'high_level_controller': ('-p', 'trajectory_source:=[trajectory_publisher, test_probe]')}
@@ -480,7 +480,7 @@ def test_estop_latches_holds_and_reset_resumes_on_a_fresh_command(graph, tmp_pat
     assert probe.wait(30.0, lambda: stamp_span(probe.rx['hardware_node/state']) >= 0.3)
     assert all(code == 0.0 for _, code in probe.hardware_state())      # waiting: no command yet
     log = tmp_path / 'low_level_controller.log'
-    from cdsm_ros.bringup import PRIORITIES
+    from cdsm_ros.bringup_parameters import PRIORITIES
     # restarted as the fixture started it (on SCHED_FIFO): on the normal scheduler beside the
     # real-time nodes a loaded machine starved it into stale holds and a watchdog trip
     procs['low_level_controller'] = start('low_level_controller', probe.domain, '-p',

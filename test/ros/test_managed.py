@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from cdsm_ros.bringup import PRIORITIES
+from cdsm_ros.bringup_parameters import PRIORITIES
 from test_graph import Probe, ROOT, named, ros_env, start, stop
 from capacity_gate import require_realtime_host
 

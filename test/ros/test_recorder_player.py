@@ -19,7 +19,7 @@ from cdsm_core.io.bag_format import BagError, qos_profile
 from cdsm_core.io.bag_reader import read_bag
 from cdsm_core.io.bag_recovery import recover_bag
 from cdsm_core.io.bag_writer import BagWriter
-from cdsm_ros.bringup import PRIORITIES
+from cdsm_ros.bringup_parameters import PRIORITIES
 from bag_progress import flushed_messages
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -341,7 +341,7 @@ SAMPLE_TOPICS = ('/joint_states', '/cable_tensions')
 REFERENCE_BAGS = sorted(p for p in (ROOT / 'bags' / 'reference').iterdir() if (p / 'metadata.yaml').is_file())
 
 
-PLAYER_PRIORITY = 50      # SCHED_FIFO, below the graph's nodes (cdsm_ros.bringup.PRIORITIES)
+PLAYER_PRIORITY = 50      # SCHED_FIFO, below the graph's nodes (cdsm_ros.bringup_parameters.PRIORITIES)
 LISTENER_PRIORITY = 45
 
 
