@@ -8,7 +8,7 @@
    wheels' re-execution of every Python process (the ``ros_wheels_bootstrapper.pth`` that
    sets LD_LIBRARY_PATH and execs the interpreter again) and without it
    (_ROS_WHEELS_BOOTSTRAP_COMPLETE=1 and CDSM_SKIPPED_BOOTSTRAP=1 set beforehand, as a
-   wrapper would: cdsm_ros/ctl.py re-executes itself with the bootstrap before it needs ROS); a bare
+   wrapper would: cdsm_ros/ctl_drives.py re-executes itself with the bootstrap before it needs ROS); a bare
    ``python -c pass`` both ways for scale; and the server's ``poll()`` with nothing waiting
    (what the hardware node pays every tick).
 2. Starts the graph (`cdsm run --law LAW --no-analysis`, the bring-up, SCHED_FIFO as it
@@ -96,7 +96,7 @@ def row(name: str, values, unit_scale: float = 1e3) -> str:
 # ---------------------------------------------------------------------- 1. start-up
 def startup(command: str, repeats: int) -> list[str]:
     """Wall times of the client against a stand-in server, and of a bare interpreter."""
-    from cdsm_ros.ctl import local_control
+    from cdsm_ros.ctl_drives import local_control
     lc = local_control()
     domain = 250 + os.getpid() % 5     # a domain of its own: only the stand-in serves it
     server = lc.LocalControlServer('/hardware_node', domain)
@@ -238,7 +238,7 @@ def graph_run(args) -> list[str]:
     # this process above the normal ones (it reads the hardware's stamps, but a starved reader
     # misses samples); its children, the shells running cdsm, start on the normal scheduler,
     # as a user's do
-    from cdsm_ros.ctl import above_normal_processes
+    from cdsm_ros.ctl_drives import above_normal_processes
     above_normal_processes()
     watch = Watch(domain)
     rng = random.Random(args.seed)

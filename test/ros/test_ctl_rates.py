@@ -1,7 +1,7 @@
 """`cdsm status`'s joint_states rate: the publisher's, from the stamps, even when the shell
 that listens is starved and hears the samples in bursts with gaps (as beside the SCHED_FIFO
 graph on 2 cores)."""
-from cdsm_ros.ctl import sample_rates
+from cdsm_ros.ctl_client import sample_rates
 
 TICK_NS = 4_000_000
 
