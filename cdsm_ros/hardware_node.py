@@ -51,12 +51,19 @@ from cdsm_core.runtime.device_status import DeviceMonitor
 from cdsm_core.runtime.drive_cycle import DriveCycle
 from cdsm_core.runtime.hardware_interface import (BackendError, LimitsRefused, load_backend, motor_names,
                                                   offers_truth, set_limits_of)
+from cdsm_core.runtime.drive_supervisor import ESTOP, INACTIVE, RUNNING, SAFE, WAITING
+from cdsm_core.runtime.input_checks import InputGuard, Rejected, joint_state_fields, parse_joint_state
 from cdsm_core.runtime.local_control import LocalControlError
+from cdsm_core.runtime.loop_stats import LoopStats
 
-from . import common as c
 from .command_guard import CommandGuard
+from .diagnostics import Diagnostics, EventLog, Sections
 from .managed import ManagedNode
+from .messages import Clock, FixedPublisher, StatePublisher, set_stamp
 from .operator_commands import OperatorCommands
+from .parameters import ParameterError
+from .qos import qos_profiles
+from .spin import run_node, running, spin_until
 
 
 class HardwareNode(ManagedNode):
@@ -73,19 +80,19 @@ class HardwareNode(ManagedNode):
         p = self.p
         self.period = p.period
         if p.hardware_config and not os.path.isfile(p.hardware_config):
-            raise c.ParameterError(f'{self.get_fully_qualified_name()}: parameter \'hardware_config\': '
+            raise ParameterError(f'{self.get_fully_qualified_name()}: parameter \'hardware_config\': '
                                    f'no such file {p.hardware_config}')
         where = f'{self.get_fully_qualified_name()}: parameter \'hardware_backend\''
         try:
             self.backend_class = load_backend(p.hardware_backend)
         except BackendError as exc:
-            raise c.ParameterError(f'{where}: {exc}') from None
+            raise ParameterError(f'{where}: {exc}') from None
         self.backend = self.cycle = None
         self.ticking = False        # the drives' cycle runs: from the first activate to cleanup
         try:
             self.operator = OperatorCommands(self)     # e-stop and reset: the local socket, the services
         except LocalControlError as exc:
-            raise c.ParameterError(f'{self.get_fully_qualified_name()}: {exc}') from None
+            raise ParameterError(f'{self.get_fully_qualified_name()}: {exc}') from None
 
     def configure(self) -> None:
         p = self.p
@@ -105,9 +112,9 @@ class HardwareNode(ManagedNode):
         self.motors = list(motor_names(self.robot))
         self.cables = list(self.robot.cable_names)
 
-        qos = c.qos_profiles()
+        qos = qos_profiles()
         n, m_ = self.robot.n, self.robot.m
-        self.pubs = {name: c.FixedPublisher(self, JointState, name, names, lengths, qos['stream_pub'])
+        self.pubs = {name: FixedPublisher(self, JointState, name, names, lengths, qos['stream_pub'])
                      for name, names, lengths in (
                          (T.relative(T.JOINT_STATES), self.joints, (n, n, 0)),
                          (T.relative(T.MOTOR_STATES), self.motors, (m_, m_, m_)),
@@ -115,19 +122,19 @@ class HardwareNode(ManagedNode):
         # the simulation's truth, for analysis only (published after everything the cycle uses)
         self.truth_pubs = None
         if offers_truth(self.backend):
-            self.truth_pubs = (c.FixedPublisher(self, JointState, T.private(T.TRUTH), self.joints, (n, n, 0),
+            self.truth_pubs = (FixedPublisher(self, JointState, T.private(T.TRUTH), self.joints, (n, n, 0),
                                                 qos['stream_pub']),
-                               c.FixedPublisher(self, JointState, T.private(T.TRUTH_TENSIONS), self.cables,
+                               FixedPublisher(self, JointState, T.private(T.TRUTH_TENSIONS), self.cables,
                                                 (0, 0, m_), qos['stream_pub']))
-        self.state_pub = c.StatePublisher(self)
+        self.state_pub = StatePublisher(self)
         # a command stamped ahead of the drives' clock is refused: it would never look stale
-        self.guard = c.InputGuard('motor_command', self.get_logger(), max_ahead=p.max_stamp_ahead,
+        self.guard = InputGuard('motor_command', self.get_logger(), max_ahead=p.max_stamp_ahead,
                                   clock=lambda: self.clock.now())
         self.command_guard = CommandGuard(self, self.resolve_topic_name(T.relative(T.MOTOR_COMMAND)),
                                           p.command_source, self.get_namespace())
         self.guard_reported = ''
-        self.stats = c.LoopStats(self.period)
-        self.diag = c.Diagnostics(self, self.stats, [self.guard], p.diagnostics_period)
+        self.stats = LoopStats(self.period)
+        self.diag = Diagnostics(self, self.stats, [self.guard], p.diagnostics_period)
         self.diag.extra = self.diag_values
         self.device_monitor = DeviceMonitor(self.robot, self.robot.name, self.period, torque_limits)
         self.robot.cable_terms(self.q0)     # cable_tensions' length and rate: compiled now, not in the loop
@@ -136,15 +143,15 @@ class HardwareNode(ManagedNode):
         self.operator.create_services()
         self.tick_ns = 0            # stamp of the current tick (wall ns)
         self.publish_delay = []
-        self.clock = c.Clock()      # stamps: wall time at start + monotonic time since
+        self.clock = Clock()      # stamps: wall time at start + monotonic time since
         self.receipt_msg = JointState()
         self.receipt_pub = self.create_publisher(JointState, T.private(T.COMMAND_RECEIPTS), qos['stream_pub'])
         self.receipt_names = [f'command_{i + 1}' for i in range(64)]
-        self.events = c.EventLog(self.get_logger())
+        self.events = EventLog(self.get_logger())
         # the drives' cycle: supervisor, receipts and coverage counters (the headless loop's too)
         self.cycle = DriveCycle(self.backend, self.robot, self.period, self.p, self.cycle_event)
-        self.parts = c.Sections()
-        self.loop_parts = c.Sections()
+        self.parts = Sections()
+        self.loop_parts = Sections()
         self.get_logger().info(f'hardware configured ({self.backend_name}): q(0) = {np.round(self.q0, 4).tolist()} '
                                f'rad, {1 / self.period:.0f} Hz, watchdog {p.watchdog_timeout * 1e3:.0f} ms')
 
@@ -215,14 +222,6 @@ class HardwareNode(ManagedNode):
                                f'tension limit {settings.tension_limit} N (backend and supervisor)')
         return None
 
-    def backend_limits(self):
-        """(torque limit per motor [N m], tension limit [N]) the backend holds now, where it
-        says (the plant backend does): what a test compares with the supervisor's."""
-        torque = getattr(self.backend, 'torque_limit', None)
-        tension = getattr(self.backend, 'tension_limit', None)
-        return (None if torque is None else np.asarray(torque, float).tolist(),
-                None if tension is None else float(tension))
-
     def cleanup(self) -> None:
         """Drives off (the backend's deactivate): the cycle stops."""
         self.ticking = False
@@ -236,16 +235,16 @@ class HardwareNode(ManagedNode):
     # ------------------------------------------------------------------ inputs
     def on_command(self, msg: JointState, info=None) -> None:
         if not self.active:             # configured, not active: the drives take no command
-            self.guard.reject(c.Rejected('inactive', 'the hardware node is not active'))
+            self.guard.reject(Rejected('inactive', 'the hardware node is not active'))
             return
         refused = self.command_guard.check(info)
         if refused is not None:         # not from the one expected publisher: never applied
-            self.guard.reject(c.Rejected(refused, f'motor_command refused ({refused}): '
+            self.guard.reject(Rejected(refused, f'motor_command refused ({refused}): '
                                                   f'{self.command_guard.describe() or "not the expected writer"}'))
             self.guard_changed()
             return
-        stamp, names, fields = c.joint_state_fields(msg)
-        parsed = self.guard(c.parse_joint_state, stamp, names, fields, self.motors, ('effort',))
+        stamp, names, fields = joint_state_fields(msg)
+        parsed = self.guard(parse_joint_state, stamp, names, fields, self.motors, ('effort',))
         if parsed is None:
             return
         # arrival on the drive's own time base (a VM stall can step the wall clock against
@@ -313,7 +312,7 @@ class HardwareNode(ManagedNode):
             msg.name = self.receipt_names[:len(receipts)]
             msg.position = [(arrival - sample) * 1e-9 for sample, arrival in receipts]
             msg.velocity = [(stamp - sample) * 1e-9 for sample, _ in receipts]
-        c.set_stamp(msg.header.stamp, stamp)
+        set_stamp(msg.header.stamp, stamp)
         self.receipt_pub.publish(msg)
 
     def state_changed(self, stamp: int) -> None:
@@ -322,12 +321,12 @@ class HardwareNode(ManagedNode):
         (was, was_stale), self.last_state = self.last_state, (sup.state, sup.stale)
         when = f'sample {stamp * 1e-9:.3f}'
         if sup.state != was:
-            if sup.state in (c.SAFE, c.ESTOP):
+            if sup.state in (SAFE, ESTOP):
                 self.get_logger().error(f'drives {sup.state.upper()} (quick stop and hold) at {when}: '
                                         f'{sup.reason} [trips: {sup.trips}]')
             else:
                 self.get_logger().warning(f'drives {sup.state} at {when}: {sup.reason}')
-        elif sup.stale != was_stale and sup.state == c.RUNNING:
+        elif sup.stale != was_stale and sup.state == RUNNING:
             if sup.stale:
                 self.events('stale_hold', f'no fresh motor command for {sup.stale_ns * 1e-6:.0f} ms at '
                             f'{when}: drives holding their tensions until one arrives')
@@ -345,13 +344,13 @@ class HardwareNode(ManagedNode):
                   'command_source': self.command_guard.expected_name or 'not seen yet',
                   'command_guard': self.command_guard.describe() or 'one publisher',
                   # the backend's limits beside the supervisor's (they change together)
-                  'backend_torque_limit': self.backend_limits()[0] or 'not reported',
-                  'backend_tension_limit': self.backend_limits()[1] or 'not reported',
+                  'backend_torque_limit': self.cycle.backend_limits()[0] or 'not reported',
+                  'backend_tension_limit': self.cycle.backend_limits()[1] or 'not reported',
                   **self.operator.values(),
                   'note': 'latency_* = sample stamp -> motor_command received here'}
         if self.publish_delay:
             values['publish_delay_p99_ms'] = 1e3 * float(np.percentile(self.publish_delay, 99))
-        level = {c.RUNNING: 0, c.WAITING: 0, c.INACTIVE: 0, c.SAFE: 2, c.ESTOP: 2}[sup.state]
+        level = {RUNNING: 0, WAITING: 0, INACTIVE: 0, SAFE: 2, ESTOP: 2}[sup.state]
         if self.command_guard.holding and level < 2:
             return values, 2, f'{sup.state}, holding: {self.command_guard.describe() or "foreign command sequence"}'
         return values, level, f'{sup.state}: {sup.reason}'
@@ -365,15 +364,15 @@ class HardwareNode(ManagedNode):
     def run(self, executor) -> None:
         period_ns = int(self.period * 1e9)
         deadline = time.monotonic_ns()
-        while c.running():
+        while running():
             if not self.ticking:         # unconfigured, or configured and never activated
                 executor.spin_once(timeout_sec=0.05)
                 self.operator.poll()
                 self.operator.answer()
                 deadline = time.monotonic_ns()
                 continue
-            c.spin_until(executor, self, deadline)
-            if not c.running() or not self.ticking:
+            spin_until(executor, self, deadline)
+            if not running() or not self.ticking:
                 continue
             now = time.monotonic_ns()
             if now - deadline > 100 * period_ns:     # stalled > 0.4 s: resynchronise, do not race
@@ -392,7 +391,7 @@ class HardwareNode(ManagedNode):
 
 
 def main(args=None) -> int:
-    return c.run_node(HardwareNode, args)
+    return run_node(HardwareNode, args)
 
 
 if __name__ == '__main__':

@@ -227,3 +227,11 @@ class DriveCycle:
                 'backend_errors': self.backend_errors, 'guard_hold_ticks': sup.guard_ticks,
                 'slack_events': sup.slack_events, 'hardware_estop': self.hardware_estop or 'closed',
                 'torque_limit': np.round(sup.torque_limit, 6).tolist(), 'tension_limit': sup.tension_limit}
+
+    def backend_limits(self) -> tuple[list | None, float | None]:
+        """(torque limit per motor [N m], tension limit [N]) the backend holds now, where it
+        says (the plant backend does): what a test compares with the supervisor's."""
+        torque = getattr(self.backend, 'torque_limit', None)
+        tension = getattr(self.backend, 'tension_limit', None)
+        return (None if torque is None else np.asarray(torque, float).tolist(),
+                None if tension is None else float(tension))
