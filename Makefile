@@ -54,7 +54,7 @@ bench: install-self
 soak: install-self
 	$(PY) bench/soak.py --runs 10 --out runs/soak
 
-# config/nodes.yaml, README's parameter table and docs/CONFIG.md, from the schemas in the code
+# config/nodes.yaml, docs/GUIDE.md's parameter table and docs/CONFIG.md, from the schemas in the code
 docs: $(STAMP)
 	$(PY) -m cdsm_core.reference_docs --write
 

@@ -1,4 +1,4 @@
-"""config/nodes.yaml, README's parameter table and docs/CONFIG.md are generated from the
+"""config/nodes.yaml, docs/GUIDE.md's parameter table and docs/CONFIG.md are generated from the
 schemas (cdsm_core/reference_docs.py): regenerated here, they must equal what the checkout holds."""
 import dataclasses
 import shutil
@@ -25,13 +25,14 @@ def test_a_hand_edit_is_caught(tmp_path):
     for name in ('config/nodes.yaml', 'docs/CONFIG.md'):
         (tmp_path / name).parent.mkdir(exist_ok=True)
         shutil.copy(ROOT / name, tmp_path / name)
-    readme = (ROOT / 'README.md').read_text(encoding='utf-8')
-    (tmp_path / 'README.md').write_text(readme.replace('| `watchdog_timeout` | `0.1` |',
-                                                       '| `watchdog_timeout` | `0.2` |'), encoding='utf-8')
+    guide = (ROOT / 'docs' / 'GUIDE.md').read_text(encoding='utf-8')
+    assert '| `watchdog_timeout` | `0.1` |' in guide
+    (tmp_path / 'docs' / 'GUIDE.md').write_text(guide.replace('| `watchdog_timeout` | `0.1` |',
+                                                              '| `watchdog_timeout` | `0.2` |'), encoding='utf-8')
     yaml_path = tmp_path / 'config' / 'nodes.yaml'
     yaml_path.write_text(yaml_path.read_text().replace('watchdog_timeout: 0.1 ', 'watchdog_timeout: 0.2 '))
     stale = [p for p, text in generated_files(tmp_path).items() if p.read_text(encoding='utf-8') != text]
-    assert sorted(p.name for p in stale) == ['README.md', 'nodes.yaml']      # CONFIG.md untouched
+    assert sorted(p.name for p in stale) == ['GUIDE.md', 'nodes.yaml']       # CONFIG.md untouched
 
 
 def test_nodes_yaml_holds_every_default_with_its_ros_type():

@@ -1,8 +1,8 @@
 """The tuned gains (bench/campaign/tuned_gains.yaml) on the *default* plant, config/plant.yaml,
 with its capstan friction of fixed direction and with the sliding direction of the
 uncertainty set: does what the campaign tuned carry over?  Headless, the experiment's own
-start and loop; one line per run, stored in bench/campaign/default_plant.csv (README quotes
-it; test/sim/test_readme_campaign.py checks the quote).
+start and loop; one line per run, stored in bench/campaign/default_plant.csv (docs/CAMPAIGN.md quotes
+it; test/sim/test_campaign_doc.py checks the quote).
 
     .venv/bin/python bench/campaign/default_plant.py [--laws theorem1 pid]
 """

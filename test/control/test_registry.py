@@ -21,7 +21,7 @@ TEXT = {'.py', '.yaml', '.yml', '.xml', '.md', '.txt', '.cfg', '.toml', '.json'}
 
 def text_files():
     """What a developer writes: the files generated from the registry and the schemas
-    (cdsm_core/reference_docs.py: docs/CONFIG.md, config/nodes.yaml, README's table) list
+    (cdsm_core/reference_docs.py: docs/CONFIG.md, config/nodes.yaml, docs/GUIDE.md's table) list
     every law by themselves."""
     from cdsm_core.reference_docs import generated_files
     generated = set(generated_files(ROOT))

@@ -1,5 +1,5 @@
-"""The topic contract (cdsm_core/io/topics.py) against what holds it to account: README's
-Topics table, a headless bag (cdsm sim's writer), the reference bags recorded from the ROS
+"""The topic contract (cdsm_core/io/topics.py) against what holds it to account: the user
+guide's Topics table, README's nodes-and-topics table, a headless bag (cdsm sim's writer), the reference bags recorded from the ROS
 graph (what the nodes publish), and the recorder-side checks that must be able to fail."""
 import re
 from pathlib import Path
@@ -17,10 +17,10 @@ CONFIG = ROOT / 'config'
 REFERENCE = ROOT / 'bags' / 'reference'
 
 
-def _readme_topics() -> dict[str, str]:
-    """README's "Topics" table: first column (relative name in backticks) -> type column."""
-    text = (ROOT / 'README.md').read_text()
-    section = text.split('### Topics', 1)[1].split('\n#', 1)[0]
+def _guide_topics() -> dict[str, str]:
+    """docs/GUIDE.md's "Topics" table: first column (relative name in backticks) -> type column."""
+    text = (ROOT / 'docs' / 'GUIDE.md').read_text()
+    section = text.split('\n## Topics\n', 1)[1].split('\n#', 1)[0]
     rows = {}
     for line in section.splitlines():
         match = re.match(r'^\| `([^`]+)` \| ([\w/]+)', line)
@@ -29,20 +29,49 @@ def _readme_topics() -> dict[str, str]:
     return rows
 
 
-def test_readme_table_and_the_contract_name_the_same_topics_and_types():
-    rows = _readme_topics()
-    assert rows, 'no Topics table found in README.md'
+def test_guide_table_and_the_contract_name_the_same_topics_and_types():
+    rows = _guide_topics()
+    assert rows, 'no Topics table found in docs/GUIDE.md'
     covered = set()
     for name, readme_type in rows.items():
         if name in (T.STATE, T.GAINS):   # one row for every node's ~/state (~/gains)
             matches = [t for t in T.TOPICS.values() if t.name.endswith(name[1:])]
         else:
             matches = [T.TOPICS.get(name if name.startswith('/') else '/' + name)]
-        assert matches and None not in matches, f'README topic {name} is not in cdsm_core/io/topics.py'
+        assert matches and None not in matches, f'docs/GUIDE.md topic {name} is not in cdsm_core/io/topics.py'
         for topic in matches:
             package, _, kind = topic.msgtype.split('/')
             assert readme_type == f'{package}/{kind}', (name, readme_type, topic.msgtype)
             covered.add(topic.name)
+    assert covered == set(T.TOPICS), f'not in docs/GUIDE.md: {sorted(set(T.TOPICS) - covered)}'
+
+
+def _readme_node_topics() -> set[str]:
+    """Every backticked topic name in README's "Nodes and topics" table (services left out),
+    as the absolute name a node's relative one resolves to (``~/x`` of every node)."""
+    text = (ROOT / 'README.md').read_text()
+    section = text.split('\n## Nodes and topics\n', 1)[1].split('\n## ', 1)[0]
+    names = set()
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip('|').split('|')]
+        if len(cells) != 4 or not cells[0].startswith('`') and cells[0] != 'every node':
+            continue
+        node = cells[0].strip('`')
+        for cell in cells[2:]:
+            for name in re.findall(r'`([^`]+)`', cell.split('services')[0]):
+                names.add(name if name.startswith('/') else '/' + name if not name.startswith('~')
+                          else f'/{node}/{name[2:]}' if node != 'every node' else name)
+    return names
+
+
+def test_readme_nodes_table_names_only_contract_topics_and_all_of_them():
+    names = _readme_node_topics()
+    assert names, 'no Nodes and topics table found in README.md'
+    per_node = {name for name in names if name.startswith('~/')}
+    absolute = names - per_node
+    assert absolute <= set(T.TOPICS), f'README names topics not in the contract: {sorted(absolute - set(T.TOPICS))}'
+    # ~/state, ~/gains under "every node" or a node stand for each node's own
+    covered = absolute | {t for t in T.TOPICS for name in per_node if t.endswith(name[1:])}
     assert covered == set(T.TOPICS), f'not in README: {sorted(set(T.TOPICS) - covered)}'
 
 

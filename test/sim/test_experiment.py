@@ -1,4 +1,4 @@
-"""The headless experiment with the default config meets the experiment's targets (README, headless results).
+"""The headless experiment with the default config meets the experiment's targets (docs/PAPER.md, the example run).
 
 One 10 s run per law through the full cascade (law -> tension distribution ->
 Theorem 3 -> simulated hardware with model error and sensor noise)."""

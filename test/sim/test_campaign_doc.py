@@ -1,6 +1,6 @@
-"""README's campaign figures are the stored results': its held-out table and its Spearman
+"""docs/CAMPAIGN.md's figures are the stored results': its held-out table and its Spearman
 sentence recomputed here from bench/campaign/results.csv (numpy and scipy directly, not the
-report's formatting) must equal what README prints, to the digits it prints."""
+report's formatting) must equal what the page prints, to the digits it prints."""
 import re
 from pathlib import Path
 
@@ -11,7 +11,7 @@ from scipy.stats import spearmanr
 from cdsm_core.sim.campaign import read_csv
 
 ROOT = Path(__file__).resolve().parents[2]
-README = (ROOT / 'README.md').read_text()
+PAGE = (ROOT / 'docs' / 'CAMPAIGN.md').read_text()
 ROWS = read_csv(ROOT / 'bench' / 'campaign' / 'results.csv')
 COLUMNS = ('theorem1', 'theorem2', 'pid', 'pd_gravity', 'theorem1_fixed', 'theorem1_no_robust')
 
@@ -21,14 +21,14 @@ def runs(law):
 
 
 def table_row(label):
-    line = next(line for line in README.splitlines() if line.startswith(f'| {label}'))
+    line = next(line for line in PAGE.splitlines() if line.startswith(f'| {label}'))
     cells = [c.strip().replace('**', '') for c in re.split(r'(?<!\\)\|', line.strip().strip('|'))[1:]]
     assert len(cells) == len(COLUMNS), line
     return [cell.split(' / ') for cell in cells]
 
 
 def agrees(printed: str, value: float) -> bool:
-    """``printed`` (as README writes it) is ``value`` rounded to the digits printed."""
+    """``printed`` (as the page writes it) is ``value`` rounded to the digits printed."""
     decimals = len(printed.split('.')[1]) if '.' in printed else 0
     return abs(float(printed) - value) <= 0.5 * 10 ** -decimals + 1e-12
 
@@ -62,7 +62,7 @@ def test_the_spearman_sentence():
     def rho(law, param):
         good = runs(law)
         return spearmanr([r[f'draw_{param}'] for r in good], [r['rms_q_after5'] for r in good]).statistic
-    text = ' '.join(README.split())
+    text = ' '.join(PAGE.split())
     sentence = text[text.index('follows the true capstan coefficient'):text.index('(the loss rate')]
     printed = re.findall(r'-?\d\.\d\d', sentence)
     expected = [rho('theorem1', 'capstan_friction'), rho('theorem1_no_robust', 'capstan_friction'),
@@ -77,9 +77,9 @@ def test_the_spearman_sentence():
 
 
 def test_the_default_plant_sentence():
-    """The tuned gains on the default plant: README quotes bench/campaign/default_plant.csv."""
+    """The tuned gains on the default plant: the page quotes bench/campaign/default_plant.csv."""
     runs_ = {(r['law'], r['capstan_direction']): r for r in read_csv(ROOT / 'bench' / 'campaign' / 'default_plant.csv')}
-    text = ' '.join(README.split())
+    text = ' '.join(PAGE.split())
     sentence = text[text.index('tuned Theorem 1 trips the drives at'):text.index('without a trip')]
     found = re.search(r'trips the drives at (\d+\.\d) s \((\d+) N\) and tuned PID oscillates \(RMS \|\|q~\|\| '
                       r'(\d\.\d\d) rad\); with sliding friction on the same plant they run at (\d\.\d+) and '
@@ -93,7 +93,7 @@ def test_the_default_plant_sentence():
         assert agrees(printed, run['rms_q']) and run['trips'] == 0
 
 
-def test_the_optima_at_the_edge_are_the_ones_readme_names():
+def test_the_optima_at_the_edge_are_the_ones_the_page_names():
     import yaml
     from cdsm_core.sim.campaign_report import at_the_edge
     tuned = yaml.safe_load((ROOT / 'bench' / 'campaign' / 'tuned_gains.yaml').read_text())
@@ -101,7 +101,7 @@ def test_the_optima_at_the_edge_are_the_ones_readme_names():
     lambdas = {law for law, entry in tuned.items() if 'Lambda' in entry['multipliers']}
     assert flagged == {(law, 'Lambda') for law in lambdas} | {('theorem1', 'rho'), ('pid', 'K_I')}
     values = [tuned[law]['multipliers']['Lambda'] for law in lambdas]
-    text = ' '.join(README.split())
+    text = ' '.join(PAGE.split())
     assert f'({min(values):.2f}-{max(values):.2f} of at most 4)' in text
     assert f"Theorem 1's rho ({tuned['theorem1']['multipliers']['rho']:.2f})" in text
     assert f"PID's K_I ({tuned['pid']['multipliers']['K_I']:.3f} of at least 0.25)" in text
