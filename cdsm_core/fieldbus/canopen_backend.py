@@ -67,7 +67,7 @@ class CanopenBackend(HardwareInterface):
         path = check_path(settings.get('hardware_config'))
         self.robot, self.period, self.m = robot, float(period), robot.m
         self.motor_names = motor_names(robot)
-        config = self.config = load_bus_config(path, robot, self.motor_names)
+        config = self.config = self._load_config(path, robot)
         check_timing(config, self.period)
         self.scaling = config.scaling
         self.lead = np.asarray(robot.drive.lead, float)
@@ -83,6 +83,9 @@ class CanopenBackend(HardwareInterface):
         self.master = CanopenMaster(config)
         self._up()
         self.active = False
+
+    def _load_config(self, path, robot):
+        return load_bus_config(path, robot, self.motor_names)
 
     def _up(self) -> None:
         self.master.connect()

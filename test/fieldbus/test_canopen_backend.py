@@ -14,6 +14,7 @@ from cdsm_core.fieldbus import cia402
 from cdsm_core.fieldbus.bus_config import frame_bits, load_bus_config
 from cdsm_core.fieldbus.canopen_backend import CanopenBackend
 from cdsm_core.fieldbus.sim_slaves import start_slaves
+from cdsm_core.fieldbus.simulated_bus import SimulatedBusBackend
 from cdsm_core.model.robot import robot_from_dict
 from cdsm_core.runtime.conformance import check_backend
 from cdsm_core.runtime.hardware_interface import HardwareError, motor_names
@@ -83,6 +84,60 @@ def test_the_canopen_backend_conforms_over_the_bus(make, robot, q0, slaves):
     half_step = 0.5e-3 * robot.drive.torque_limit[0] * (1 + 1e-9)
     failures = check_backend(make, robot, q0, torque_tolerance=half_step, press_estop=press)
     assert failures == [], '\n'.join(map(str, failures))
+
+
+class LimpHold(CanopenBackend):
+    """Quick stop without the static torque: the drives hold on their stiffness alone."""
+    def _hold_offset(self, sample):
+        return np.zeros(self.m, int)
+
+
+class SwappedDrives(CanopenBackend):
+    """Reports the drives' values under each other's names (a wrong node id table)."""
+    def _cycle(self):
+        sample = super()._cycle()
+        return type(sample)(**{**sample.__dict__, 'motor_names': sample.motor_names[::-1]})
+
+
+@pytest.mark.parametrize('cls, rule', [(LimpHold, 'hold_keeps_still'), (SwappedDrives, 'names_map_channels')])
+def test_a_broken_canopen_backend_fails_the_suite(cls, rule, robot, q0, slaves):
+    def make():
+        slaves.restore()
+        slaves.reset(q0)
+        backend = cls()
+        backend.configure(robot, PERIOD, settings(robot))
+        return backend
+    failures = check_backend(make, robot, q0, torque_tolerance=0.5e-3 * robot.drive.torque_limit[0],
+                             rules=(rule,))
+    assert [f.rule for f in failures] == [rule], failures
+
+
+def test_the_simulated_bus_backend_brings_its_own_slaves(robot, q0):
+    """The backend a graph selects by name: its slaves on a channel of its own (the module's
+    slaves on the configured channel never answer it), its own e-stop button, the plant's truth."""
+    made = []
+
+    def make():
+        backend = SimulatedBusBackend()
+        backend.configure(robot, PERIOD, {**settings(robot), 'plant_config': str(CONFIG / 'plant.yaml'), 'seed': 3})
+        made.append(backend)
+        return backend
+    try:
+        assert check_backend(make, robot, q0, rules=('estop_input',)) == []
+        backend = made[0]
+        backend.configure(robot, PERIOD, {**settings(robot), 'plant_config': str(CONFIG / 'plant.yaml'), 'seed': 3})
+        backend.activate(q0)
+        for _ in range(25):
+            backend.hold()
+            sample = backend.read()
+        truth = backend.truth()
+        assert truth.stamp_ns == sample.stamp_ns == 25 * int(PERIOD * 1e9)
+        # the encoders read the truth to within their resolution and noise (17 bits, 0.5 count)
+        assert np.max(np.abs(sample.joint_position - truth.joint_position)) < 5 * backend.scaling.joint_rad
+        assert backend.config.bus.channel != load_bus_config(BUS, robot, motor_names(robot)).bus.channel
+    finally:
+        for backend in made:
+            backend.close()
 
 
 # ---------------------------------------------------------------------- the 402 state machine
