@@ -1,7 +1,8 @@
 """The CANopen backend with its simulated slaves in the same process: the whole bus for a graph.
 
 ``hardware_backend: 'cdsm_core.fieldbus.simulated_bus:SimulatedBusBackend'`` with
-``hardware_config`` the bus configuration (config/canopen/bus.yaml, interface ``virtual``).
+``hardware_config`` the bus configuration (interface ``virtual``; '' = the packaged
+config/canopen/bus.yaml, so ``cdsm run --hardware-backend ...`` alone runs through the bus).
 configure starts the simulated slaves (cdsm_core/fieldbus/sim_slaves.py) with the plant of the
 node's ``robot_config`` / ``plant_config`` / ``seed``, each in its own thread, on a channel of
 python-can's in-process virtual bus of this backend's own (two such backends in one process
@@ -18,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 
-from cdsm_core.config import ConfigError, load_yaml
+from cdsm_core.config import ConfigError, config_file, load_yaml
 from cdsm_core.fieldbus.bus_config import load_bus_config
 from cdsm_core.fieldbus.canopen_backend import CanopenBackend
 from cdsm_core.fieldbus.sim_slaves import SimulatedSlaves
@@ -36,6 +37,8 @@ class SimulatedBusBackend(CanopenBackend):
         self.slaves: SimulatedSlaves | None = None
 
     def configure(self, robot, period, settings) -> None:
+        settings = dict(settings)
+        settings['hardware_config'] = settings.get('hardware_config') or str(config_file('canopen/bus.yaml'))
         self._settings = settings
         self.close()
         super().configure(robot, period, settings)

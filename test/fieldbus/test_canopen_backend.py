@@ -124,8 +124,9 @@ def test_the_simulated_bus_backend_brings_its_own_slaves(robot, q0):
         return backend
     try:
         assert check_backend(make, robot, q0, rules=('estop_input',)) == []
-        backend = made[0]
-        backend.configure(robot, PERIOD, {**settings(robot), 'plant_config': str(CONFIG / 'plant.yaml'), 'seed': 3})
+        backend = made[0]          # configured again, with the node's default '': the packaged bus
+        backend.configure(robot, PERIOD, {**settings(robot, ''), 'plant_config': str(CONFIG / 'plant.yaml'),
+                                          'seed': 3})
         backend.activate(q0)
         for _ in range(25):
             backend.hold()
