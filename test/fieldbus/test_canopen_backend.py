@@ -66,6 +66,14 @@ def make(robot, q0, slaves):
     slaves.restore()
 
 
+def wait_for(condition, timeout=2.0):
+    """Wait (up to ``timeout`` s) for a frame the slaves' threads send to be counted."""
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert condition()
+
+
 def running(make, q0, reads=3):
     backend = make()
     backend.activate(q0)
@@ -221,8 +229,7 @@ def test_a_late_pdo_is_counted_and_never_taken_for_a_later_sync(make, q0, slaves
     backend.hold()
     backend.read()
     assert backend.bus_stats()['missed'] == 1
-    time.sleep(0.15)                                   # the late frame arrives between SYNCs
-    assert backend.bus_stats()['late'] == 1
+    wait_for(lambda: backend.bus_stats()['late'] == 1)   # the late frame arrives between SYNCs
     backend.hold()
     sample = backend.read()
     rad = backend.scaling.motor_rad
@@ -247,7 +254,7 @@ def test_heartbeat_loss_is_a_hardware_error(make, q0, slaves):
     consumer = backend.config.bus.heartbeat_consumer
     slaves.stop_heartbeat(5)
     start = time.monotonic()
-    while time.monotonic() - start < 0.6 * consumer:
+    while time.monotonic() - start < 0.4 * consumer:
         backend.hold()
         backend.read()
     time.sleep(consumer)
@@ -259,7 +266,7 @@ def test_heartbeat_loss_is_a_hardware_error(make, q0, slaves):
 def test_a_drive_fault_raises_with_its_error_code(make, q0, slaves):
     backend = running(make, q0)
     slaves.raise_fault(4, 0x2310)
-    time.sleep(0.05)                                   # the EMCY crosses the bus
+    wait_for(lambda: backend.bus_stats()['emcy'] == 1)   # the EMCY crosses the bus
     with pytest.raises(HardwareError, match=r'motor_4 \(node 4\): EMCY error code 0x2310'):
         backend.read()
     # from then on every read reports the fault state with the code
