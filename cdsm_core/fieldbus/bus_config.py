@@ -159,8 +159,7 @@ def _pdos(fields: Fields, key: str, od, base: int) -> tuple[Pdo, ...]:
     return tuple(out)
 
 
-def _node(devices: dict, role: str, node_id: int, name: str, folder: Path, fields: Fields, where: str,
-          cable: str = '') -> Node:
+def _node(devices: dict, role: str, node_id: int, name: str, folder: Path, cable: str = '') -> Node:
     device = devices[role]
     eds = Path(device.string('eds'))
     eds = eds if eds.is_absolute() else folder / eds
@@ -199,7 +198,7 @@ def load_bus_config(path, robot, motor_names) -> BusConfig:
             raise row.error('cable', f'{motor} winds {robot.cable_names[list(motor_names).index(motor)]} '
                                      f'(the hardware interface: motor_i drives cable_i), not {cable}')
         ids[node_id] = motor
-        by_motor[motor] = _node(devices, 'drive', node_id, motor, folder, row, 'drives', cable)
+        by_motor[motor] = _node(devices, 'drive', node_id, motor, folder, cable)
     missing = [m for m in motor_names if m not in by_motor]
     if missing:
         raise fields.error('drives', f'no drive for {missing}')
@@ -213,7 +212,7 @@ def load_bus_config(path, robot, motor_names) -> BusConfig:
         raise module.error('load_cells', f'{list(load_cells)} must name each of {list(robot.cable_names)} once')
     if sorted(joints) != sorted(robot.joint_names) or len(set(joints)) != len(joints):
         raise module.error('joints', f'{list(joints)} must name each of {list(robot.joint_names)} once')
-    sensor = _node(devices, 'sensor_module', module_id, 'sensor_module', folder, module, 'sensor_module')
+    sensor = _node(devices, 'sensor_module', module_id, 'sensor_module', folder)
     estop = fields.raw('estop_input', None)
     if estop is not None:
         section = fields.section('estop_input')

@@ -11,7 +11,8 @@ Life cycle on the bus (canopen_master.py does the CANopen):
   *switched on*: voltage on, no torque (the seam's "nothing moves").
 * activate -- the first SYNC and its sample (checked against q0), then each drive by SDO to
   operation enabled with target torque = torque offset = the static torque D tau0 of its
-  measured tension, and at once to quick stop active: the drives hold (:meth:`hold`).
+  measured tension (the drive equations (8)-(9) of Lou et al. 2021 at rest), and at once to
+  quick stop active: the drives hold (:meth:`hold`).
 * write -- target torques [per mille of rated, 0x6071] with controlword enable operation
   (which also ends a quick stop: 402 transition 16), one RPDO per drive; the drives apply it
   from the next SYNC (CiA 402 CST).
