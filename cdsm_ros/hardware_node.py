@@ -161,16 +161,17 @@ class HardwareNode(ManagedNode):
         return None if self.cycle is None else self.cycle.supervisor
 
     def cycle_event(self, kind: str, text: str, level: str) -> None:
-        """What the drives' cycle reports: logged at once (the wired e-stop chain as it
-        opens and closes; a slack cable, a failed read counted as events too)."""
-        if kind == 'hardware_estop':
-            (self.get_logger().error if level == 'error' else self.get_logger().warning)(text)
+        """What the drives' cycle reports, logged at once (a slack cable, a failed read counted
+        as events too); one call site per severity: rclpy refuses a second from one site."""
+        if kind == 'hardware_estop' and level == 'error':
+            self.get_logger().error(text)
+        elif kind == 'hardware_estop':
+            self.get_logger().warning(text)
         else:
             self.events(kind, text, level)
 
     def activate(self) -> None:
-        if self.supervisor is None:
-            # the drives come up holding q(0) (the plant backend compiles its kernels here)
+        if self.supervisor is None:     # the drives come up holding q(0) (kernels compile here)
             self.cycle.activate(self.q0, self.clock.now())
             self.last_state = (self.supervisor.state, self.supervisor.stale)
             self.ticking = True
