@@ -141,6 +141,11 @@ def main(argv=None) -> int:
     sim.add_argument('--seed', type=int, default=None, help='plant seed (default: config)')
     sim.add_argument('--duration', type=float, default=None, help='seconds (default: the trajectory)')
     sim.add_argument('--figures', action='store_true', help='also write the figures')
+    sim.add_argument('--hardware-backend', default=None, metavar='PACKAGE.MODULE:CLASS',
+                     help="the drives behind this hardware backend (the hardware node's parameter), a "
+                          'simulation of its own, e.g. cdsm_core.fieldbus.simulated_bus:SimulatedBusBackend '
+                          '(default: the plant in this process)')
+    sim.add_argument('--hardware-config', default='', help="the backend's own settings file (its hardware_config)")
     from cdsm_core.sim.campaign_main import add_parser as add_campaign_parser
     add_campaign_parser(sub, lambda name: configs / name)
     recover = sub.add_parser('recover', help='rebuild a bag whose recorder was killed (SIGKILL)')

@@ -83,7 +83,8 @@ def reference_table(files: ExperimentFiles) -> dict:
 def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None = None,
             duration: float | None = None, reference: dict | None = None,
             loop: LoopModel | None = None, plant=None, initial_offset=None,
-            high_section: dict | None = None, truth: bool = False, poses: bool = True) -> Recording:
+            high_section: dict | None = None, truth: bool = False, poses: bool = True,
+            backend=None) -> Recording:
     """Run one high-level law (any in cdsm_core/control/registry.py) through the whole
     experiment with Theorem 3 below it, and return its recording.
 
@@ -97,7 +98,11 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     realisation; ``seed`` is then ignored), ``initial_offset`` overrides the experiment's,
     ``high_section`` the law's controllers.yaml section (tuned gains), ``truth`` records the
     plant's exact q, q' and tensions (q_true, dq_true, tau0_true) for the analysis; ``poses``
-    False leaves out the end-effector poses (the bag's; the campaign's metrics do not read them)."""
+    False leaves out the end-effector poses (the bag's; the campaign's metrics do not read them).
+
+    ``backend``: the drives behind another hardware backend, configured and not yet active
+    (:func:`configured_backend`; a simulation of its own, e.g. the CANopen drives and their
+    simulated slaves) instead of this process's plant; ``plant`` and ``seed`` are then its."""
     from cdsm_core.control.interface import CableSample, JointReference, JointSample, TensionSetpoint
     from cdsm_core.sim.plant import Plant
 
@@ -109,7 +114,7 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
         plant_cfg.setdefault('plant', {})['seed'] = seed
     if loop is None:
         loop = LoopModel.from_config(plant_cfg, files.plant)
-    if plant is None:
+    if plant is None and backend is None:
         plant = Plant.from_config(setup.robot_data, plant_cfg, seed=plant_cfg.get('plant', {}).get('seed'),
                                   plant_path=files.plant, nominal=robot)
     high = registry.make(law, robot, files.controllers, registry.HIGH, data=setup.controllers_data,
@@ -125,8 +130,11 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     steps = min(int(round(duration / dt)) + 1, len(reference['t']))
     offset = trajectory.spec.initial_offset if initial_offset is None else initial_offset
     q0 = trajectory.q0 + np.asarray(offset, float)
-    plant.reset(q0)
-    drives = ModelledDrives(plant, robot, loop, dt, run_seed=plant.seed)
+    if backend is None:
+        plant.reset(q0)
+        drives = ModelledDrives(plant, robot, loop, dt, run_seed=plant.seed)
+    else:
+        drives = ModelledDrives(None, robot, loop, dt, run_seed=seed or 0, backend=backend, q0=q0)
     measurement = drives.measurement
     high.reset(0.0, JointSample(measurement.joint_position, measurement.joint_velocity))
     # the low level starts through its drive-hold bridge: reset on the first sample it computes
@@ -259,6 +267,23 @@ def run_summary(rec: Recording) -> str:
     return text + 'no trip'
 
 
+def configured_backend(spec: str, setup: ExperimentSetup, hardware_config: str = '', seed: int | None = None):
+    """The hardware backend ``spec`` (``package.module:ClassName``) configured as the hardware
+    node configures it (cdsm_ros/hardware_node.py) with the setup's files and the default
+    safety settings: ready for :func:`run_law`'s ``backend``."""
+    from cdsm_core.runtime.drive_supervisor import SupervisorSettings
+    from cdsm_core.runtime.hardware_interface import load_backend
+    settings = SupervisorSettings()
+    torque_limit, tension_limit = settings.limits(setup.robot)
+    backend = load_backend(spec)()
+    backend.configure(setup.robot, SAMPLE_TIME, {
+        'robot_config': str(setup.files.robot), 'hardware_config': hardware_config,
+        'plant_config': str(setup.files.plant), 'seed': seed, 'torque_limit': torque_limit,
+        'tension_limit': tension_limit, 'hold_stiffness': settings.hold_stiffness,
+        'hold_damping': settings.hold_damping})
+    return backend
+
+
 def sim_main(args) -> int:
     """`cdsm sim`: run the chosen law(s), write one bag per law, print the metrics table."""
     from cdsm_core.io.analysis.cli import analyze_bags
@@ -269,7 +294,16 @@ def sim_main(args) -> int:
     bags = []
     setup = ExperimentSetup.load(files)
     for law in laws:
-        rec = run_law(law, setup, seed=args.seed, duration=args.duration)
+        spec = getattr(args, 'hardware_backend', None)
+        if spec:
+            backend = configured_backend(spec, setup, args.hardware_config or '', args.seed)
+            try:
+                rec = run_law(law, setup, seed=args.seed, duration=args.duration, backend=backend)
+            finally:
+                backend.deactivate()
+                getattr(backend, 'close', lambda: None)()
+        else:
+            rec = run_law(law, setup, seed=args.seed, duration=args.duration)
         simulated = rec.t[-1]
         a = rec.arrays()
         ran = a['controlled'].astype(bool)

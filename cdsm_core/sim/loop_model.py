@@ -128,22 +128,32 @@ class ModelledDrives:
     supervisor, its receipts and counters are the node's own code.  The link in front of it
     delays, jitters and loses commands and e-stops and resets the drives (the operator).
 
+    ``backend``: another backend instead (configured, not active; ``plant`` None, ``q0`` the
+    pose to activate at), e.g. the CANopen drives with their simulated slaves.  One without
+    the plant backend's ``stage`` takes a command that arrives inside a period at the next
+    tick, as the hardware node does.
+
     Life cycle: build after ``plant.reset(q0)``; per sample k read :attr:`measurement`,
     :attr:`state` and :attr:`receipts`, :meth:`send` the command computed from it (if any),
     then :meth:`advance` to sample k + 1."""
 
     def __init__(self, plant, robot, model: LoopModel, period: float, run_seed: int = 0,
-                 settings: SupervisorSettings | None = None):
+                 settings: SupervisorSettings | None = None, backend=None, q0=None):
         from cdsm_core.sim.plant_backend import PlantBackend
         settings = settings or SupervisorSettings()
         torque_limit, tension_limit = settings.limits(robot)
         self.plant = plant
         self.model = model
         self.period_ns = _ns(period)
-        self.backend = PlantBackend.around(plant, robot, period, torque_limit, tension_limit,
-                                           settings.hold_stiffness, settings.hold_damping)
+        if backend is None:
+            backend = PlantBackend.around(plant, robot, period, torque_limit, tension_limit,
+                                          settings.hold_stiffness, settings.hold_damping)
+            q0 = plant.state.q
+        elif q0 is None:
+            raise ValueError('ModelledDrives: a backend of its own needs q0, the pose to activate at')
+        self.backend = backend
+        self.within_period = callable(getattr(backend, 'stage', None))
         self.cycle = DriveCycle(self.backend, robot, period, settings)
-        q0 = plant.state.q
         self.measurement = self.cycle.activate(q0)
         seed = run_seed if model.seed is None else model.seed
         # A stream of its own (the plant uses children 0 and 1 of the same seed).
@@ -198,7 +208,9 @@ class ModelledDrives:
             if start <= _ns(estop.at + estop.hold) < end:
                 cycle.reset()
         queue = self.queue
-        while queue and queue[0][0] <= start:
+        # a backend that cannot take a command inside the period gets it at the tick
+        due = start if self.within_period else end - 1
+        while queue and queue[0][0] <= due:
             arrival, _, stamp, tau = heapq.heappop(queue)
             cycle.command(tau, stamp, arrival)
         later = []
