@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdsm_core.config import Fields, gain, setting
+from cdsm_core.control.coupling import check_coupling, check_uniform_lambda, coupled, coupling_setting
 from cdsm_core.control.high_level import HighLevelController, HighLevelSettings, HighLevelState
 
 
@@ -105,6 +106,12 @@ class SlotineLiSettings(HighLevelSettings):
                                'pi_hat(0) (K_pi^-1 = 0)', kind='bool', default=True)
     projection: ProjectionSettings = setting('the box Proj keeps pi_hat in', kind='section',
                                              schema=ProjectionSettings, default=ProjectionSettings())
+    coupling: np.ndarray | None = coupling_setting()     # K_D of (15) as a full matrix (control/coupling.py)
+
+    def check(self, fields: Fields) -> None:
+        super().check(fields)
+        check_coupling(self.coupling, fields)
+        check_uniform_lambda(self.Lambda, self.coupling, fields)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -151,10 +158,13 @@ class _SlotineLiController(HighLevelController):
     Settings = SlotineLiSettings
 
     def __init__(self, robot, tension, *, Lambda, K_D, K_pi, pi_hat0_factor=0.9,
-                 projection: SmoothBoxProjection | None = None, adaptation: bool = True, **common):
+                 projection: SmoothBoxProjection | None = None, adaptation: bool = True, coupling=None,
+                 **common):
         super().__init__(robot, tension, **common)
         self.Lambda = np.asarray(Lambda, float)       # diagonal of Lambda (16)
         self.K_D = np.asarray(K_D, float)             # diagonal of K_D (15)
+        self.coupling = None if coupling is None else np.asarray(coupling, float)
+        self.K_D_matrix = coupled(self.K_D, self.coupling)   # K_D of (15) in full; None: diagonal
         self.K_pi = np.asarray(K_pi, float)           # diagonal of K_pi (19)/(21)
         self.K_pi_inv = 1.0 / self.K_pi
         self.pi = robot.parameters()                  # nominal parameters of the controller's model
@@ -175,6 +185,11 @@ class _SlotineLiController(HighLevelController):
 
     def _after_retune(self) -> None:
         self.K_pi_inv = 1.0 / self.K_pi
+        self.K_D_matrix = coupled(self.K_D, self.coupling)
+
+    def _damping(self, sigma_q: np.ndarray) -> np.ndarray:
+        """K_D sigma_q of (15): the diagonal K_D, or the coupled matrix (control/coupling.py)."""
+        return self.K_D * sigma_q if self.K_D_matrix is None else self.K_D_matrix @ sigma_q
 
     def _errors(self, q, dq, q_d, dq_d, ddq_d):
         q_tilde = q_d - q                             # paper's sign
@@ -223,7 +238,7 @@ class Theorem1Controller(_SlotineLiController):
         Phi = self.robot.regressor(q, dq, dq_r, ddq_r)
         self._adapt(dt, Phi, sigma_q)                               # (19)
         omega = self.robust_term(sigma_q)                           # (52)
-        mu = Phi @ self.pi_hat + self.K_D * sigma_q + omega         # (15)
+        mu = Phi @ self.pi_hat + self._damping(sigma_q) + omega      # (15)
         return mu, {'q_tilde': q_tilde, 'sigma_q': sigma_q, 'omega': omega,
                     'pi_hat': self.pi_hat.copy(), 'rho': self.rho}
 
@@ -232,7 +247,13 @@ def condition_24(Lambda, K_D, F) -> list[str]:
     """Theorem 2's sufficient condition (24), per joint i with alpha = Lambda (16):
     alpha_ii > 1/2; K_D,ii > 0 if 1/2 < alpha_ii <= 1; K_D,ii < F_ii / (alpha_ii - 1) if
     alpha_ii > 1.  One line per joint that violates it ([] inside the theorem); F the
-    diagonal of the viscous friction the law's model has (robot.yaml)."""
+    diagonal of the viscous friction the law's model has (robot.yaml).
+
+    A full symmetric K_D (a coupled one, control/coupling.py, with Lambda = alpha I): (45)'s Q is
+    positive definite when alpha > 1/2 and F + (1 - alpha) K_D is, so the condition reads
+    alpha > 1/2 and, for alpha > 1, lambda_min(F - (alpha - 1) K_D) > 0."""
+    if np.ndim(K_D) == 2:
+        return _condition_24_matrix(float(np.max(Lambda)), np.asarray(K_D, float), np.asarray(F, float))
     out = []
     for i, (alpha, k_d, f) in enumerate(zip(np.broadcast_to(Lambda, np.shape(K_D)), K_D, F)):
         if alpha <= 0.5:
@@ -243,6 +264,17 @@ def condition_24(Lambda, K_D, F) -> list[str]:
             out.append(f'joint {i + 1}: alpha = {alpha:.4g} > 1 needs K_D < F / (alpha - 1) = {f / (alpha - 1.0):.4g}, '
                        f'K_D = {k_d:.4g}')
     return out
+
+
+def _condition_24_matrix(alpha: float, K_D: np.ndarray, F: np.ndarray) -> list[str]:
+    if alpha <= 0.5:
+        return [f'alpha = Lambda = {alpha:.4g} <= 1/2']
+    least = float(np.linalg.eigvalsh(np.diag(F) - (alpha - 1.0) * K_D)[0]) if alpha > 1.0 else \
+        float(np.linalg.eigvalsh(K_D)[0])
+    if least > 0.0:
+        return []
+    what = 'F - (alpha - 1) K_D' if alpha > 1.0 else 'K_D'
+    return [f'alpha = {alpha:.4g}: lambda_min({what}) = {least:.4g} <= 0']
 
 
 class Theorem2Controller(_SlotineLiController):
@@ -294,7 +326,8 @@ class Theorem2Controller(_SlotineLiController):
     def outside_condition_24(self) -> list[str]:
         """The joints where the gains in force violate (24) (:func:`condition_24`): outside it
         the law still runs, but it is not Theorem 2's -- said, never hidden."""
-        return condition_24(self.Lambda, self.K_D, self._viscous_friction)
+        return condition_24(self.Lambda, self.K_D if self.K_D_matrix is None else self.K_D_matrix,
+                            self._viscous_friction)
 
     def _reset_law(self) -> None:
         super()._reset_law()
@@ -314,7 +347,7 @@ class Theorem2Controller(_SlotineLiController):
         self.zeta_hat = float(self.zeta_projection.step(np.array([self.zeta_hat]),
                                                         np.array([zeta_rate]), dt)[0])
         omega = self.robust_term(sigma_q)                           # (20)
-        mu = Phi @ self.pi_hat + self.K_D * sigma_q + omega         # (15)
+        mu = Phi @ self.pi_hat + self._damping(sigma_q) + omega      # (15)
         return mu, {'q_tilde': q_tilde, 'sigma_q': sigma_q, 'omega': omega,
                     'pi_hat': self.pi_hat.copy(), 'zeta_hat': self.zeta_hat}
 

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdsm_core.config import gain
+from cdsm_core.config import Fields, gain
+from cdsm_core.control.coupling import check_coupling, coupled, coupling_setting
 from cdsm_core.control.high_level import HighLevelController, HighLevelSettings, HighLevelState
 
 
@@ -35,6 +36,11 @@ class PDGravityState(HighLevelState):
 class PDGravitySettings(HighLevelSettings):
     K_P: np.ndarray = gain('proportional gains', 'N m/rad', kind='vector', length='n', nonnegative=True)
     K_D: np.ndarray = gain('derivative gains', 'N m s/rad', kind='vector', length='n', nonnegative=True)
+    coupling: np.ndarray | None = coupling_setting()     # K_P, K_D as full matrices (control/coupling.py)
+
+    def check(self, fields: Fields) -> None:
+        super().check(fields)
+        check_coupling(self.coupling, fields)
 
 
 class PDGravityController(HighLevelController):
@@ -43,10 +49,16 @@ class PDGravityController(HighLevelController):
     State = PDGravityState
     Settings = PDGravitySettings
 
-    def __init__(self, robot, tension, *, K_P, K_D, **common):
+    def __init__(self, robot, tension, *, K_P, K_D, coupling=None, **common):
         super().__init__(robot, tension, **common)
         self.K_P = np.asarray(K_P, float)
         self.K_D = np.asarray(K_D, float)
+        self.coupling = None if coupling is None else np.asarray(coupling, float)
+        self._after_retune()
+
+    def _after_retune(self) -> None:
+        self.K_P_matrix = coupled(self.K_P, self.coupling)   # None: diagonal gains
+        self.K_D_matrix = coupled(self.K_D, self.coupling)
 
     def _reset_law(self) -> None:
         """Nothing to reset: the law has no memory."""
@@ -55,5 +67,8 @@ class PDGravityController(HighLevelController):
         q_tilde = q_d - q
         dq_tilde = dq_d - dq
         g_hat = self.robot.gravity(q)                                 # g(q) of (1), nominal model
-        mu = g_hat + self.K_P * q_tilde + self.K_D * dq_tilde         # (PD+G)
+        if self.K_P_matrix is None:
+            mu = g_hat + self.K_P * q_tilde + self.K_D * dq_tilde     # (PD+G)
+        else:
+            mu = g_hat + self.K_P_matrix @ q_tilde + self.K_D_matrix @ dq_tilde
         return mu, {'q_tilde': q_tilde, 'sigma_q': dq_tilde, 'g_hat': g_hat}
