@@ -50,14 +50,21 @@ new robot without a trip (test/control/test_starting_gains.py runs the generated
 config/generated3/, which nobody tuned, through the headless loop with it), which `cdsm
 campaign --stage tune` then improves on.
 
-**Where diagonal gains stop**: the laws take one gain per joint, and one scale cannot place
-the modes of M^-1 W when they spread far: the prototype's spread 12x, the planar arm's 8x,
-the generated 3-link arm's 109x, but the generated family's 6-link arm (n = 6,
-cdsm_core.model.generated) 2864x: with these rules its Theorems 1 and 2 ran without a trip
-at RMS 0.24 and 0.39 rad (on a 0.15 rad wave) and PID tripped the drives at 3.8 s.  Such an
-arm needs a full matrix K_D (Theorems 1 and 2 hold for any constant symmetric positive
-definite K_D; the laws here take its diagonal only).  The file states the spread and warns
-beyond ``MODE_SPREAD_WARNING``.
+**Where diagonal gains stop**: one scale per joint cannot place the modes of M^-1 W when they
+spread far: the prototype's spread 12x, the planar arm's 8x, the generated 3-link arm's 109x,
+but the generated 6-link arm (config/generated6/) ~2900x: with these rules its Theorems 1 and
+2 run without a trip at RMS 0.24 and 0.39 rad on its 0.15 rad wave and PID trips the drives
+at 3.8 s.  The laws accept a full symmetric positive-definite gain (``coupling``,
+cdsm_core/control/coupling.py), but the obvious matrix rule does not rescue that arm: gains
+shaped by the path's mean mass matrix, K = s M_bar (every mode of M^-1 K within 1.2x of s),
+tripped all three laws within 1.1 s at s = 2 omega_c (the initial error asks 120 N m of
+joint 1, whose torque box is 3.3), tripped Theorem 1 and PID at s = omega_c, and at
+s = omega_c / 2 ran the Theorems without a trip but drifted to RMS 0.3-0.4 rad (PID tripped
+at 4.6 s).  So these rules stay diagonal and the file warns beyond ``MODE_SPREAD_WARNING``.
+The CASPR 2R arm (config/caspr2r/) shows a second limit the rules do not see: the
+prototype's drives reflect 41 kg at each cable, and its cables run at arms up to 1.4 m from
+the joints, so the drives put ~80 kg m^2 on a 0.25 kg m^2 arm; with the derived gains every
+law trips (robot.yaml says more).
 """
 from __future__ import annotations
 

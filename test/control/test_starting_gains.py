@@ -43,21 +43,24 @@ def fastest_mode(gain, masses) -> float:
     return max(float(eigh(np.diag(gain), M, eigvals_only=True)[-1]) for M in masses)
 
 
-def test_the_generated_arm_file_is_the_family_member():
-    robot, table = setup(GENERATED)
-    family = generated_robot(3)
+@pytest.mark.parametrize('n', [3, 6])
+def test_the_generated_arm_file_is_the_family_member(n):
+    folder = ROOT / 'config' / f'generated{n}'
+    robot, table = setup(folder)
+    family = generated_robot(n)
     rng = np.random.default_rng(3)
-    for q in rng.uniform(robot.joint_limits.lower, robot.joint_limits.upper, size=(5, 3)):
+    for q in rng.uniform(robot.joint_limits.lower, robot.joint_limits.upper, size=(5, n)):
         assert np.allclose(robot.mass_matrix(q), family.mass_matrix(q), rtol=1e-12, atol=1e-14)
         assert np.allclose(robot.structure_matrix(q), family.structure_matrix(q), rtol=1e-12, atol=1e-14)
     # the experiment's claim: the path (with its offset) inside the limits, under the speed limit
     q, dq = np.asarray(table['q']), np.asarray(table['dq'])
-    offset = yaml.safe_load((GENERATED / 'experiment.yaml').read_text())['trajectory']['initial_offset']
+    offset = yaml.safe_load((folder / 'experiment.yaml').read_text())['trajectory']['initial_offset']
     assert np.all(q + offset <= robot.joint_limits.upper) and np.all(q >= robot.joint_limits.lower)
     assert np.all(np.abs(dq) <= robot.joint_limits.velocity)
 
 
-@pytest.mark.parametrize('folder', [ROOT / 'config', GENERATED, ROOT / 'config' / 'planar2'])
+@pytest.mark.parametrize('folder', [ROOT / 'config', GENERATED, ROOT / 'config' / 'planar2',
+                                    ROOT / 'config' / 'generated6', ROOT / 'config' / 'caspr2r'])
 def test_each_gain_puts_its_fastest_mode_where_its_rule_says(folder):
     robot, table = setup(folder)
     data, _, facts = derive(robot, table)
@@ -81,15 +84,17 @@ def test_each_gain_puts_its_fastest_mode_where_its_rule_says(folder):
         pytest.approx(0.7, rel=ROUNDING)
 
 
-def test_the_file_parses_for_every_law_and_is_what_cdsm_gains_writes(tmp_path):
-    robot, table = setup(GENERATED)
+@pytest.mark.parametrize('name', ['generated3', 'generated6', 'caspr2r'])
+def test_the_file_parses_for_every_law_and_is_what_cdsm_gains_writes(name, tmp_path):
+    folder = ROOT / 'config' / name
+    robot, table = setup(folder)
     out = tmp_path / 'controllers.yaml'
-    done = subprocess.run([sys.executable, '-m', 'cdsm_core.cli', 'gains', '--robot', 'config/generated3/robot.yaml',
-                           '--experiment', 'config/generated3/experiment.yaml', '--out', str(out)],
+    done = subprocess.run([sys.executable, '-m', 'cdsm_core.cli', 'gains', '--robot', f'config/{name}/robot.yaml',
+                           '--experiment', f'config/{name}/experiment.yaml', '--out', str(out)],
                           cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert out.read_text() == (GENERATED / 'controllers.yaml').read_text(), \
-        'config/generated3/controllers.yaml is not what `cdsm gains` writes now: write it again'
+    assert out.read_text() == (folder / 'controllers.yaml').read_text(), \
+        f'config/{name}/controllers.yaml is not what `cdsm gains` writes now: write it again'
     again = subprocess.run([sys.executable, '-m', 'cdsm_core.cli', 'gains', '--out', str(out)],
                            cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert again.returncode == 1 and 'exists' in again.stderr        # nothing overwritten by surprise
@@ -98,13 +103,9 @@ def test_the_file_parses_for_every_law_and_is_what_cdsm_gains_writes(tmp_path):
 
 
 def test_the_file_warns_where_one_gain_per_joint_cannot_place_the_modes():
-    """The generated family's 6-link chain: its modes of M^-1 W spread ~2900x (the module
-    docstring's case); the 3-link arm's ~110x draws no warning."""
-    six = generated_robot(6)
-    t = np.arange(0.0, 4.0, CONTROL_PERIOD)
-    wave = 0.1 * np.sin(np.outer(t, np.ones(6)) * 1.5 - np.arange(6) * np.pi / 3)
-    table = {'t': t, 'q': wave, 'dq': np.gradient(wave, CONTROL_PERIOD, axis=0),
-             'ddq': np.gradient(np.gradient(wave, CONTROL_PERIOD, axis=0), CONTROL_PERIOD, axis=0)}
+    """The generated family's 6-link chain (config/generated6/): its modes of M^-1 W spread
+    ~2900x (the module docstring's case); the 3-link arm's ~110x draws no warning."""
+    six, table = setup(ROOT / 'config' / 'generated6')
     _, _, facts = derive(six, table)
     assert facts.mode_spread > MODE_SPREAD_WARNING
     assert 'WARNING' in controllers_yaml(six, table)
