@@ -382,7 +382,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     from cdsm_ros import bringup
     from cdsm_ros import common as c
-    from cdsm_core.model.robot import load_robot
+    from cdsm_core.model.robot_file import load_robot
     robot = load_robot(c.config_path('robot.yaml'))
     signal.signal(signal.SIGINT, lambda s, f: c._STOP.append(s))
     load = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2 if args.load else 0)]

@@ -6,7 +6,8 @@
 """
 from cdsm_core.config import ConfigError
 from cdsm_core.model.generated import generated_config, generated_robot
-from cdsm_core.model.robot import Robot, load_robot, robot_from_dict
+from cdsm_core.model.robot import Robot
+from cdsm_core.model.robot_file import load_robot, robot_from_dict
 
 __all__ = ['ConfigError', 'Robot', 'load_robot', 'robot_from_dict', 'generated_robot',
            'generated_config']

@@ -94,7 +94,7 @@ def config_files() -> list[tuple[str, str, list[tuple[str, str, type]]]]:
     from cdsm_core.control.tension_distribution import TensionDistributionSettings
     from cdsm_core.control.trajectory import JointViaPointSpec, PathSpec
     from cdsm_core.model.closure import ClosureSettings
-    from cdsm_core.model.robot import RobotFile
+    from cdsm_core.model.robot_file import RobotFile
     from cdsm_core.sim.plant_settings import PlantSettings
     from cdsm_core.sim.uncertainty import UncertaintySettings
     laws = [(f'{law.section} ({law.level}-level law {law.name})', law.section + '.',

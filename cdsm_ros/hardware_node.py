@@ -63,7 +63,7 @@ from std_srvs.srv import Trigger
 from cdsm_core.config import ConfigError, load_yaml
 from cdsm_core.io import topics as T
 from cdsm_core.control.trajectory import load_path
-from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.node_parameters import HardwareParameters
 from cdsm_core.runtime.device_status import DeviceMonitor
 from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected, HardwareError, LimitsRefused,

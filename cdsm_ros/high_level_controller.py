@@ -53,7 +53,7 @@ from cdsm_core.config import load_yaml
 from cdsm_core.io import topics as T
 from cdsm_core.io.cdr import pose_template
 from cdsm_core.io.cdr_read import JointStateReader, from_raw
-from cdsm_core.model.robot import load_robot
+from cdsm_core.model.robot_file import load_robot
 from cdsm_core.node_parameters import HighLevelParameters
 
 from . import common as c

@@ -46,7 +46,7 @@ from cdsm_core.control.interface import CableSample, TensionSetpoint
 from cdsm_core.control.low_level import DriveHoldBridge
 from cdsm_core.io import topics as T
 from cdsm_core.io.cdr_read import JointStateReader, TrajectoryPointReader, from_raw
-from cdsm_core.model.robot import load_robot
+from cdsm_core.model.robot_file import load_robot
 from cdsm_core.node_parameters import LowLevelParameters
 from cdsm_core.runtime.input_checks import parse_tension_setpoint
 

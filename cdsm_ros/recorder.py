@@ -56,7 +56,7 @@ from cdsm_core.io.cdr import tf_template
 from cdsm_core.io.cdr_read import JointStateReader
 from cdsm_core.runtime.input_checks import Rejected
 from cdsm_core.model import urdf as U
-from cdsm_core.model.robot import load_robot
+from cdsm_core.model.robot_file import load_robot
 from cdsm_core.io.provenance import commit, run_custom_data
 from cdsm_ros.common import (ParameterError, close_node, config_path, declare, init_with_stop_flag, prepare_loop,
                               take_queued, wait_and_take)

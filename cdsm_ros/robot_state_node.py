@@ -38,7 +38,7 @@ from visualization_msgs.msg import MarkerArray
 from cdsm_core.io.cdr import pose_template
 from cdsm_core.io.cdr_read import JointStateReader, from_raw
 from cdsm_core.model import urdf as U
-from cdsm_core.model.robot import load_robot
+from cdsm_core.model.robot_file import load_robot
 from cdsm_core.runtime.hardware_interface import name_order
 from cdsm_core.node_parameters import RobotStateParameters
 from cdsm_core.runtime.input_checks import Rejected, check_stamp, check_vector

@@ -28,7 +28,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from cdsm_core.model.robot import load_robot
+from cdsm_core.model.robot_file import load_robot
 from cdsm_core.control.trajectory import load_path
 from cdsm_core.io import topics as T
 from cdsm_core.node_parameters import TrajectoryPublisherParameters

@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import math
 
-from cdsm_core.model.robot import Robot, robot_from_dict
+from cdsm_core.model.robot import Robot
+from cdsm_core.model.robot_file import robot_from_dict
 
 #: the family's joint acceleration limit [rad/s^2] (module docstring)
 ACCELERATION_LIMIT = 5.0

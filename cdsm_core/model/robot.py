@@ -3,7 +3,8 @@
 Follows Pinocchio's split: :class:`Robot` holds the constant description (the
 ``pin.Model``, the cable routing, the drives); the one ``pin.Data`` it owns is
 scratch space reused every call, so a ``Robot`` is not meant to be shared
-between threads.
+between threads.  robot.yaml's schema and the Robot built from it are in
+cdsm_core/model/robot_file.py.
 
 Equation numbers refer to Lou et al., Sensors 2021, 21, 1623.
 """
@@ -11,15 +12,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from cdsm_core.model._cable_kernel import chain_arrays, frame_placements
 from cdsm_core.model.ball_screw import BallScrewDrive
-from cdsm_core.config import ConfigError, Fields, load_yaml, parse, setting
-from cdsm_core.model.cables import CableModel, CableSettings
+from cdsm_core.config import ConfigError
+from cdsm_core.model.cables import CableModel
+from cdsm_core.model.rotations import rotation_to_quaternion
 
 AXES = {'x': np.array([1.0, 0.0, 0.0]), 'y': np.array([0.0, 1.0, 0.0]),
         'z': np.array([0.0, 0.0, 1.0])}
@@ -49,6 +50,32 @@ class EndEffector:
     link: int                 # 1-based link index
     xyz: np.ndarray           # tool point in the link frame
     approach_axis: np.ndarray  # unit vector of the plug's central axis in the link frame
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Every joint's limits as arrays (n,), in joint order: ``Robot.joint_limits``."""
+
+    lower: np.ndarray         # [rad]
+    upper: np.ndarray         # [rad]
+    velocity: np.ndarray      # |q'| bound [rad/s]
+    acceleration: np.ndarray  # |q''| bound [rad/s^2]
+
+    def __post_init__(self):
+        for name in ('lower', 'upper', 'velocity', 'acceleration'):
+            array = np.array(getattr(self, name), dtype=float)
+            array.setflags(write=False)
+            object.__setattr__(self, name, array)
+        if not (self.lower.shape == self.upper.shape == self.velocity.shape == self.acceleration.shape
+                and self.lower.ndim == 1):
+            raise ValueError('joint limits need one lower, upper, velocity and acceleration per joint')
+        if np.any(self.upper <= self.lower) or np.any(self.velocity <= 0) or np.any(self.acceleration <= 0):
+            raise ValueError('joint limits need lower < upper and positive velocity and acceleration')
+
+    @property
+    def middle(self) -> np.ndarray:
+        """The middle of every joint's range [rad]."""
+        return 0.5 * (self.lower + self.upper)
 
 
 def _rotation_from_rpy(rpy: np.ndarray) -> np.ndarray:
@@ -327,214 +354,3 @@ class Robot:
         # for axis y, turning +y rotates z towards x, i.e. phi decreases.
         sign = -1.0 if self._planar_axis == 'y' else 1.0
         return np.vstack([J6[b], J6[c], sign * J6[3 + a]])
-
-
-def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Unit quaternions (x, y, z, w) of rotation matrices R (N, 3, 3), w >= 0.
-
-    Shepperd's method: each row uses the largest of w, x, y, z as the pivot, so no
-    division by a small number."""
-    R = np.asarray(R, float)
-    trace = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
-    diag = np.stack([trace, R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
-    pivot = np.argmax(diag, axis=1)
-    q = np.empty((R.shape[0], 4))   # (x, y, z, w)
-    for case in range(4):
-        rows = pivot == case
-        if not rows.any():
-            continue
-        r = R[rows]
-        if case == 0:
-            s = 2.0 * np.sqrt(1.0 + trace[rows])
-            q[rows] = np.stack([(r[:, 2, 1] - r[:, 1, 2]) / s, (r[:, 0, 2] - r[:, 2, 0]) / s,
-                                (r[:, 1, 0] - r[:, 0, 1]) / s, 0.25 * s], axis=1)
-        elif case == 1:
-            s = 2.0 * np.sqrt(1.0 + r[:, 0, 0] - r[:, 1, 1] - r[:, 2, 2])
-            q[rows] = np.stack([0.25 * s, (r[:, 0, 1] + r[:, 1, 0]) / s, (r[:, 0, 2] + r[:, 2, 0]) / s,
-                                (r[:, 2, 1] - r[:, 1, 2]) / s], axis=1)
-        elif case == 2:
-            s = 2.0 * np.sqrt(1.0 + r[:, 1, 1] - r[:, 0, 0] - r[:, 2, 2])
-            q[rows] = np.stack([(r[:, 0, 1] + r[:, 1, 0]) / s, 0.25 * s, (r[:, 1, 2] + r[:, 2, 1]) / s,
-                                (r[:, 0, 2] - r[:, 2, 0]) / s], axis=1)
-        else:
-            s = 2.0 * np.sqrt(1.0 + r[:, 2, 2] - r[:, 0, 0] - r[:, 1, 1])
-            q[rows] = np.stack([(r[:, 0, 2] + r[:, 2, 0]) / s, (r[:, 1, 2] + r[:, 2, 1]) / s, 0.25 * s,
-                                (r[:, 1, 0] - r[:, 0, 1]) / s], axis=1)
-    q[q[:, 3] < 0.0] *= -1.0
-    return q
-
-
-# ---------------------------------------------------------------------- robot.yaml's schema
-@dataclass(frozen=True, kw_only=True)
-class InertiaSettings:
-    """Rotational inertia about the centre of mass, in the link frame (positive definite)."""
-
-    ixx: float = setting('I_xx', 'kg m^2')
-    iyy: float = setting('I_yy', 'kg m^2')
-    izz: float = setting('I_zz', 'kg m^2')
-    ixy: float = setting('I_xy', 'kg m^2', default=0.0)
-    ixz: float = setting('I_xz', 'kg m^2', default=0.0)
-    iyz: float = setting('I_yz', 'kg m^2', default=0.0)
-
-    @property
-    def matrix(self) -> np.ndarray:
-        return np.array([[self.ixx, self.ixy, self.ixz], [self.ixy, self.iyy, self.iyz],
-                         [self.ixz, self.iyz, self.izz]])
-
-    def check(self, fields: Fields) -> None:
-        eigenvalues = np.linalg.eigvalsh(self.matrix)
-        if eigenvalues[0] <= 0.0:
-            raise ConfigError(fields.prefix, f'must be positive definite (eigenvalues '
-                                             f'{np.round(eigenvalues, 6).tolist()})', fields.path)
-
-
-@dataclass(frozen=True, kw_only=True)
-class OriginSettings:
-    xyz: np.ndarray = setting("the joint's position in the parent frame", 'm', kind='vector', length=3,
-                              default=[0.0, 0.0, 0.0])
-    rpy: np.ndarray = setting("the joint frame's roll, pitch, yaw in the parent frame", 'rad', kind='vector',
-                              length=3, default=[0.0, 0.0, 0.0])
-
-
-@dataclass(frozen=True, kw_only=True)
-class JointLimitSettings:
-    """A joint's range and rate limits: required, so every robot states what its arm may do
-    (the trajectory acceptance, cdsm_core/control/trajectory_acceptance.py, and the URDF)."""
-
-    lower: float = setting('lowest joint angle', 'rad')
-    upper: float = setting('highest joint angle', 'rad')
-    velocity: float = setting("largest |q'| in either direction", 'rad/s', positive=True)
-    acceleration: float = setting("largest |q''| in either direction", 'rad/s^2', positive=True)
-
-    def check(self, fields: Fields) -> None:
-        if self.upper <= self.lower:
-            raise fields.error('upper', f'must exceed lower ({self.lower}), got {self.upper}')
-
-
-@dataclass(frozen=True)
-class JointLimits:
-    """Every joint's limits as arrays (n,), in joint order: ``Robot.joint_limits``."""
-
-    lower: np.ndarray         # [rad]
-    upper: np.ndarray         # [rad]
-    velocity: np.ndarray      # |q'| bound [rad/s]
-    acceleration: np.ndarray  # |q''| bound [rad/s^2]
-
-    def __post_init__(self):
-        for name in ('lower', 'upper', 'velocity', 'acceleration'):
-            array = np.array(getattr(self, name), dtype=float)
-            array.setflags(write=False)
-            object.__setattr__(self, name, array)
-        if not (self.lower.shape == self.upper.shape == self.velocity.shape == self.acceleration.shape
-                and self.lower.ndim == 1):
-            raise ValueError('joint limits need one lower, upper, velocity and acceleration per joint')
-        if np.any(self.upper <= self.lower) or np.any(self.velocity <= 0) or np.any(self.acceleration <= 0):
-            raise ValueError('joint limits need lower < upper and positive velocity and acceleration')
-
-    @property
-    def middle(self) -> np.ndarray:
-        """The middle of every joint's range [rad]."""
-        return 0.5 * (self.lower + self.upper)
-
-
-@dataclass(frozen=True, kw_only=True)
-class JointSettings:
-    axis: str = setting('revolute axis of the joint frame', kind='string', choices=tuple(AXES))
-    origin: OriginSettings = setting('the joint frame', kind='section', schema=OriginSettings,
-                                     default=OriginSettings())
-    limits: JointLimitSettings = setting('range and rate limits of the joint', kind='section',
-                                         schema=JointLimitSettings)
-
-
-@dataclass(frozen=True, kw_only=True)
-class LinkSettings:
-    name: str = setting('link name (unique)', kind='string')
-    joint: JointSettings = setting('the joint that moves this link', kind='section', schema=JointSettings)
-    mass: float = setting('link mass', 'kg', positive=True)
-    com: np.ndarray = setting('centre of mass in the link frame', 'm', kind='vector', length=3)
-    inertia: InertiaSettings = setting('inertia about the centre of mass', kind='section', schema=InertiaSettings)
-
-
-@dataclass(frozen=True, kw_only=True)
-class FrictionSettings:
-    coefficients: np.ndarray = setting('viscous joint friction F_ii of (1)', 'N m s/rad', kind='vector',
-                                       length='n', nonnegative=True)
-    parameters: str = setting('shared: one friction parameter in pi for all joints; per_joint: one each',
-                              kind='string', choices=('shared', 'per_joint'), default='shared')
-
-    def check(self, fields: Fields) -> None:
-        if self.parameters == 'shared' and not np.allclose(self.coefficients, self.coefficients[0]):
-            raise fields.error('coefficients', 'parameters: shared needs one value for every joint')
-
-
-@dataclass(frozen=True, kw_only=True)
-class EndEffectorSettings:
-    link: str = setting('the link that carries the tool (the plug)', kind='string')
-    xyz: np.ndarray = setting('tool point in that link frame', 'm', kind='vector', length=3)
-    approach_axis: np.ndarray = setting("the plug's central axis in the link frame (normalised)",
-                                        kind='vector', length=3, default=[0.0, 0.0, -1.0])
-
-    def check(self, fields: Fields) -> None:
-        if np.linalg.norm(self.approach_axis) < 1e-9:
-            raise fields.error('approach_axis', 'must be a non-zero vector')
-
-
-@dataclass(frozen=True, kw_only=True)
-class RobotSettings:
-    """robot.yaml ``robot``: the links, gravity, joint friction and the tool."""
-
-    name: str = setting('robot name', kind='string', default='cdsm')
-    gravity: np.ndarray = setting('gravity in the base frame', 'm/s^2', kind='vector', length=3,
-                                  default=[0.0, 0.0, -9.81])
-    links: tuple = setting('links from the base outwards (at least one)', kind='sections', schema=LinkSettings)
-    viscous_friction: FrictionSettings = setting('joint friction', kind='section', schema=FrictionSettings)
-    end_effector: EndEffectorSettings = setting('the tool', kind='section', schema=EndEffectorSettings)
-
-
-@dataclass(frozen=True, kw_only=True)
-class RobotFile:
-    """robot.yaml: three sections."""
-
-    robot: RobotSettings = setting('links and tool', kind='section', schema=RobotSettings)
-    cables: CableSettings = setting('cables: cdsm_core/model/cables.py CableSettings', kind='section',
-                           schema=CableSettings)
-    drive: BallScrewDrive = setting('drives: cdsm_core/model/ball_screw.py BallScrewDrive', kind='section',
-                                    schema=BallScrewDrive)
-
-
-def robot_from_dict(data: dict, source: str | Path | None = None) -> Robot:
-    """Build a :class:`Robot` from an already-parsed config mapping (see config/robot.yaml),
-    validated by :class:`RobotFile` (unknown keys refused naming file and field)."""
-    root = Fields(data, source)
-    robot_fields = root.section('robot')
-    raw_links = robot_fields.raw('links')
-    n = len(raw_links) if isinstance(raw_links, list) else 0
-    raw_routing = root.section('cables').raw('routing', [])
-    m = len(raw_routing) if isinstance(raw_routing, list) else 0
-    settings = parse(RobotFile, root, {'n': n, 'm': m})
-    robot = settings.robot
-    if not robot.links:
-        raise robot_fields.error('links', 'needs at least 1 entries, has 0')
-    names = [link.name for link in robot.links]
-    if len(set(names)) != len(names):
-        raise robot_fields.error('links', f'link names must be unique, got {names}')
-    links = [LinkSpec(name=link.name, axis=link.joint.axis, origin_xyz=link.joint.origin.xyz,
-                      origin_rpy=link.joint.origin.rpy, mass=link.mass, com=link.com,
-                      inertia=link.inertia.matrix) for link in robot.links]
-    ee = robot.end_effector
-    if ee.link not in names:
-        raise robot_fields.section('end_effector').error('link', f'no link named {ee.link!r} '
-                                                                 f'(links: {", ".join(names)})')
-    end_effector = EndEffector(names.index(ee.link) + 1, ee.xyz,
-                               ee.approach_axis / np.linalg.norm(ee.approach_axis))
-    cables = CableModel.from_settings(settings.cables, root.section('cables'), ['base'] + names, n)
-    limits = JointLimits(*(np.array([getattr(link.joint.limits, key) for link in robot.links])
-                           for key in ('lower', 'upper', 'velocity', 'acceleration')))
-    return Robot(links, robot.gravity, robot.viscous_friction.coefficients, robot.viscous_friction.parameters,
-                 cables, settings.drive, end_effector, name=robot.name, source=str(source) if source else None,
-                 joint_limits=limits)
-
-
-def load_robot(path: str | Path) -> Robot:
-    """Load a robot from a YAML file; any problem raises one ConfigError naming field and file."""
-    return robot_from_dict(load_yaml(path), path)

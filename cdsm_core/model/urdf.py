@@ -166,7 +166,7 @@ class FrameChain:
     closed form (quaternion products, ~20 us a configuration instead of matrix conversions)."""
 
     def __init__(self, robot):
-        from cdsm_core.model.robot import rotation_to_quaternion
+        from cdsm_core.model.rotations import rotation_to_quaternion
 
         self.pairs = tf_frames(robot)
         self.n = robot.n

@@ -293,7 +293,7 @@ def write_report(results: Path, out: Path, tuning_dir: Path | None = None) -> Pa
                  'beyond it: its figures are what the box allows.', '',
                  edge_table(yaml.safe_load(gains.read_text()) or {}), '']
         from cdsm_core.config import config_file
-        from cdsm_core.model.robot import load_robot
+        from cdsm_core.model.robot_file import load_robot
         friction = load_robot(config_file('robot.yaml')).viscous_friction
         text += ['## The tuned laws against their theorems', '', 'Theorem 2 holds for gains inside its '
                  'condition (24); outside it the tuned law is a re-parametrised variant, not the paper\'s.', '',

@@ -27,7 +27,7 @@ from cdsm_core.control.resume import HoldResume
 from cdsm_core.sim.loop_model import LoopModel, ModelledDrives, make_supervisor
 from cdsm_core.runtime.drive_supervisor import ESTOP, SAFE
 from cdsm_core.runtime.named_values import flatten_state, state_values
-from cdsm_core.model.robot import load_robot, robot_from_dict
+from cdsm_core.model.robot_file import load_robot, robot_from_dict
 from cdsm_core.control.trajectory import JointViaPointTrajectory, load_path
 from cdsm_core.io.analysis.run import JOINT_VIA_POINTS, PLUG_PATH, PathInfo
 

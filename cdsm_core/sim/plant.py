@@ -88,7 +88,8 @@ import pinocchio as pin
 
 from cdsm_core.model._cable_kernel import chain_arrays, support_matrix
 from cdsm_core.config import ConfigError, load_yaml
-from cdsm_core.model.robot import Robot, robot_from_dict
+from cdsm_core.model.robot import Robot
+from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.sim.plant_kernels import _cable_terms, _integrate, _segment_terms, _sensor_kernel, _sliding_structure
 from cdsm_core.sim.plant_settings import PlantConfig, perturbed_robot_config
 

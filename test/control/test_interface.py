@@ -15,7 +15,7 @@ from cdsm_core.control.interface import (CableSample, Controller, HighLevelOutpu
                                          JointSample, LowLevelOutput, TensionSetpoint)
 from cdsm_core.control.tension_distribution import TensionStatus
 from cdsm_core.control.trajectory import load_path
-from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.runtime.named_values import NamedValues, flatten_state
 from cdsm_core.sim.plant import Plant
 

@@ -22,7 +22,7 @@ from cdsm_core.control.starting_gains import (MODE_SPREAD_WARNING, PID_DAMPING_M
                                               ROBUST_MODE, THEOREM_DAMPING_MODE, controllers_yaml, derive)
 from cdsm_core.control.trajectory import load_path
 from cdsm_core.model.generated import generated_robot
-from cdsm_core.model.robot import load_robot
+from cdsm_core.model.robot_file import load_robot
 
 ROOT = Path(__file__).resolve().parents[2]
 GENERATED = ROOT / 'config' / 'generated3'

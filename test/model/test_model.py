@@ -237,7 +237,7 @@ def test_end_effector_poses_match_pinocchio(robot):
 
 
 def test_rotation_to_quaternion_every_pivot():
-    from cdsm_core.model.robot import rotation_to_quaternion
+    from cdsm_core.model.rotations import rotation_to_quaternion
     rng = np.random.default_rng(6)
     quaternions = [pin.Quaternion(*rng.normal(size=4)).normalized() for _ in range(200)]
     # include rotations by ~pi about each axis, where w is small and x, y or z pivots

@@ -150,7 +150,7 @@ def test_a_killed_robot_state_node_is_noted_and_spoils_no_metric(bringup):
     # the bag's /end_effector stops where the node died; the metric's plug pose does not
     from cdsm_core.io.analysis.run import load_run
     from cdsm_core.io.analysis.tracking import path_error
-    from cdsm_core.model.robot import load_robot
+    from cdsm_core.model.robot_file import load_robot
     recorded = load_run(run.out / 'theorem1')
     poses = recorded.get('/end_effector')
     assert poses is None or poses.stamp.max() - recorded.t0 < 2.5

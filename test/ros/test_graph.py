@@ -324,7 +324,7 @@ def test_end_effector_arrives_with_the_sample_stamp(graph):
     """The robot-state node turns every joint_states sample into end_effector: stamped with
     that sample's stamp and equal to the nominal kinematics of its joints (the pose the
     hardware used to publish); the hardware itself no longer publishes it."""
-    from cdsm_core.model.robot import load_robot
+    from cdsm_core.model.robot_file import load_robot
     probe, procs = graph
     robot = load_robot(ROOT / 'config' / 'robot.yaml')
     probe.rx.clear()

@@ -35,7 +35,7 @@ class Hardware(NodeHarness):
         from trajectory_msgs.msg import JointTrajectory
 
         from cdsm_core.control.trajectory import load_path
-        from cdsm_core.model.robot import load_robot
+        from cdsm_core.model.robot_file import load_robot
         self.JointState = JointState
         self.robot = load_robot(ROOT / 'config' / 'robot.yaml')
         self.path = load_path(ROOT / 'config' / 'experiment.yaml', self.robot)

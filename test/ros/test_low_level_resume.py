@@ -33,7 +33,7 @@ class Drives(NodeHarness):
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-        from cdsm_core.model.robot import load_robot
+        from cdsm_core.model.robot_file import load_robot
         self.JointState, self.JointTrajectory, self.Point = JointState, JointTrajectory, JointTrajectoryPoint
         self.robot = load_robot(ROOT / 'config' / 'robot.yaml')
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)

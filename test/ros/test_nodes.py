@@ -61,7 +61,7 @@ def test_malformed_parameter_file_fails_before_any_motion_naming_the_parameter(n
 def test_markers_colour_cables_by_tension():
     from visualization_msgs.msg import Marker
 
-    from cdsm_core.model.robot import load_robot
+    from cdsm_core.model.robot_file import load_robot
     from cdsm_core.control.trajectory import load_path
     from cdsm_ros.markers import MarkerBuilder, tension_colour
     robot = load_robot(ROOT / 'config' / 'robot.yaml')
@@ -87,7 +87,7 @@ def test_quick_stop_hold_keeps_the_plant_still():
     0.1 rad and comes to rest (a cable may go slack for a moment during that abrupt stop)."""
     from cdsm_core.config import load_yaml
     from cdsm_core.sim.plant import Plant
-    from cdsm_core.model.robot import robot_from_dict
+    from cdsm_core.model.robot_file import robot_from_dict
     from cdsm_core.control.trajectory import load_path
     from cdsm_ros import common as c
     data = load_yaml(ROOT / 'config' / 'robot.yaml')
@@ -203,7 +203,7 @@ def test_robot_state_node_matches_inputs_by_name_in_any_order():
     from geometry_msgs.msg import PoseStamped
     from rclpy.serialization import deserialize_message, serialize_message
     from sensor_msgs.msg import JointState
-    from cdsm_core.model.robot import load_robot
+    from cdsm_core.model.robot_file import load_robot
     from cdsm_ros.robot_state_node import RobotStateNode
     robot = load_robot(ROOT / 'config' / 'robot.yaml')
     rclpy.init(args=[])
@@ -244,7 +244,7 @@ def test_one_quaternion_convention_for_the_graph_and_the_headless_bags():
     (Robot.end_effector_poses) give the same four numbers, w >= 0, for rotations whose
     Pinocchio quaternion has w < 0 too (both signs are the same rotation)."""
     import pinocchio as pin
-    from cdsm_core.model.robot import load_robot
+    from cdsm_core.model.robot_file import load_robot
     from cdsm_ros.common import quaternion
     robot = load_robot(ROOT / 'config' / 'robot.yaml')
     rng = np.random.default_rng(7)

@@ -8,7 +8,7 @@ import pytest
 
 from cdsm_core.config import load_yaml
 from cdsm_core.control.trajectory import load_path
-from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.runtime.conformance import RULES, check_backend
 from cdsm_core.runtime.drive_supervisor import ESTOP, RUNNING, SAFE, WAITING, Supervisor
 from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected, HardwareInterface,

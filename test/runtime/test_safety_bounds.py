@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cdsm_core.config import ConfigError, load_yaml
-from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.node_parameters import HardwareParameters
 from cdsm_core.runtime.drive_supervisor import BREAKING_LOAD_FACTOR, SupervisorSettings
 

@@ -3,7 +3,7 @@ makes the supervisor react (cdsm_core.runtime.drive_supervisor)."""
 import numpy as np
 import pytest
 
-from cdsm_core.model.robot import load_robot
+from cdsm_core.model.robot_file import load_robot
 from cdsm_core.runtime.drive_supervisor import RUNNING, SAFE, SupervisorSettings
 from pathlib import Path
 

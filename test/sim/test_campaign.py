@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cdsm_core.config import ConfigError, load_yaml
-from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.sim.campaign import CampaignFiles, Task, cost, read_csv, run_task, run_tasks
 from cdsm_core.sim.campaign_report import BOOTSTRAP, paired
 from cdsm_core.sim.plant import Plant
@@ -217,7 +217,7 @@ def test_adopting_tuned_gains_writes_them_into_the_config_and_keeps_its_comments
     4 significant digits) and every law builds from it; untuned values and comments unchanged."""
     import yaml
     from cdsm_core.control import registry
-    from cdsm_core.model.robot import load_robot
+    from cdsm_core.model.robot_file import load_robot
     from cdsm_core.sim import tuning
     text = Path(FILES.controllers).read_text()
     tuned = {}

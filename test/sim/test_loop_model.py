@@ -14,7 +14,7 @@ from cdsm_core.control import registry
 from cdsm_core.control.interface import CableSample, JointReference, JointSample, TensionSetpoint
 from cdsm_core.sim.loop_model import LoopModel, Stall
 from cdsm_core.sim.plant import Plant
-from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.control.trajectory import load_path
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -9,7 +9,7 @@ import yaml
 
 from cdsm_core.config import ConfigError, load_yaml
 from cdsm_core.control.trajectory import load_path
-from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.runtime.hardware_interface import Truth, offers_truth
 from cdsm_core.sim.plant import Plant
 from cdsm_core.sim.plant_backend import PlantBackend

@@ -29,7 +29,7 @@ def analyze_bags(bags: Sequence[str | Path], robot_path: str | Path | None = DEF
     given) and return the metrics — what ``cdsm sim`` and ``cdsm run`` call after a run.
     ``robot``: the nominal model already built (else built from ``robot_path``)."""
     if robot is None and robot_path is not None:
-        from cdsm_core.model.robot import load_robot
+        from cdsm_core.model.robot_file import load_robot
         robot = load_robot(robot_path)
     runs = _load_runs(bags)
     metrics = [compute_metrics(r, switch_time, robot) for r in runs]
@@ -81,7 +81,7 @@ def analyze_main(argv: Sequence[str] | None = None) -> int:
     robot = None
     if args.robot:
         try:
-            from cdsm_core.model.robot import load_robot
+            from cdsm_core.model.robot_file import load_robot
             robot = load_robot(args.robot)
         except Exception as err:     # figures still work without pi
             print(f'cdsm analyze: warning: cannot load robot {args.robot}: {err} '
