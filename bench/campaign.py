@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cdsm_core.sim.campaign import CAMPAIGN_LAWS, CampaignFiles, Task, run_task, run_tasks  # noqa: E402
+from cdsm_core.study.campaign import CAMPAIGN_LAWS, CampaignFiles, Task, run_task, run_tasks  # noqa: E402
 from cdsm_core.sim.uncertainty import load_uncertainty  # noqa: E402
 
 

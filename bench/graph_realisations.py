@@ -3,7 +3,7 @@
     .venv/bin/python bench/graph_realisations.py [--seed 100000] [--gains bench/campaign/tuned_gains.yaml]
                                                  [--laws theorem1 pid] [--duration 10] [--out DIR]
 
-For each law of cdsm_core/sim/campaign.py CAMPAIGN_LAWS, one at a time:
+For each law of cdsm_core/study/campaign.py CAMPAIGN_LAWS, one at a time:
 
 * graph: `cdsm run` (cdsm_ros/bringup.py, ``--no-analysis``) with a parameter file that points
   the nodes at files written to OUT/config: controllers.yaml with the law sections of
@@ -45,7 +45,7 @@ sys.path.insert(0, str(ROOT))
 from cdsm_core.config import load_yaml  # noqa: E402
 from cdsm_core.control import registry  # noqa: E402
 from cdsm_core.io import topics as T  # noqa: E402
-from cdsm_core.sim.campaign import CAMPAIGN_LAWS  # noqa: E402
+from cdsm_core.study.campaign import CAMPAIGN_LAWS  # noqa: E402
 from cdsm_core.sim.uncertainty import draw, load_uncertainty  # noqa: E402
 
 CONFIG = ROOT / 'config'

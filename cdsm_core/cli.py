@@ -86,7 +86,7 @@ def _sim(args) -> int:
 
 
 def _campaign(args) -> int:
-    from cdsm_core.sim.campaign_main import campaign_main
+    from cdsm_core.study.campaign_main import campaign_main
     return campaign_main(args)
 
 
@@ -141,7 +141,7 @@ def main(argv=None) -> int:
     sim.add_argument('--seed', type=int, default=None, help='plant seed (default: config)')
     sim.add_argument('--duration', type=float, default=None, help='seconds (default: the trajectory)')
     sim.add_argument('--figures', action='store_true', help='also write the figures')
-    from cdsm_core.sim.campaign_main import add_parser as add_campaign_parser
+    from cdsm_core.study.campaign_main import add_parser as add_campaign_parser
     add_campaign_parser(sub, lambda name: configs / name)
     recover = sub.add_parser('recover', help='rebuild a bag whose recorder was killed (SIGKILL)')
     recover.add_argument('bag')

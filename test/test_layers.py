@@ -5,7 +5,7 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ORDER = ['config', 'model', 'runtime', 'control', 'io', 'sim', 'node_parameters', 'reference_docs', 'cli']   # bottom to top
+ORDER = ['config', 'model', 'runtime', 'control', 'io', 'sim', 'study', 'node_parameters', 'reference_docs', 'cli']   # bottom to top
 ROS = ('rclpy', 'rosidl', 'rcl_interfaces', 'sensor_msgs', 'std_msgs', 'geometry_msgs',
        'trajectory_msgs', 'diagnostic_msgs', 'visualization_msgs', 'builtin_interfaces', 'cdsm_ros')
 

@@ -2,7 +2,7 @@
 with its capstan friction of fixed direction and with the sliding direction of the
 uncertainty set: does what the campaign tuned carry over?  Headless, the experiment's own
 start and loop; one line per run, stored in bench/campaign/default_plant.csv (README quotes
-it; test/sim/test_readme_campaign.py checks the quote).
+it; test/study/test_readme_campaign.py checks the quote).
 
     .venv/bin/python bench/campaign/default_plant.py [--laws theorem1 pid]
 """
@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from cdsm_core.sim import experiment  # noqa: E402
-from cdsm_core.sim.campaign import metrics, write_csv  # noqa: E402
+from cdsm_core.study.campaign import metrics, write_csv  # noqa: E402
 from cdsm_core.sim.plant import Plant  # noqa: E402
 
 OUT = ROOT / 'bench' / 'campaign' / 'default_plant.csv'

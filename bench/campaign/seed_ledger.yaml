@@ -1,4 +1,4 @@
-# Held-out seeds consumed by evaluations (cdsm_core/sim/seed_ledger.py): appended by
+# Held-out seeds consumed by evaluations (cdsm_core/study/seed_ledger.py): appended by
 # `cdsm campaign --stage evaluate`; an evaluation on seeds listed here is refused
 # unless --reuse-held-out.
 consumed:

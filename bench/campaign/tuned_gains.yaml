@@ -1,4 +1,4 @@
-# Gains chosen by `cdsm campaign --stage tune` (cdsm_core/sim/tuning.py): for each law the
+# Gains chosen by `cdsm campaign --stage tune` (cdsm_core/study/tuning.py): for each law the
 # best trial of its study in tuning.db (TPE + median pruning, 64 trials x
 # 10 training realisations at most, the same for every law); `section` is the
 # law's controllers.yaml section with the multipliers applied.

@@ -86,7 +86,7 @@ class HighLevelSettings:
     max_dt: float = setting('longest dt any integral takes in one update (after a stall)', 's',
                             positive=True, default=0.008)
     tuning: tuple[str, ...] = setting("the gains `cdsm campaign`'s tuning scales, one multiplier each (at most "
-                                      'six; cdsm_core/sim/tuning.py)', kind='strings', default=[])
+                                      'six; cdsm_core/study/tuning.py)', kind='strings', default=[])
 
     def check(self, fields: Fields) -> None:
         known = {f.name for f in dataclass_fields(self)} | {'lambda'}

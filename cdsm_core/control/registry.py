@@ -39,7 +39,7 @@ LAWS: dict[str, Law] = {law.name: law for law in (
     Law('theorem2', HIGH, 'cdsm_core.control.adaptive:Theorem2Controller', 'theorem2', True),
     Law('pid', HIGH, 'cdsm_core.control.pid:PIDController', 'pid', True),
     Law('pd_gravity', HIGH, 'cdsm_core.control.pd_gravity:PDGravityController', 'pd_gravity', False),
-    # the campaign's ablations (cdsm_core/sim/campaign.py): Theorem 1 with fixed parameters (Slotine-Li, K_pi^-1 = 0), and without its robust term
+    # the campaign's ablations (cdsm_core/study/campaign.py): Theorem 1 with fixed parameters (Slotine-Li, K_pi^-1 = 0), and without its robust term
     Law('theorem1_fixed', HIGH, 'cdsm_core.control.adaptive:Theorem1Controller', 'theorem1_fixed', False),
     Law('theorem1_no_robust', HIGH, 'cdsm_core.control.adaptive:Theorem1Controller', 'theorem1_no_robust', False),
     Law('theorem3', LOW, 'cdsm_core.control.low_level:TensionController', 'low_level', True),

@@ -41,7 +41,7 @@ def config_file(tmp_path, **keys) -> Path:
 
 
 def campaign_plant(robot, seed):
-    """The plant cdsm_core/sim/campaign.py run_task builds for a seed."""
+    """The plant cdsm_core/study/campaign.py run_task builds for a seed."""
     robot_data, plant_data = load_yaml(CONFIG / 'robot.yaml'), load_yaml(CONFIG / 'plant.yaml')
     real = draw(load_uncertainty(CONFIG / 'uncertainty.yaml'), seed, robot_data, plant_data, robot.plane_axes)
     return real, Plant.from_config(real.robot_data, real.plant_data, plant_path=CONFIG / 'plant.yaml',

@@ -4,7 +4,7 @@ One *run* is (law, realisation seed, gains): the law's controllers (nominal mode
 the realisation's plant (cdsm_core/sim/uncertainty.py) through the modelled loop and the
 drive supervisor (run_law in experiment.py), reduced to one row of metrics (:func:`metrics`).
 A run depends only on its (law, seed, gains), never on which worker ran it or in what
-order, so the table is the same for any number of workers (test/sim/test_campaign.py).
+order, so the table is the same for any number of workers (test/study/test_campaign.py).
 
 Per worker process, :func:`worker_context` loads the configs, builds the nominal robot and
 plans the reference once; the numba kernels are compiled (or loaded from their cache) by

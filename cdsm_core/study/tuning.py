@@ -4,7 +4,7 @@ Every law gets the same budget counted in simulated runs (``trials`` x ``realisa
 training runs at most; a pruned trial spends less) and a search space of at most six scalar
 multipliers on its documented per-joint gains (config/controllers.yaml keeps the per-joint
 ratios and their reasons), each log-uniform on [1/4, 4].  One objective for all laws: the
-median over the same training realisations of :func:`cdsm_core.sim.campaign.cost` (RMS
+median over the same training realisations of :func:`cdsm_core.study.campaign.cost` (RMS
 ||q~|| plus penalties for tensions outside [20, 800] N, slack, infeasible cycles, trips,
 failures).  Only training seeds are ever used here (uncertainty.yaml ``seeds.training``).
 
@@ -21,7 +21,7 @@ import statistics
 
 import numpy as np
 
-from cdsm_core.sim.campaign import Task, cost
+from cdsm_core.study.campaign import Task, cost
 
 LOW, HIGH = 0.25, 4.0
 

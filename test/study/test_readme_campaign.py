@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.stats import spearmanr
 
-from cdsm_core.sim.campaign import read_csv
+from cdsm_core.study.campaign import read_csv
 
 ROOT = Path(__file__).resolve().parents[2]
 README = (ROOT / 'README.md').read_text()
@@ -95,7 +95,7 @@ def test_the_default_plant_sentence():
 
 def test_the_optima_at_the_edge_are_the_ones_readme_names():
     import yaml
-    from cdsm_core.sim.campaign_report import at_the_edge
+    from cdsm_core.study.campaign_report import at_the_edge
     tuned = yaml.safe_load((ROOT / 'bench' / 'campaign' / 'tuned_gains.yaml').read_text())
     flagged = {(law, name) for law, entry in tuned.items() for name in at_the_edge(entry['multipliers'])}
     lambdas = {law for law, entry in tuned.items() if 'Lambda' in entry['multipliers']}
@@ -108,6 +108,6 @@ def test_the_optima_at_the_edge_are_the_ones_readme_names():
 
 
 def test_the_edge_rule_on_known_multipliers():
-    from cdsm_core.sim.campaign_report import at_the_edge
+    from cdsm_core.study.campaign_report import at_the_edge
     # 16 ** 0.05 = 1.1487: 4 / 1.1487 = 3.482, 0.25 * 1.1487 = 0.2872
     assert at_the_edge({'a': 3.49, 'b': 3.47, 'c': 0.287, 'd': 0.288, 'e': 1.0}) == {'a': 'upper', 'c': 'lower'}

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdsm_core.sim.campaign import CAMPAIGN_LAWS, read_csv
+from cdsm_core.study.campaign import CAMPAIGN_LAWS, read_csv
 
 def pairs(laws) -> list[tuple[str, str]]:
     """Every pair of laws, in registry order (A before B)."""
@@ -175,7 +175,7 @@ def figures(rows, out: Path, tuning_db: Path | None = None) -> list[Path]:
     plt.close(fig)
     if tuning_db is not None and tuning_db.exists():
         import optuna
-        from cdsm_core.sim.tuning import convergence
+        from cdsm_core.study.tuning import convergence
         fig, ax = plt.subplots(figsize=(8, 4.5))
         for summary in optuna.get_all_study_summaries(f'sqlite:///{tuning_db}'):
             study = optuna.load_study(study_name=summary.study_name, storage=f'sqlite:///{tuning_db}')
@@ -197,7 +197,7 @@ def tuning_table(tuning_db: Path) -> str:
     """Did the budget suffice?  Per law: trials and runs spent, the best cost and where it was
     found, and how much the second half of the runs spent still gained on the first half."""
     import optuna
-    from cdsm_core.sim.tuning import convergence
+    from cdsm_core.study.tuning import convergence
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     lines = ['| law | trials (pruned) | runs spent | best median cost | best found at run | best after half '
              'the runs | gained in the second half |', '|---|---|---|---|---|---|---|']
@@ -217,7 +217,7 @@ def tuning_table(tuning_db: Path) -> str:
 def seeds_section(rows, ledger_path: Path) -> list[str]:
     """The ledger's consumptions, and whether these results' seeds had been consumed before
     the evaluation that produced them (its entry: the last one of their range)."""
-    from cdsm_core.sim import seed_ledger
+    from cdsm_core.study import seed_ledger
     entries = seed_ledger.load(ledger_path)
     if not entries or not rows:
         return []
@@ -232,9 +232,9 @@ def seeds_section(rows, ledger_path: Path) -> list[str]:
 
 def at_the_edge(multipliers: dict, share: float = 0.05) -> dict:
     """The multipliers within ``share`` of the search box's width of an edge, on the box's own
-    (log) scale: [1/4, 4] is log-uniform (cdsm_core/sim/tuning.py), so 5 % is a factor
+    (log) scale: [1/4, 4] is log-uniform (cdsm_core/study/tuning.py), so 5 % is a factor
     16 ** 0.05 = 1.15 from 1/4 or from 4.  name -> 'upper' / 'lower'."""
-    from cdsm_core.sim.tuning import HIGH, LOW
+    from cdsm_core.study.tuning import HIGH, LOW
     width = math.log(HIGH / LOW)
     out = {}
     for name, value in multipliers.items():

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from cdsm_core.sim import seed_ledger
+from cdsm_core.study import seed_ledger
 
 ROOT = Path(__file__).resolve().parents[2]
 HELD_OUT = range(100000, 101000)
@@ -42,7 +42,7 @@ def test_fresh_seeds_then_a_refusal_then_a_reuse_that_the_report_names(tmp_path)
     reused = evaluate(tmp_path, '--held-out-start', '100000', '--reuse-held-out')
     assert reused.returncode == 0 and 'WARNING: evaluating on held-out seeds consumed already' in reused.stderr
     assert seed_ledger.load(tmp_path / 'seed_ledger.yaml')[-1].reused
-    from cdsm_core.sim.campaign_report import write_report
+    from cdsm_core.study.campaign_report import write_report
     text = write_report(tmp_path / 'results.csv', tmp_path).read_text()
     assert '## Held-out seeds consumed' in text and '**These results reuse held-out seeds consumed earlier**' in text
 

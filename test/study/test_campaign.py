@@ -8,8 +8,8 @@ import pytest
 
 from cdsm_core.config import ConfigError, load_yaml
 from cdsm_core.model.robot_file import robot_from_dict
-from cdsm_core.sim.campaign import CampaignFiles, Task, cost, read_csv, run_task, run_tasks
-from cdsm_core.sim.campaign_report import BOOTSTRAP, paired
+from cdsm_core.study.campaign import CampaignFiles, Task, cost, read_csv, run_task, run_tasks
+from cdsm_core.study.campaign_report import BOOTSTRAP, paired
 from cdsm_core.sim.plant import Plant
 from cdsm_core.sim.uncertainty import draw, load_uncertainty
 
@@ -189,7 +189,7 @@ def test_a_crashed_tuning_run_keeps_its_seed_with_the_trial(tmp_path):
     """A run that raised inside a tuning trial costs the failure penalty and its seed stays
     with the trial (the trials CSV exports it), never dropped."""
     from cdsm_core.control import registry
-    from cdsm_core.sim import tuning
+    from cdsm_core.study import tuning
     crash = 7
 
     def run_batch(tasks):
@@ -218,7 +218,7 @@ def test_adopting_tuned_gains_writes_them_into_the_config_and_keeps_its_comments
     import yaml
     from cdsm_core.control import registry
     from cdsm_core.model.robot_file import load_robot
-    from cdsm_core.sim import tuning
+    from cdsm_core.study import tuning
     text = Path(FILES.controllers).read_text()
     tuned = {}
     for law, multipliers in (('theorem2', {'K_D': 2.0, 'K_pi': 4.0, 'zeta_max': 0.5}),
@@ -250,7 +250,7 @@ def test_tuning_table_says_what_the_second_half_of_the_budget_gained(tmp_path):
     """Four trials of 10 runs with values 5, 4, 3, 2 (one pruned at 3 runs between): best 2
     found at run 43; after half the runs (21.5) the best was 4: the second half gained 50 %."""
     import optuna
-    from cdsm_core.sim.campaign_report import tuning_table
+    from cdsm_core.study.campaign_report import tuning_table
     storage = f'sqlite:///{tmp_path / "t.db"}'
     study = optuna.create_study(study_name='law', storage=storage)
     for value in (5.0, 4.0, None, 3.0, 2.0):

@@ -2,7 +2,7 @@
 
 Stages (``--stage``, default all):
 
-* ``tune``: cdsm_core/sim/tuning.py, the same budget for every law (``--trials`` x
+* ``tune``: cdsm_core/study/tuning.py, the same budget for every law (``--trials`` x
   ``--realisations`` training runs); the studies go to ``OUT/tuning.db`` (Optuna SQLite),
   the trials to ``OUT/tuning_trials.csv``, the chosen sections to ``OUT/tuned_gains.yaml``;
 * ``evaluate``: every law with its tuned gains on ``--runs`` held-out realisations ->
@@ -20,8 +20,8 @@ from pathlib import Path
 import yaml
 
 from cdsm_core.control import registry
-from cdsm_core.sim.campaign import CAMPAIGN_LAWS, CampaignFiles, NoWorkers, Task, run_task, run_tasks, write_csv
-from cdsm_core.sim.seed_ledger import EvaluationRefused
+from cdsm_core.study.campaign import CAMPAIGN_LAWS, CampaignFiles, NoWorkers, Task, run_task, run_tasks, write_csv
+from cdsm_core.study.seed_ledger import EvaluationRefused
 
 
 def _files(args) -> CampaignFiles:
@@ -33,8 +33,8 @@ def tune_stage(args, files, laws, out: Path) -> dict:
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    from cdsm_core.sim import tuning
-    from cdsm_core.sim.campaign import _init_worker
+    from cdsm_core.study import tuning
+    from cdsm_core.study.campaign import _init_worker
     from cdsm_core.sim.uncertainty import load_uncertainty
     seeds = list(load_uncertainty(files.uncertainty).seeds.training.seeds)[:args.realisations]
     storage = f'sqlite:///{out / "tuning.db"}'
@@ -75,7 +75,7 @@ def tune_stage(args, files, laws, out: Path) -> dict:
                                 'failed_seeds': ' '.join(map(str, t.user_attrs.get('failed_seeds', []))),
                                 **{f'x_{k}': v for k, v in t.params.items()}})
     write_csv(trials_rows, out / 'tuning_trials.csv')
-    text = ('# Gains chosen by `cdsm campaign --stage tune` (cdsm_core/sim/tuning.py): for each law the\n'
+    text = ('# Gains chosen by `cdsm campaign --stage tune` (cdsm_core/study/tuning.py): for each law the\n'
             f'# best trial of its study in tuning.db (TPE + median pruning, {args.trials} trials x\n'
             f'# {args.realisations} training realisations at most, the same for every law); `section` is the\n'
             '# law\'s controllers.yaml section with the multipliers applied.\n')
@@ -95,7 +95,7 @@ def _plain(value):
 
 
 def evaluate_stage(args, files, laws, out: Path, gains_file: Path | None) -> Path:
-    from cdsm_core.sim import seed_ledger
+    from cdsm_core.study import seed_ledger
     from cdsm_core.sim.uncertainty import load_uncertainty
     protocol = Path(args.protocol) if args.protocol else out / 'protocol.md'
     if not protocol.exists():
@@ -139,7 +139,7 @@ def campaign_main(args) -> int:
     if args.stage in ('tune', 'all'):
         tune_stage(args, files, laws, out)
     if args.stage == 'adopt':
-        from cdsm_core.sim.tuning import adopt
+        from cdsm_core.study.tuning import adopt
         tuned = yaml.safe_load((gains or out / 'tuned_gains.yaml').read_text()) or {}
         path = Path(args.controllers)
         path.write_text(adopt(path.read_text(), tuned))
@@ -154,7 +154,7 @@ def campaign_main(args) -> int:
             print(f'cdsm campaign: {exc}', file=sys.stderr, flush=True)
             return 4
     if args.stage in ('report', 'all'):
-        from cdsm_core.sim.campaign_report import write_report
+        from cdsm_core.study.campaign_report import write_report
         write_report(out / 'results.csv', out, tuning_dir=out)
     return 0
 

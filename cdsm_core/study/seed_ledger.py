@@ -104,7 +104,7 @@ def record(path: Path, seeds: range, protocol: str, laws, reused: bool, note: st
     entry = Entry(seeds.start, seeds.stop - 1, protocol, date or _dt.date.today().isoformat(),
                   list(laws), bool(reused), note)
     entries = load(path) + [entry]
-    header = ('# Held-out seeds consumed by evaluations (cdsm_core/sim/seed_ledger.py): appended by\n'
+    header = ('# Held-out seeds consumed by evaluations (cdsm_core/study/seed_ledger.py): appended by\n'
               '# `cdsm campaign --stage evaluate`; an evaluation on seeds listed here is refused\n'
               '# unless --reuse-held-out.\n')
     path.parent.mkdir(parents=True, exist_ok=True)
