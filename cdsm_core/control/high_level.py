@@ -165,10 +165,7 @@ class HighLevelController(Controller):
 
     def update(self, t: float, dt: float, sample: JointSample, reference: JointReference) -> HighLevelOutput:
         """One control cycle.  dt: measured time since the previous sample [s]."""
-        if self.t is None:
-            raise RuntimeError(f'{type(self).__name__}.update called before reset')
-        t = check_scalar(t, 't')
-        dt = check_scalar(dt, 'dt', nonnegative=True)
+        t, dt = self._cycle_times(t, dt)
         n = self.n
         q = check_vector(sample.q, n, 'q')
         dq = check_vector(sample.dq, n, 'dq')

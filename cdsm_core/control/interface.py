@@ -34,6 +34,7 @@ import numpy as np
 from cdsm_core.control.registry import HIGH, LOW  # noqa: F401 -- the levels, defined with the laws
 from cdsm_core.config import ConfigError, Fields, key_of, parse, settings as schema_fields
 from cdsm_core.control.tension_distribution import TensionStatus, sizes
+from cdsm_core.runtime.input_checks import check_scalar
 from cdsm_core.runtime.named_values import NamedValues
 
 
@@ -115,6 +116,13 @@ class Controller(ABC):
     @abstractmethod
     def state(self) -> NamedValues:
         """The internals of the last update (RuntimeError before the first update after reset)."""
+
+    def _cycle_times(self, t: float, dt: float) -> tuple[float, float]:
+        """An update's ``t`` and ``dt``, checked (finite; dt >= 0); RuntimeError while the law
+        has not been reset (a law sets ``self.t`` in reset, None before)."""
+        if self.t is None:
+            raise RuntimeError(f'{type(self).__name__}.update called before reset')
+        return check_scalar(t, 't'), check_scalar(dt, 'dt', nonnegative=True)
 
     # ------------------------------------------------------------------ live gains
     # ``from_config`` keeps what it was built from (``settings``, the raw section, where it

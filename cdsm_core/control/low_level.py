@@ -188,10 +188,7 @@ class TensionController(Controller):
         sample: tau0 [N], motor_velocity theta_m' [rad/s], cable_rate J(q)^T q' [m/s]
         (None: taken as 0, i.e. damping against the slider's absolute velocity);
         setpoint: tau0_d [N], dtau0_d [N/s].  dt: measured time since the previous update [s]."""
-        if self.t is None:
-            raise RuntimeError('TensionController.update called before reset')
-        t = check_scalar(t, 't')
-        dt = check_scalar(dt, 'dt', nonnegative=True)
+        t, dt = self._cycle_times(t, dt)
         m = self.m
         tau0 = check_vector(sample.tau0, m, 'tau0')
         tau0_d = check_vector(setpoint.tau0_d, m, 'tau0_d')
