@@ -9,16 +9,12 @@ from __future__ import annotations
 
 import math
 import time
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdsm_core.control.tension_distribution import TensionStatus
 from cdsm_core.runtime.held_trajectory import HeldTrajectory
 from cdsm_core.runtime.input_checks import Rejected
-
-if TYPE_CHECKING:
-    from cdsm_core.control.trajectory_acceptance import TrajectoryAcceptance
 
 # the kinds of limit, in the order a sample's are reported
 _KINDS = (('position', 'rad'), ('velocity', 'rad/s'), ('acceleration', 'rad/s^2'))
@@ -34,8 +30,8 @@ class AcceptanceJob:
     (time spent in advance), ``worst_slice_s`` and ``worst_overrun_s`` (the longest slice,
     and by how much a slice outran its budget)."""
 
-    def __init__(self, acceptance: TrajectoryAcceptance, parsed: dict, arrival_ns: int,
-                 held: HeldTrajectory | None):
+    def __init__(self, acceptance, parsed: dict, arrival_ns: int, held: HeldTrajectory | None):
+        # acceptance: the TrajectoryAcceptance that started the job (its limits, QP and costs)
         self.acceptance = acceptance
         self.parsed = parsed
         self.arrival_ns = arrival_ns
