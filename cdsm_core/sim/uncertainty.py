@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdsm_core.config import CONTROL_PERIOD, ConfigError, Fields, load_yaml, parse, setting
+from cdsm_core.config import CONTROL_PERIOD, Fields, load_yaml, parse, setting
 
 
 def _range(description, unit='', *, lo=None, hi=None, below=None, positive=False):
