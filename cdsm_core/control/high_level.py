@@ -51,7 +51,8 @@ from typing import ClassVar
 import numpy as np
 
 from cdsm_core.config import Fields, parse, setting
-from cdsm_core.control.interface import HIGH, Controller, HighLevelOutput, JointReference, JointSample
+from cdsm_core.control.interface import Controller, HighLevelOutput, JointReference, JointSample
+from cdsm_core.control.registry import HIGH
 from cdsm_core.control.tension_distribution import (SetpointRate, TensionDistribution, TensionDistributionSettings,
                                                     TensionStatus, sizes)
 from cdsm_core.runtime.input_checks import check_scalar, check_vector

@@ -31,7 +31,6 @@ from typing import ClassVar
 
 import numpy as np
 
-from cdsm_core.control.registry import HIGH, LOW  # noqa: F401 -- the levels, defined with the laws
 from cdsm_core.config import ConfigError, Fields, key_of, parse, settings as schema_fields
 from cdsm_core.control.tension_distribution import TensionStatus, sizes
 from cdsm_core.runtime.input_checks import check_scalar

@@ -72,7 +72,8 @@ from dataclasses import dataclass, fields as dataclass_fields
 import numpy as np
 
 from cdsm_core.config import Fields, gain, parse, setting
-from cdsm_core.control.interface import LOW, CableSample, Controller, LowLevelOutput, TensionSetpoint
+from cdsm_core.control.interface import CableSample, Controller, LowLevelOutput, TensionSetpoint
+from cdsm_core.control.registry import LOW
 from cdsm_core.control.tension_distribution import sizes
 from cdsm_core.runtime.drive_supervisor import drives_apply
 from cdsm_core.runtime.input_checks import check_scalar, check_vector
