@@ -31,7 +31,7 @@ from cdsm_core.config import load_yaml  # noqa: E402
 from cdsm_core.control.trajectory import load_path  # noqa: E402
 from cdsm_core.fieldbus.canopen_backend import CanopenBackend  # noqa: E402
 from cdsm_core.fieldbus.sim_slaves import start_slaves  # noqa: E402
-from cdsm_core.model.robot import robot_from_dict  # noqa: E402
+from cdsm_core.model.robot_file import robot_from_dict  # noqa: E402
 from cdsm_core.sim.plant_backend import PlantBackend  # noqa: E402
 
 CONFIG = ROOT / 'config'

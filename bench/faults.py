@@ -383,7 +383,7 @@ def main(argv=None) -> int:
     from cdsm_ros.bringup_monitor import Monitor
     from cdsm_ros.parameters import config_path
     from cdsm_ros.spin import _STOP
-    from cdsm_core.model.robot import load_robot
+    from cdsm_core.model.robot_file import load_robot
     robot = load_robot(config_path('robot.yaml'))
     signal.signal(signal.SIGINT, lambda s, f: _STOP.append(s))
     load = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2 if args.load else 0)]

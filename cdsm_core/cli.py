@@ -86,7 +86,7 @@ def _sim(args) -> int:
 
 
 def _campaign(args) -> int:
-    from cdsm_core.sim.campaign_main import campaign_main
+    from cdsm_core.study.campaign_main import campaign_main
     return campaign_main(args)
 
 
@@ -146,7 +146,7 @@ def main(argv=None) -> int:
                           'simulation of its own, e.g. cdsm_core.fieldbus.simulated_bus:SimulatedBusBackend '
                           '(default: the plant in this process)')
     sim.add_argument('--hardware-config', default='', help="the backend's own settings file (its hardware_config)")
-    from cdsm_core.sim.campaign_main import add_parser as add_campaign_parser
+    from cdsm_core.study.campaign_main import add_parser as add_campaign_parser
     add_campaign_parser(sub, lambda name: configs / name)
     recover = sub.add_parser('recover', help='rebuild a bag whose recorder was killed (SIGKILL)')
     recover.add_argument('bag')

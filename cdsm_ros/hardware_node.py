@@ -45,7 +45,7 @@ from sensor_msgs.msg import JointState
 from cdsm_core.config import ConfigError, load_yaml
 from cdsm_core.io import topics as T
 from cdsm_core.control.trajectory import load_path
-from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.node_parameters import HardwareParameters
 from cdsm_core.runtime.device_status import DeviceMonitor
 from cdsm_core.runtime.drive_cycle import DriveCycle

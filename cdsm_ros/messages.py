@@ -30,7 +30,7 @@ def pose_row(placement) -> np.ndarray:
 
 def quaternion(rotation) -> tuple[float, float, float, float]:
     """(x, y, z, w) of a rotation matrix, w >= 0: the convention of the bags the headless
-    loop writes (cdsm_core.model.robot.rotation_to_quaternion), so a pose the graph
+    loop writes (cdsm_core.model.rotations.rotation_to_quaternion), so a pose the graph
     publishes and the same pose recorded headless carry the same four numbers."""
     import pinocchio as pin
     # per sample: Pinocchio takes 3 us here, the batch form 150 us for one matrix

@@ -51,7 +51,8 @@ from typing import ClassVar
 import numpy as np
 
 from cdsm_core.config import Fields, parse, setting
-from cdsm_core.control.interface import HIGH, Controller, HighLevelOutput, JointReference, JointSample
+from cdsm_core.control.interface import Controller, HighLevelOutput, JointReference, JointSample
+from cdsm_core.control.registry import HIGH
 from cdsm_core.control.tension_distribution import (SetpointRate, TensionDistribution, TensionDistributionSettings,
                                                     TensionStatus, sizes)
 from cdsm_core.runtime.input_checks import check_scalar, check_vector
@@ -86,7 +87,7 @@ class HighLevelSettings:
     max_dt: float = setting('longest dt any integral takes in one update (after a stall)', 's',
                             positive=True, default=0.008)
     tuning: tuple[str, ...] = setting("the gains `cdsm campaign`'s tuning scales, one multiplier each (at most "
-                                      'six; cdsm_core/sim/tuning.py)', kind='strings', default=[])
+                                      'six; cdsm_core/study/tuning.py)', kind='strings', default=[])
 
     def check(self, fields: Fields) -> None:
         known = {f.name for f in dataclass_fields(self)} | {'lambda'}
@@ -165,10 +166,7 @@ class HighLevelController(Controller):
 
     def update(self, t: float, dt: float, sample: JointSample, reference: JointReference) -> HighLevelOutput:
         """One control cycle.  dt: measured time since the previous sample [s]."""
-        if self.t is None:
-            raise RuntimeError(f'{type(self).__name__}.update called before reset')
-        t = check_scalar(t, 't')
-        dt = check_scalar(dt, 'dt', nonnegative=True)
+        t, dt = self._cycle_times(t, dt)
         n = self.n
         q = check_vector(sample.q, n, 'q')
         dq = check_vector(sample.dq, n, 'dq')

@@ -72,7 +72,8 @@ from dataclasses import dataclass, fields as dataclass_fields
 import numpy as np
 
 from cdsm_core.config import Fields, gain, parse, setting
-from cdsm_core.control.interface import LOW, CableSample, Controller, LowLevelOutput, TensionSetpoint
+from cdsm_core.control.interface import CableSample, Controller, LowLevelOutput, TensionSetpoint
+from cdsm_core.control.registry import LOW
 from cdsm_core.control.tension_distribution import sizes
 from cdsm_core.runtime.drive_supervisor import drives_apply
 from cdsm_core.runtime.input_checks import check_scalar, check_vector
@@ -188,10 +189,7 @@ class TensionController(Controller):
         sample: tau0 [N], motor_velocity theta_m' [rad/s], cable_rate J(q)^T q' [m/s]
         (None: taken as 0, i.e. damping against the slider's absolute velocity);
         setpoint: tau0_d [N], dtau0_d [N/s].  dt: measured time since the previous update [s]."""
-        if self.t is None:
-            raise RuntimeError('TensionController.update called before reset')
-        t = check_scalar(t, 't')
-        dt = check_scalar(dt, 'dt', nonnegative=True)
+        t, dt = self._cycle_times(t, dt)
         m = self.m
         tau0 = check_vector(sample.tau0, m, 'tau0')
         tau0_d = check_vector(setpoint.tau0_d, m, 'tau0_d')

@@ -321,7 +321,7 @@ def start_slaves(bus_config, robot_config, plant_config, seed=None, period: floa
                  robot=None) -> SimulatedSlaves:
     """Simulated slaves for a bus configuration file, with the plant of robot.yaml + plant.yaml
     behind them, started on the configured bus (not yet reset: call reset(q0))."""
-    from cdsm_core.model.robot import robot_from_dict
+    from cdsm_core.model.robot_file import robot_from_dict
     from cdsm_core.runtime.hardware_interface import motor_names
     robot_data = load_yaml(robot_config)
     robot = robot or robot_from_dict(robot_data, robot_config)

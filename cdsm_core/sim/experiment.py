@@ -26,7 +26,7 @@ from cdsm_core.control.low_level import DriveHoldBridge
 from cdsm_core.control.resume import HoldResume
 from cdsm_core.sim.loop_model import LoopModel, ModelledDrives
 from cdsm_core.runtime.named_values import flatten_state, state_values
-from cdsm_core.model.robot import load_robot, robot_from_dict
+from cdsm_core.model.robot_file import load_robot, robot_from_dict
 from cdsm_core.control.trajectory import JointViaPointTrajectory, load_path
 from cdsm_core.io.analysis.run import JOINT_VIA_POINTS, PLUG_PATH, PathInfo
 from cdsm_core.sim.recording import Recording, write_bag
@@ -94,7 +94,7 @@ def run_law(law: str, files: ExperimentFiles | ExperimentSetup, seed: int | None
     kinematics.  ``loop`` overrides the plant config's ``plant.loop`` (delay, jitter, loss,
     stalls; LoopModel() is the ideal loop: each command acts from its own sample on).
 
-    For the campaign (cdsm_core/sim/campaign.py): ``plant`` a Plant already built (a
+    For the campaign (cdsm_core/study/campaign.py): ``plant`` a Plant already built (a
     realisation; ``seed`` is then ignored), ``initial_offset`` overrides the experiment's,
     ``high_section`` the law's controllers.yaml section (tuned gains), ``truth`` records the
     plant's exact q, q' and tensions (q_true, dq_true, tau0_true) for the analysis; ``poses``

@@ -18,7 +18,7 @@ parameter, settings['hardware_config']) holds this backend's own settings
     realisation: 100000                                     # a seed of that uncertainty set
     held_out: true                                          # refuse a seed outside seeds.held_out
 
-The plant is then the campaign's for that seed (cdsm_core/sim/campaign.py run_task):
+The plant is then the campaign's for that seed (cdsm_core/study/campaign.py run_task):
 ``draw(uncertainty, seed, robot data, plant data, plane axes)`` (cdsm_core/sim/uncertainty.py)
 and ``Plant.from_config(real.robot_data, real.plant_data, nominal=robot)`` -- true robot,
 plant truth and sensor noise (the draw's ``plant.seed``; the node's ``seed`` must stay -1).
@@ -161,7 +161,7 @@ class PlantBackend(HardwareInterface):
                 raise ConfigError('realisation', f'the realisation draws its own sensor-noise seed; the '
                                                  f'node\'s seed ({seed}) must stay -1', config_path)
             real = self.realisation
-            # as the campaign builds a run's plant (cdsm_core/sim/campaign.py run_task)
+            # as the campaign builds a run's plant (cdsm_core/study/campaign.py run_task)
             self.plant = Plant.from_config(real.robot_data, real.plant_data, plant_path=plant_path,
                                            nominal=robot)
         self._take_limits(settings.get('torque_limit', robot.drive.torque_limit),

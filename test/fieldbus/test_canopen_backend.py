@@ -15,7 +15,7 @@ from cdsm_core.fieldbus.bus_config import frame_bits, load_bus_config
 from cdsm_core.fieldbus.canopen_backend import CanopenBackend
 from cdsm_core.fieldbus.sim_slaves import start_slaves
 from cdsm_core.fieldbus.simulated_bus import SimulatedBusBackend
-from cdsm_core.model.robot import robot_from_dict
+from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.runtime.conformance import check_backend
 from cdsm_core.runtime.hardware_interface import HardwareError, motor_names
 

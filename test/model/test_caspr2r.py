@@ -15,7 +15,7 @@ import pytest
 from cdsm_core.config import CONTROL_PERIOD, load_yaml
 from cdsm_core.control.trajectory import load_path
 from cdsm_core.model.closure import box_margin
-from cdsm_core.model.robot import load_robot
+from cdsm_core.model.robot_file import load_robot
 
 ROOT = Path(__file__).resolve().parents[2]
 FOLDER = ROOT / 'config' / 'caspr2r'

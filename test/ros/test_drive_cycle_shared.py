@@ -54,7 +54,7 @@ def comparable(m, state: dict) -> tuple:
 def headless_run():
     from cdsm_core.config import CONTROL_PERIOD, load_yaml
     from cdsm_core.control.trajectory import load_path
-    from cdsm_core.model.robot import robot_from_dict
+    from cdsm_core.model.robot_file import robot_from_dict
     from cdsm_core.sim.loop_model import LoopModel, ModelledDrives
     from cdsm_core.sim.plant import Plant
     robot_data = load_yaml(ROOT / 'config' / 'robot.yaml')
