@@ -294,15 +294,15 @@ class SimulatedSlaves:
             drive.values[(0x6041, 0)] = drive.machine.statusword
             drive.values[(0x6064, 0)] = int(round(m.motor_position[i] / scaling.motor_rad))
             drive.values[(0x606C, 0)] = int(round(m.motor_velocity[i] / scaling.motor_rad))
-            drive.values[(0x6077, 0)] = int(round(m.motor_effort[i] / scaling.rated_torque * 1000.0))
+            drive.values[(0x6077, 0)] = int(round(m.motor_torque[i] / scaling.rated_torque * 1000.0))
             drive.values[(0x60FD, 0)] = (1 << 3) if self._estop else 0
             values[node.node_id] = drive.values
         module = {}
         for k, c in enumerate(self._cable_index):
-            module[(0x6401, k + 1)] = int(round(m.tau0[c] / scaling.load_cell_unit))
+            module[(0x6401, k + 1)] = int(round(m.cable_tension[c] / scaling.load_cell_unit))
         for k, j in enumerate(self._joint_index):
-            module[(0x2100, k + 1)] = int(round(m.q[j] / scaling.joint_rad))
-            module[(0x2101, k + 1)] = int(round(m.dq[j] / scaling.joint_rad))
+            module[(0x2100, k + 1)] = int(round(m.joint_position[j] / scaling.joint_rad))
+            module[(0x2101, k + 1)] = int(round(m.joint_velocity[j] / scaling.joint_rad))
         values[self.config.sensor_module.node_id] = module
         frames = []
         for node_id, layouts in self.tpdos.items():

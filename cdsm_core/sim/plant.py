@@ -89,6 +89,7 @@ import pinocchio as pin
 
 from cdsm_core.config import load_yaml
 from cdsm_core.model.robot import Robot
+from cdsm_core.runtime.hardware_interface import Measurement, motor_names
 from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.sim.plant_kernels import _integrate, _sensor_kernel
 from cdsm_core.sim.plant_physics import PlantPhysics
@@ -96,19 +97,6 @@ from cdsm_core.sim.plant_settings import PlantConfig, perturbed_robot_config
 
 
 # ---------------------------------------------------------------------- data
-@dataclass(frozen=True)
-class Measurement:
-    """One sensor sample, as the hardware publishes it every cycle (noise and resolution applied)."""
-
-    t: float                      # sample time [s]
-    q: np.ndarray                 # joint encoders [rad]
-    dq: np.ndarray                # joint velocity from encoder differences [rad/s]
-    tau0: np.ndarray              # load cells: input cable tensions [N]
-    motor_position: np.ndarray    # motor encoders [rad]
-    motor_velocity: np.ndarray    # drive's velocity estimate [rad/s]
-    motor_effort: np.ndarray      # torque the drive applied (after its limit) [N m]
-
-
 @dataclass(frozen=True)
 class PlantState:
     """The exact, noise-free state (for tests and analysis, never for controllers)."""
@@ -132,6 +120,10 @@ class Plant(PlantPhysics):
     def __init__(self, true_robot: Robot, cfg: PlantConfig, seed: int):
         super().__init__(true_robot, cfg)
         self.seed = int(seed)
+        # the sample's names (the seam's Measurement): the robot config's, as a driver reports them
+        self.joint_names = tuple(true_robot.joint_names)
+        self.motor_names = motor_names(true_robot)
+        self.cable_names = tuple(true_robot.cable_names)
         n, m = self.n, self.m
         # calibration errors of the sensors: the encoder reads q + offset, a load cell scale tau0 + bias
         self._calibration = np.concatenate([
@@ -331,7 +323,8 @@ class Plant(PlantPhysics):
             dq = self._x[self.n:2 * self.n].copy()
             dtheta = self._x[2 * self.n + self.m:].copy()
         self._last_q_meas = q
-        self._sample = Measurement(self._t, q, dq, tau, theta, dtheta, self._torque.copy())
+        self._sample = Measurement(int(round(self._t * 1e9)), self.joint_names, q, dq, self.motor_names, theta,
+                                   dtheta, self._torque.copy(), self.cable_names, tau)
 
     def measure(self) -> Measurement:
         """The latest sensor sample (taken at reset and at the end of every step)."""

@@ -279,6 +279,4 @@ class PlantBackend(HardwareInterface):
             raise HardwareError(f'PlantBackend.{what}: not active (configure and activate first)')
 
     def _sample(self) -> Measurement:
-        s = self.plant.measure()
-        return Measurement(int(round(s.t * 1e9)), self.joint_names, s.q, s.dq, self.motor_names,
-                           s.motor_position, s.motor_velocity, s.motor_effort, self.cable_names, s.tau0)
+        return self.plant.measure()      # the seam's Measurement, named as the robot config

@@ -50,16 +50,16 @@ def run(high, low, setup):
     plant = Plant.from_config(data, load_yaml(CONFIG / 'plant.yaml'))
     plant.reset(q0)
     m = plant.measure()
-    high.reset(0.0, JointSample(m.q, m.dq))
-    low.reset(0.0, CableSample(m.tau0, m.motor_velocity))
+    high.reset(0.0, JointSample(m.joint_position, m.joint_velocity))
+    low.reset(0.0, CableSample(m.cable_tension, m.motor_velocity))
     record = {'mu': [], 'tau0_d': [], 'dtau0_d': [], 'status': [], 'tau_m': [], 'saturated': [],
               'high_state': [], 'low_state': []}
     names = {}
     for k in range(STEPS):
         m = plant.measure()
-        out = high.update(k * DT, DT, JointSample(m.q, m.dq),
+        out = high.update(k * DT, DT, JointSample(m.joint_position, m.joint_velocity),
                           JointReference(reference['q'][k], reference['dq'][k], reference['ddq'][k]))
-        command = low.update(k * DT, DT, CableSample(m.tau0, m.motor_velocity, robot.cable_rate(m.q, m.dq)),
+        command = low.update(k * DT, DT, CableSample(m.cable_tension, m.motor_velocity, robot.cable_rate(m.joint_position, m.joint_velocity)),
                              TensionSetpoint(out.tau0_d, out.dtau0_d))
         assert isinstance(out, HighLevelOutput) and isinstance(command, LowLevelOutput)
         assert isinstance(out.status, TensionStatus)

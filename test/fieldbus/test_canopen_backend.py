@@ -194,11 +194,11 @@ def test_a_drive_refuses_torque_before_operation_enabled(make, robot, slaves):
 
     values = send(cia402.CW_SWITCH_ON, 300)
     assert cia402.state_of(values[(0x6041, 0)]) == cia402.SWITCHED_ON
-    assert values[(0x6077, 0)] == 0 and slaves.last.motor_effort[2] == 0.0
+    assert values[(0x6077, 0)] == 0 and slaves.last.motor_torque[2] == 0.0
     values = send(cia402.CW_ENABLE_OPERATION, 300)
     assert cia402.state_of(values[(0x6041, 0)]) == cia402.OPERATION_ENABLED
     assert values[(0x6077, 0)] == 300
-    assert slaves.last.motor_effort[2] == pytest.approx(0.3 * robot.drive.torque_limit[2])
+    assert slaves.last.motor_torque[2] == pytest.approx(0.3 * robot.drive.torque_limit[2])
 
 
 # ---------------------------------------------------------------------- bus faults

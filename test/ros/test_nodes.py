@@ -98,11 +98,11 @@ def test_quick_stop_hold_keeps_the_plant_still():
         plant.reset(q0, dq0)
         m = plant.measure()
         sup = Supervisor(0.1, robot.drive.torque_limit, 1000.0, robot.drive.lead, 0.05, 5e-3,
-                           m.motor_position, m.tau0)
+                           m.motor_position, m.cable_tension)
         q = []
         for _ in range(250):
             m = plant.measure()
-            plant.step(sup.torque(0, m.motor_position, m.motor_velocity, m.tau0), 0.004)
+            plant.step(sup.torque(0, m.motor_position, m.motor_velocity, m.cable_tension), 0.004)
             q.append(plant.state.q)
             assert plant.state.tau0.max() < 1000.0
             if not dq0.any():

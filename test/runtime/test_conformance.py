@@ -118,8 +118,8 @@ def test_the_plant_backend_is_bit_for_bit_the_loop_the_hardware_node_ran(robot, 
     backend = factory(PlantBackend, robot)()
     new_m = backend.activate(q0)
     new_sup = Supervisor(*args, new_m.motor_position, new_m.cable_tension)
-    assert np.array_equal(new_m.joint_position, old_m.q)
-    static = drive.lead * old_m.tau0
+    assert np.array_equal(new_m.joint_position, old_m.joint_position)
+    static = drive.lead * old_m.cable_tension
     period_ns = 4_000_000
     rng = np.random.default_rng(5)
     seen = set()
@@ -134,9 +134,9 @@ def test_the_plant_backend_is_bit_for_bit_the_loop_the_hardware_node_ran(robot, 
             for sup in (old_sup, new_sup):
                 sup.reset()
         if tick == 260:                        # e-stop while running, from each one's latest sample
-            old_sup.trip(ESTOP, 'e-stop', old_m.motor_position, old_m.tau0)
+            old_sup.trip(ESTOP, 'e-stop', old_m.motor_position, old_m.cable_tension)
             new_sup.trip(ESTOP, 'e-stop', new_m.motor_position, new_m.cable_tension)
-        old_tau = old_sup.torque(stamp, old_m.motor_position, old_m.motor_velocity, old_m.tau0)
+        old_tau = old_sup.torque(stamp, old_m.motor_position, old_m.motor_velocity, old_m.cable_tension)
         plant.step(old_tau, PERIOD)
         old_m = plant.measure()
         new_tau = new_sup.torque(stamp, new_m.motor_position, new_m.motor_velocity, new_m.cable_tension)
@@ -147,9 +147,9 @@ def test_the_plant_backend_is_bit_for_bit_the_loop_the_hardware_node_ran(robot, 
         new_m = backend.read()
         assert new_sup.state == old_sup.state, tick
         seen.add(old_sup.state)
-        for old, new in ((old_m.q, new_m.joint_position), (old_m.dq, new_m.joint_velocity),
-                         (old_m.motor_position, new_m.motor_position), (old_m.tau0, new_m.cable_tension),
-                         (old_m.motor_effort, new_m.motor_torque), (old_tau, new_m.motor_torque)):
+        for old, new in ((old_m.joint_position, new_m.joint_position), (old_m.joint_velocity, new_m.joint_velocity),
+                         (old_m.motor_position, new_m.motor_position), (old_m.cable_tension, new_m.cable_tension),
+                         (old_m.motor_torque, new_m.motor_torque), (old_tau, new_m.motor_torque)):
             assert np.array_equal(old, new), (tick, old_sup.state, old - new)
         assert new_m.stamp_ns == stamp
     # the schedule went through every state and a stale stretch

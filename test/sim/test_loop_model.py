@@ -60,36 +60,36 @@ def explicit_loop(law, reference, steps, shift, arrival=None):
                      1.25 * robot.cables.tension_max, robot.drive.lead, hw['hold_stiffness'],
                      hw['hold_damping'], m.motor_position, plant.holding_torque / robot.drive.lead,
                      hw['stale_timeout'])
-    high.reset(0.0, JointSample(m.q, m.dq))
-    low.reset(0.0, CableSample(m.tau0, m.motor_velocity))
+    high.reset(0.0, JointSample(m.joint_position, m.joint_velocity))
+    low.reset(0.0, CableSample(m.cable_tension, m.motor_velocity))
     sent = []
     out = {'q': [], 'tau0': [], 'tau_m': [], 'motor_effort': []}
     for k in range(steps):
         m = plant.measure()
-        o = high.update(k * 0.004, 0.004, JointSample(m.q, m.dq),
+        o = high.update(k * 0.004, 0.004, JointSample(m.joint_position, m.joint_velocity),
                         JointReference(reference['q'][k], reference['dq'][k], reference['ddq'][k]))
         if sup.state != 'running':      # the low level restarts its law until the drives apply it
-            low.reset(k * 0.004, CableSample(m.tau0, m.motor_velocity))
-        tau = low.update(k * 0.004, 0.004, CableSample(m.tau0, m.motor_velocity, robot.cable_rate(m.q, m.dq)),
+            low.reset(k * 0.004, CableSample(m.cable_tension, m.motor_velocity))
+        tau = low.update(k * 0.004, 0.004, CableSample(m.cable_tension, m.motor_velocity, robot.cable_rate(m.joint_position, m.joint_velocity)),
                          TensionSetpoint(o.tau0_d, o.dtau0_d)).tau_m
         sent.append(tau)
         if arrival is not None:
             if k < steps - 1:
-                before = sup.torque((k + 1) * PERIOD_NS, m.motor_position, m.motor_velocity, m.tau0)
+                before = sup.torque((k + 1) * PERIOD_NS, m.motor_position, m.motor_velocity, m.cable_tension)
                 sup.command_received(tau, k * PERIOD_NS, k * PERIOD_NS)
-                after = sup.torque((k + 1) * PERIOD_NS, m.motor_position, m.motor_velocity, m.tau0)
+                after = sup.torque((k + 1) * PERIOD_NS, m.motor_position, m.motor_velocity, m.cable_tension)
                 plant.step(before, 0.004, then=[(arrival, after)])
-            for key, value in (('q', m.q), ('tau0', m.tau0), ('tau_m', tau), ('motor_effort', m.motor_effort)):
+            for key, value in (('q', m.joint_position), ('tau0', m.cable_tension), ('tau_m', tau), ('motor_effort', m.motor_torque)):
                 out[key].append(value)
             continue
         if k >= shift:
             sup.command_received(sent[k - shift], k * PERIOD_NS, (k - shift) * PERIOD_NS)
-        out['q'].append(m.q)
-        out['tau0'].append(m.tau0)
+        out['q'].append(m.joint_position)
+        out['tau0'].append(m.cable_tension)
         out['tau_m'].append(tau)
-        out['motor_effort'].append(m.motor_effort)
+        out['motor_effort'].append(m.motor_torque)
         if k < steps - 1:
-            plant.step(sup.torque((k + 1) * PERIOD_NS, m.motor_position, m.motor_velocity, m.tau0),
+            plant.step(sup.torque((k + 1) * PERIOD_NS, m.motor_position, m.motor_velocity, m.cable_tension),
                        0.004)
     return {key: np.array(v) for key, v in out.items()}
 

@@ -12,7 +12,8 @@ import pytest
 
 from cdsm_core import load_robot
 from cdsm_core.config import ConfigError, load_yaml
-from cdsm_core.sim.plant import Measurement, Plant
+from cdsm_core.runtime.hardware_interface import Measurement
+from cdsm_core.sim.plant import Plant
 from cdsm_core.control.trajectory import load_path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -132,7 +133,7 @@ def test_reset_with_velocity_keeps_cable_stretch(q_start):
     s = plant.state
     _, dl, _ = plant.cable_terms(q_start)
     np.testing.assert_allclose(dl @ dq0 + plant.lead * s.motor_velocity, 0.0, atol=1e-12)
-    np.testing.assert_allclose(plant.measure().dq, dq0)
+    np.testing.assert_allclose(plant.measure().joint_velocity, dq0)
 
 
 # ---------------------------------------------------------------------- physics
@@ -195,7 +196,7 @@ def test_slack_cable_carries_no_tension(q_start):
         if s.stretch[2] < 0.0:
             slack_steps += 1
             assert s.tau0[2] == 0.0
-            assert abs(plant.measure().tau0[2]) < 2.0   # the load cell reads noise only
+            assert abs(plant.measure().cable_tension[2]) < 2.0   # the load cell reads noise only
     assert slack_steps > 10
     # and the slack cable adds no joint torque: over a tiny step from the slack state,
     # M q'' = J_mu (tau0 with tau0_3 = 0) - C q' - F q' - g
@@ -239,7 +240,7 @@ def test_torque_limit_enforced(q_start):
     b.step(np.clip(command, -limit, limit), DT)
     np.testing.assert_array_equal(a.state.q, b.state.q)
     np.testing.assert_array_equal(a.state.motor_velocity, b.state.motor_velocity)
-    np.testing.assert_allclose(a.measure().motor_effort, [1.27, -1.27, 1.27, -1.27, 0.1, 1.27])
+    np.testing.assert_allclose(a.measure().motor_torque, [1.27, -1.27, 1.27, -1.27, 0.1, 1.27])
     assert np.all(np.abs(a.state.motor_torque) <= limit)
 
 
@@ -414,19 +415,19 @@ def test_sensor_resolution_and_noise(q_start):
         plant.step(plant.holding_torque, DT)
         samples.append(plant.measure())
     meas = samples[-1]
-    assert isinstance(meas, Measurement) and meas.t == pytest.approx(400 * DT)
+    assert isinstance(meas, Measurement) and meas.stamp_ns == round(400 * DT * 1e9)
     joint_res = 2 * np.pi / cfg.joint_counts
-    np.testing.assert_allclose(meas.q / joint_res, np.rint(meas.q / joint_res), atol=1e-6)
-    np.testing.assert_allclose(meas.tau0 / 0.1, np.rint(meas.tau0 / 0.1), atol=1e-6)
+    np.testing.assert_allclose(meas.joint_position / joint_res, np.rint(meas.joint_position / joint_res), atol=1e-6)
+    np.testing.assert_allclose(meas.cable_tension / 0.1, np.rint(meas.cable_tension / 0.1), atol=1e-6)
     tau_true = plant.state.tau0
-    errors = np.array([s.tau0 for s in samples]) - tau_true
+    errors = np.array([s.cable_tension for s in samples]) - tau_true
     assert 0.25 < errors.std() < 0.35 and abs(errors.mean()) < 0.05
-    q_err = np.array([s.q for s in samples]) - plant.state.q
+    q_err = np.array([s.joint_position for s in samples]) - plant.state.q
     assert np.max(np.abs(q_err)) < 3 * joint_res
     # joint velocity: encoder differences over the 4 ms sample period
-    np.testing.assert_allclose(samples[-1].dq, (samples[-1].q - samples[-2].q) / DT)
+    np.testing.assert_allclose(samples[-1].joint_velocity, (samples[-1].joint_position - samples[-2].joint_position) / DT)
     assert np.all(np.abs(meas.motor_velocity) < 1e-2)          # at rest: quantisation only
-    np.testing.assert_array_equal(meas.motor_effort, plant.holding_torque)
+    np.testing.assert_array_equal(meas.motor_torque, plant.holding_torque)
 
 
 def test_motor_velocity_tracks_true_velocity(q_start):
@@ -454,7 +455,7 @@ def test_same_seed_same_run_different_seed_differs(q_start):
         for _ in range(50):
             plant.step(plant.holding_torque + 0.02 * rng.standard_normal(plant.m), DT)
             m = plant.measure()
-            out.append(np.concatenate([m.q, m.dq, m.tau0, m.motor_position, m.motor_velocity]))
+            out.append(np.concatenate([m.joint_position, m.joint_velocity, m.cable_tension, m.motor_position, m.motor_velocity]))
         return np.array(out), plant.state.q
     a, qa = run(5)
     b, qb = run(5, warm_up=3)
@@ -599,8 +600,8 @@ def test_encoder_zero_offsets_and_load_cell_bias_and_scale_are_what_the_sensors_
     for _ in range(5):
         plant.step(plant.holding_torque, DT)
         m, x = plant.measure(), plant.state
-        np.testing.assert_allclose(m.q, x.q + offset, atol=1e-11)
-        np.testing.assert_allclose(m.tau0, np.array(scale) * x.tau0 + bias, atol=1e-9)
+        np.testing.assert_allclose(m.joint_position, x.q + offset, atol=1e-11)
+        np.testing.assert_allclose(m.cable_tension, np.array(scale) * x.tau0 + bias, atol=1e-9)
     exact = calibrated_plant()              # the same plant without them: the motion is the same
     exact.reset(q_start)
     for _ in range(5):
@@ -622,7 +623,7 @@ def test_a_torque_constant_error_is_a_scaled_command_and_the_drives_report_the_c
         weak.step(tau, DT)
         exact.step(c * tau, DT)
         np.testing.assert_array_equal(weak.state.q, exact.state.q)
-        np.testing.assert_array_equal(weak.measure().motor_effort, tau)
+        np.testing.assert_array_equal(weak.measure().motor_torque, tau)
 
 
 def test_a_true_screw_lead_is_the_robot_with_that_lead(q_start):

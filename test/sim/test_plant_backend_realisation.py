@@ -72,14 +72,14 @@ def test_a_realisation_is_the_campaigns_plant_for_that_seed(robot, tmp_path):
     q0 = trajectory.q0 + real.initial_offset
     first = backend.activate(q0)
     expected.reset(q0)
-    assert np.array_equal(first.joint_position, expected.measure().q)
+    assert np.array_equal(first.joint_position, expected.measure().joint_position)
     tau = expected.holding_torque.copy()
     backend.write(tau)
     for _ in range(5):
         sample = backend.read()
         expected.step(tau, PERIOD)
-        assert np.array_equal(sample.joint_position, expected.measure().q)
-        assert np.array_equal(sample.cable_tension, expected.measure().tau0)
+        assert np.array_equal(sample.joint_position, expected.measure().joint_position)
+        assert np.array_equal(sample.cable_tension, expected.measure().cable_tension)
     truth = backend.truth()
     assert isinstance(truth, Truth) and offers_truth(backend)
     state = backend.plant.state
