@@ -44,7 +44,7 @@ from cdsm_core.fieldbus import cia402
 from cdsm_core.fieldbus.bus_config import check_path, check_timing, load_bus_config
 from cdsm_core.fieldbus.canopen_master import CanopenMaster
 from cdsm_core.runtime.hardware_interface import (HardwareError, HardwareInterface, LimitsRefused, Measurement,
-                                                  check_command, motor_names)
+                                                  check_command, check_limits, motor_names)
 
 
 class CanopenBackend(HardwareInterface):
@@ -187,11 +187,7 @@ class CanopenBackend(HardwareInterface):
             raise HardwareError(f'CanopenBackend.{what}: not active (configure and activate first)')
 
     def _take_limits(self, torque_limit, tension_limit) -> None:
-        torque = np.broadcast_to(np.asarray(torque_limit, float), (self.m,)).copy()
-        tension = float(tension_limit)
-        if not (np.all(np.isfinite(torque)) and np.all(torque > 0.0) and np.isfinite(tension) and tension > 0.0):
-            raise LimitsRefused(f'CanopenBackend: limits must be positive and finite, got torque '
-                                f'{torque.tolist()} N m, tension {tension} N')
+        torque, tension = check_limits(torque_limit, tension_limit, self.m, 'CanopenBackend')
         if np.any(self._permille(torque) > 0xFFFF):
             raise LimitsRefused(f'CanopenBackend: torque limit {torque.tolist()} N m beyond 0x6072\'s range')
         self.torque_limit, self.tension_limit = torque, tension

@@ -203,6 +203,18 @@ def set_limits_of(backend, torque_limit, tension_limit) -> None:
     method(torque_limit, tension_limit)
 
 
+def check_limits(torque_limit, tension_limit, m: int, who: str) -> tuple[np.ndarray, float]:
+    """New limits as (torque limit per motor [N m], a fresh array of m, tension limit [N]), or
+    :class:`LimitsRefused` unless all are positive and finite (what ``set_limits`` checks
+    first; ``who`` names the backend in the message)."""
+    torque = np.broadcast_to(np.asarray(torque_limit, float), (m,)).copy()
+    tension = float(tension_limit)
+    if not (np.all(np.isfinite(torque)) and np.all(torque > 0.0) and np.isfinite(tension) and tension > 0.0):
+        raise LimitsRefused(f'{who}: limits must be positive and finite, got torque '
+                            f'{torque.tolist()} N m, tension {tension} N')
+    return torque, tension
+
+
 def check_command(motor_torques, m: int, torque_limit) -> np.ndarray:
     """A motor command as a fresh float array of m finite values within +-torque_limit, or
     :class:`CommandRejected` naming the first bad entry (what every ``write`` must enforce)."""

@@ -46,8 +46,8 @@ from pathlib import Path
 import numpy as np
 
 from cdsm_core.config import ConfigError, Fields, load_yaml, parse, setting
-from cdsm_core.runtime.hardware_interface import (HardwareError, HardwareInterface, LimitsRefused, Measurement,
-                                                  Truth, check_command, motor_names)
+from cdsm_core.runtime.hardware_interface import (HardwareError, HardwareInterface, Measurement, Truth,
+                                                  check_command, check_limits, motor_names)
 from cdsm_core.sim.plant import Plant
 
 
@@ -247,11 +247,7 @@ class PlantBackend(HardwareInterface):
         self._take_limits(torque_limit, tension_limit)
 
     def _take_limits(self, torque_limit, tension_limit) -> None:
-        torque = np.broadcast_to(np.asarray(torque_limit, float), (self.m,)).copy()
-        tension = float(tension_limit)
-        if not (np.all(np.isfinite(torque)) and np.all(torque > 0.0) and np.isfinite(tension) and tension > 0.0):
-            raise LimitsRefused(f'PlantBackend: limits must be positive and finite, got torque '
-                                f'{torque.tolist()} N m, tension {tension} N')
+        torque, tension = check_limits(torque_limit, tension_limit, self.m, 'PlantBackend')
         self.torque_limit, self.tension_limit = torque, tension
         # the supervisor's clip of a hold torque: +-torque_limit and, upwards, D tension_limit
         self.upper = np.minimum(self.torque_limit, self.lead * tension)
