@@ -15,9 +15,9 @@ trajectory_acceptance:
 theorem1:
   tuning: [Lambda, K_D, K_pi, rho, epsilon1]
   Lambda: [5.0, 5.0]    # the paper's 5 1/s
-  K_D: [0.9, 0.09]    # fastest mode of M^-1 K_D along the path at 2 omega_c = 70 rad/s: K_D = 2 omega_c W / lambda_W, W = 1/(M^-1)_ii = [0.026, 0.003] kg m^2, lambda_W = 2.03
+  K_D: [0.9, 0.09]    # fastest mode of M^-1 K_D along the path at 2 omega_c = 69.8 rad/s: K_D = 2 omega_c W / lambda_W, W = 1/(M^-1)_ii = [0.026, 0.003] kg m^2, lambda_W = 2.03
   K_pi: [0.1, 0.15, 21.0, 0.01, 0.15, 5.9, 210.0, 0.01, 0.01]    # max_j rms(Phi_ji)^2 / (0.5 K_D,j) along the path, 10x faster, floored at 0.01 (0.1: never excited); order m_1, m_r_z_1, m_r_x_1, I_yy_1, m_2, m_r_z_2, m_r_x_2, I_yy_2, F
-  rho: 0.036    # rho / epsilon1 = 1.5 omega_c min lambda_min(M) = 1.5 x 35 x 0.00229: the isotropic robust gain on the arm's lightest mode
+  rho: 0.036    # rho / epsilon1 = 1.5 omega_c min lambda_min(M) = 1.5 x 34.9 x 0.00229: the isotropic robust gain on the arm's lightest mode
   epsilon1: 0.3    # the prototype's layer: a thinner one chatters behind the command latency
   pi_hat0_factor: 0.9
   max_dt: 0.008
@@ -88,10 +88,10 @@ theorem1_no_robust:
 
 low_level:
   form: scaled
-  Lambda1: 2.5    # omega_c / 14: the slider-cable mode omega_c = sqrt(k / m_r) = sqrt(50000 / 40.9) = 35 rad/s (the prototype: 2.5 at 35)
+  Lambda1: 2.5    # omega_c / 14: the slider-cable mode omega_c = sqrt(k / m_r) = sqrt(390 / 0.32) = 34.9 rad/s (the prototype: 2.5 at 35)
   K_s: 30.0    # 0.886 omega_c - 1 (the prototype: 30 at 35 rad/s)
   K_r: 2.0    # the paper's value
-  active_damping: 2000.0    # damping ratio 0.7 of the slider-cable mode: 2 x 0.7 sqrt(k m_r)
-  damping_stiffness: 50000.0    # the nominal cable stiffness (robot config)
+  active_damping: 16.0    # damping ratio 0.7 of the slider-cable mode: 2 x 0.7 sqrt(k m_r)
+  damping_stiffness: 390.0    # the nominal cable stiffness (robot config)
   max_dt: 0.008
   friction_feedforward: false

@@ -18,8 +18,9 @@ plant:
 
   integration:
     # RK4 at 0.25 ms and configuration terms frozen over at most one 4 ms cycle or 2 mrad
-    # of joint motion, as the prototype: the same 5e4 N/m cables on the same drives, and
-    # a lighter arm whose cable modes stay far inside RK4's stability at this step.
+    # of joint motion, as the prototype: the slider-cable mode is the prototype's 35 rad/s
+    # and the arm on its 390 N/m cables moves at sqrt(lambda_max(M^-1 k J J^T)) ~ 150 rad/s
+    # (robot.yaml, drive: rule 1), far inside RK4's stability at this step.
     substep: 2.5e-4
     max_interval: 4.0e-3
     max_angle: 2.0e-3
@@ -37,8 +38,10 @@ plant:
       torque: [0.0, 0.0]   # off: the paper models only viscous friction
       velocity_scale: 0.02         # tanh scale if switched on [rad/s]
     cable_stiffness: null          # the robot config's 5e4 N/m
-    # 50 N s/m while taut on every cable: steel rope's 1-3 % loss factor (as the prototype).
-    cable_damping: [50.0, 50.0, 50.0, 50.0]
+    # While taut on every cable: the prototype's damping ratio of the slider-cable mode,
+    # 50 / (2 sqrt(5e4 x 40.9)) = 0.0175 (steel rope's 1-3 % loss factor), on this arm's
+    # series spring and drum (robot.yaml): 0.0175 x 2 sqrt(390 x 0.320) = 0.39 N s/m.
+    cable_damping: [0.39, 0.39, 0.39, 0.39]
     slider_damping: null           # the robot config's C_T
 
   reset:

@@ -23,8 +23,8 @@ robot:
   #   (least tension margin 14 N).
   # * velocity: cables 2 and 4 run straight from the base to link 2 (CASPR's routing) and
   #   cross both joints at arms up to 1.5 and 0.75 m, so 0.045 rad/s on both joints keeps
-  #   every cable under 0.1 m/s, half the (prototype's) drives' slider speed at the motor's
-  #   rated speed, as config/planar2/robot.yaml; 1.2x the path's fastest (0.0375 rad/s).
+  #   every cable under 0.1 m/s, config/planar2/robot.yaml's bound (the drums below wind up
+  #   to 1.7 m/s, drive: rule 3); 1.2x the path's fastest (0.0375 rad/s).
   # * acceleration: ~80 % of what the cables give one joint alone (200, 570 rad/s^2), at rest
   #   anywhere in the box, within [10, 100] N and the torque box: the links weigh 0.1 kg.
   links:
@@ -63,9 +63,11 @@ cables:
   # the base to the link), so the capstan friction mu of (A4) has nothing to wrap on: 0.
   friction_coefficient: 0.0
   tension_bounds: {min: 10.0, max: 100.0}                  # <force_min>10.0, <force_max>100
-  # CASPR's ideal cables are rigid; the plant needs a stiffness: the prototype's 5e4 N/m
-  # (~1 m of 2 mm steel wire rope, config/robot.yaml), the drives below being the prototype's.
-  stiffness: 5.0e4
+  # CASPR's ideal cables are rigid; the plant needs a stiffness, and it is ours to choose with
+  # the drives (drive: rule 4): k = omega_c^2 m_r = 35^2 x 0.320 = 390 N/m, an extension
+  # spring in series with each rope at its drum (0.39 N/mm, 26 cm at tau_max; the rope's own
+  # ~5e4 N/m in series changes k by <1 %).
+  stiffness: 390.0
   breaking_load: 2000.0            # the prototype's rope and terminations (config/robot.yaml)
   # Routing: cable set "basic", attachment_reference="com": a link's attachment location is
   # relative to that link's centre of mass (CASPR's CableAttachmentPoint: r_GA = r_A), so
@@ -91,16 +93,33 @@ cables:
         - {body: link_2, xyz: [-0.1, 0.0, 0.8]}
 
 drive:
-  # CASPR's example has no actuators; the stack's only characterised drive is the prototype's
-  # ball screw (Table 2 of the paper; config/robot.yaml), one per cable, as config/planar2/.
-  # A poor match, kept because it is the one measured: each slider reflects m_r = (J_m + J_s)
-  # / D^2 + M_T = 41 kg, which through cable arms of up to 1.4 m is ~80 kg m^2 at a joint of
-  # a 0.25 kg m^2 arm; with `cdsm gains`' output every law trips the drives headless (a 4 mm
-  # / rad lead, m_r = 1.4 kg, let Theorems 1 and 2 run without a trip, not yet PID: a drive
-  # sized for this arm is the open question, not the gains alone).
-  lead: 0.6366e-3                  # D [m/rad] = 4 mm lead / 2 pi
-  motor_inertia: 9.6e-6            # J_m [kg m^2]
-  screw_inertia: 6.8e-6            # J_s [kg m^2]
-  slider_mass: 0.386               # M_T [kg]
-  slider_damping: 30.0             # C_T [N s/m]: linear guide with preload (as the prototype)
-  torque_limit: 1.27               # rated torque of a 400 W servo motor [N m] (as the prototype)
+  # CASPR's example has no actuators: choosing them is ours.  One capstan drum per cable,
+  # directly on the prototype's motor (the only characterised one, config/robot.yaml), in
+  # cdsm's drive model (8)-(9) as D = the drum radius, J_s = the drum, M_T = 0 (no slider).
+  # Sized by four rules, in this order (test/model/test_caspr2r.py recomputes each):
+  # 1. Drives no heavier, against the arm, than on a robot whose gains were tuned by hand:
+  #    the drives' inertia through the cables, J diag(m_r) J^T, on the arm's M(q): largest
+  #    eigenvalue of M^-1 J diag(m_r) J^T along the path (with its 0.05 rad offset) at most
+  #    19.3, config/planar2/'s (the prototype's is 7.3).  It is (omega_a / omega_c)^2, the
+  #    arm-on-cable mode omega_a = sqrt(lambda_max(M^-1 k J J^T)) over the slider-cable mode
+  #    omega_c = sqrt(k / m_r) that the tension loop is tuned to: above it the tension loop
+  #    cannot hold a tension while the arm moves.  The prototype's ball screw here: 2300
+  #    (every law tripped the drives within 2.4-3.7 s), a 4 mm/rad lead: 80 (PID tripped).
+  #    This arm: lambda_max(M^-1 J J^T) = 56.8 1/kg, so m_r <= 0.34 kg, and with J_m alone
+  #    D >= sqrt(J_m / 0.34) = 5.3 mm: D = 5.5 mm, m_r = 0.320 kg, 18.2.
+  # 2. Motor torque D tau_max = 0.55 N m covers tau_max = 100 N with 2.3x to the rated
+  #    1.27 N m (at least 2x; the prototype's 2.5x), the rest for accelerating the drum.
+  # 3. Cable speed: 314 rad/s rated (3000 rpm) x D = 1.7 m/s, 24x the path's fastest cable
+  #    (0.071 m/s): the joint velocity limits (above) are the arm's, not the drive's.
+  # 4. The slider-cable mode where the prototype's is, omega_c = sqrt(k / m_r) = 35 rad/s
+  #    (cables: stiffness): the 4 ms tension loop's rules (K_s, Lambda1, the sampled active
+  #    damper, starting_gains.py) were tuned there; a light drum on the 5e4 N/m rope would
+  #    put it at 395 rad/s, past what a 250 Hz loop samples (2 zeta omega_c T = 2.2 > 2).
+  lead: 5.5e-3                     # D [m/rad]: drum radius (rule 1)
+  motor_inertia: 9.6e-6            # J_m [kg m^2]: the prototype's 400 W servo motor
+  screw_inertia: 7.8e-8            # J_s [kg m^2]: the drum, aluminium, 5.5 mm radius x 20 mm
+  slider_mass: 0.0                 # M_T [kg]: no slider, the cable winds on the drum
+  # C_T [N s/m]: bearing losses at the prototype's damping ratio of the slider-cable mode,
+  # 30 / (2 sqrt(5e4 x 40.9)) = 0.0105: 0.0105 x 2 sqrt(390 x 0.320)
+  slider_damping: 0.24
+  torque_limit: 1.27               # rated torque of the 400 W servo motor [N m] (rule 2)

@@ -4,7 +4,7 @@ Its J and M against a closed form of the published model (a planar 2R arm whose 
 as point masses, cables as straight lines from the base to a point on a link), typed from
 CASPR's XML here rather than read from the config; and the claims of the file's comments
 (joint limits, force closure, cable speed, accelerations) by independent LPs
-(cdsm_core.model.closure)."""
+(cdsm_core.model.closure); and the four rules its drives were sized by."""
 import itertools
 import math
 from pathlib import Path
@@ -19,8 +19,10 @@ from cdsm_core.model.robot import load_robot
 
 ROOT = Path(__file__).resolve().parents[2]
 FOLDER = ROOT / 'config' / 'caspr2r'
-#: half the slider speed at the motor's rated speed (3000 rpm) x D, as test_joint_limits.py
+#: config/planar2's cable speed bound: half the prototype's slider speed at the motor's rated
+#: speed (3000 rpm) x its D, as test_joint_limits.py
 CABLE_SPEED = 0.5 * 3000 * 2 * math.pi / 60 * 0.6366e-3
+RATED_SPEED = 3000 * 2 * math.pi / 60          # rad/s: the prototype's 400 W servo motor
 
 # The published model (Example_2R_planar_XZ_bodies.xml / _cables.xml, cable set "basic"):
 MASS, LENGTH, COM = 0.1, 1.0, 0.5
@@ -103,3 +105,48 @@ def test_the_comments_claims_hold(robot):
                               * robot.mass_matrix(x)[:, k], *bounds, box)
         assert all(margin(x, 1.0, s) >= 0.0 for x in poses for s in (1.0, -1.0)), k
         assert min(margin(x, 1.35, s) for x in poses for s in (1.0, -1.0)) < 0.0, k
+
+
+def drive_to_arm(robot, folder: Path, every: int = 5) -> float:
+    """max along the path (and the path shifted by its initial offset) of the largest eigenvalue
+    of M^-1 J diag(m_r) J^T: the drives' inertia through the cables against the arm's, as the
+    generalized eigenproblem eigh(J diag(m_r) J^T, M)."""
+    from scipy.linalg import eigh
+    trajectory = load_path(folder / 'experiment.yaml', robot)
+    q = np.asarray(trajectory.table(CONTROL_PERIOD)['q'])[::every]
+    offset = trajectory.spec.initial_offset
+    m_r = robot.drive.reflected_mass
+    worst = 0.0
+    for x in np.vstack([q, q + offset]):
+        J = robot.structure_matrix(x)
+        worst = max(worst, float(eigh((J * m_r) @ J.T, robot.mass_matrix(x), eigvals_only=True)[-1]))
+    return worst
+
+
+def test_the_drives_follow_the_rules_they_were_sized_by(robot):
+    """robot.yaml, drive: rules 1-4, each recomputed here from the configs' numbers."""
+    drive, cables = robot.drive, robot.cables
+    # 1. no heavier against the arm than config/planar2/'s drives (computed, not copied) ...
+    planar = drive_to_arm(load_robot(ROOT / 'config' / 'planar2' / 'robot.yaml'), ROOT / 'config' / 'planar2')
+    ours = drive_to_arm(robot, FOLDER)
+    assert planar == pytest.approx(19.3, abs=0.1) and ours == pytest.approx(18.2, abs=0.1)
+    assert ours <= planar
+    # ... which the prototype's ball screw on this arm is not, by two orders of magnitude
+    prototype = load_robot(ROOT / 'config' / 'robot.yaml').drive
+    assert ours * float(prototype.reflected_mass[0] / drive.reflected_mass[0]) > 100 * planar
+    # the drum: m_r = (J_m + J_drum) / D^2, J_drum of an aluminium cylinder of 5.5 mm x 20 mm
+    D = float(drive.lead[0])
+    drum = 0.5 * (2700 * math.pi * D ** 2 * 0.020) * D ** 2
+    assert float(drive.screw_inertia[0]) == pytest.approx(drum, rel=0.01)
+    assert float(drive.reflected_mass[0]) == pytest.approx((9.6e-6 + drum) / D ** 2, rel=1e-4)
+    # 2. the rated torque covers tau_max with at least 2x
+    assert float(drive.torque_limit[0]) / (D * cables.tension_max) >= 2.0
+    # 3. the rated winding speed far above the path's fastest cable
+    table = load_path(FOLDER / 'experiment.yaml', robot).table(CONTROL_PERIOD)
+    fastest = max(float(np.max(np.abs(robot.structure_matrix(x, 0.0).T @ v)))
+                  for x, v in zip(table['q'][::5], table['dq'][::5]))
+    assert RATED_SPEED * D >= 20 * fastest
+    # 4. the slider-cable mode at the prototype's, within 1 %
+    omega = math.sqrt(cables.stiffness / float(drive.reflected_mass[0]))
+    omega_prototype = math.sqrt(5.0e4 / float(prototype.reflected_mass[0]))
+    assert omega == pytest.approx(omega_prototype, rel=0.01)
