@@ -23,6 +23,15 @@ prototype's numbers:
   tuned 145 rad/s, bench/tune_pid.py) and
   K_P at (0.48 omega_c)^2 (its tuned sqrt = 16.7 rad/s), K_I = 8 K_P (its tuned 8 1/s),
   PD + gravity as PID; the error dynamics Lambda = 5 1/s (the paper's);
+* **PID holds the arm with nothing but its gains** (it has no model), so two checks on the
+  rigid arm linearised along the path, M e'' + K_D e' + (K_P + dG/dq) e + K_I int e = 0:
+  K_P is scaled up until gravity takes back at most 0.8 of it in any direction,
+  lambda_max(-K_P^-1/2 dG/dq K_P^-1/2) <= 0.8 (the prototype's tuned PID runs at 0.81; the
+  CASPR arm stands inverted and took back 1.5: K_P + dG/dq indefinite, the arm fell and PID
+  tripped the drives at 2.5 s), then K_I / K_P is lowered from 8 in 2^-1/4 steps until every
+  pole of that linearisation has a negative real part (the prototype and the planar arm keep
+  8; the generated 3-link arm's was at +0.04 1/s with 8 and gets 6.7, the 6-link's 5.7, the
+  CASPR arm's 0.71);
 * **adaptation as fast as the damping allows** (19): K_pi,i = max_j rms(Phi_ji)^2 /
   (0.5 K_D,j), the regressor Phi(q_d, q_d', q_d', q_d'') along the path (each parameter's
   adaptation acts like an integral gain at most 0.5 K_D on any joint), then 10x faster as
@@ -52,19 +61,25 @@ campaign --stage tune` then improves on.
 
 **Where diagonal gains stop**: one scale per joint cannot place the modes of M^-1 W when they
 spread far: the prototype's spread 12x, the planar arm's 8x, the generated 3-link arm's 109x,
-but the generated 6-link arm (config/generated6/) ~2900x: with these rules its Theorems 1 and
-2 run without a trip at RMS 0.24 and 0.39 rad on its 0.15 rad wave and PID trips the drives
-at 3.8 s.  The laws accept a full symmetric positive-definite gain (``coupling``,
+but the generated 6-link arm (config/generated6/) ~2900x.  With the prototype's drives its
+Theorems 1 and 2 ran without a trip at RMS 0.24 and 0.39 rad on its 0.15 rad wave and PID
+tripped the drives at 3.8 s (4.7 s with the integral rule above).  The laws accept a full symmetric positive-definite gain (``coupling``,
 cdsm_core/control/coupling.py), but the obvious matrix rule does not rescue that arm: gains
 shaped by the path's mean mass matrix, K = s M_bar (every mode of M^-1 K within 1.2x of s),
 tripped all three laws within 1.1 s at s = 2 omega_c (the initial error asks 120 N m of
 joint 1, whose torque box is 3.3), tripped Theorem 1 and PID at s = omega_c, and at
 s = omega_c / 2 ran the Theorems without a trip but drifted to RMS 0.3-0.4 rad (PID tripped
-at 4.6 s).  So these rules stay diagonal and the file warns beyond ``MODE_SPREAD_WARNING``.
-The CASPR 2R arm (config/caspr2r/) shows a second limit the rules do not see: the
-prototype's drives reflect 41 kg at each cable, and its cables run at arms up to 1.4 m from
-the joints, so the drives put ~80 kg m^2 on a 0.25 kg m^2 arm; with the derived gains every
-law trips (robot.yaml says more).
+at 4.6 s; all measured with the prototype's drives).  So these rules stay diagonal and the
+file warns beyond ``MODE_SPREAD_WARNING``.
+
+**What the rules take as given: drives that suit the arm.**  Every bandwidth here leans on the
+slider-cable mode, which is only the loop's mode if the drives are not far heavier than the
+arm they pull: lambda_max(M^-1 J diag(m_r) J^T) along the path, (omega_a / omega_c)^2 with
+omega_a the arm on its cables, is 7.3 on the prototype, 19.3 on the planar arm, 6.1 on the
+generated 3-link arm.  With the prototype's drives the CASPR 2R arm (config/caspr2r/) had
+2300 (every law tripped the drives within 2.4-3.7 s) and the 6-link arm 52 (PID tripped
+while the tensions lagged their set-points by ~20 N); config/caspr2r/robot.yaml sizes its
+drives and cable stiffness by stated rules (drive:) and runs every law without a trip.  `cdsm gains` does not choose drives: that is the robot config's job.
 """
 from __future__ import annotations
 
@@ -80,6 +95,15 @@ PID_DAMPING_MODE = 4.0
 PID_STIFFNESS_MODE = 0.48
 LAMBDA = 5.0
 PID_INTEGRAL_RATE = 8.0
+#: the most of PID's K_P that gravity may take back along the path, lambda_max(-K_P^-1/2 dG/dq
+#: K_P^-1/2): the prototype's tuned PID runs at 0.81 (PID has no model: K_P alone holds an arm
+#: whose gravity pushes it away, as the inverted CASPR arm's; module docstring)
+PID_GRAVITY_SHARE = 0.8
+#: the integral rate K_I / K_P is lowered from PID_INTEGRAL_RATE in steps of this factor (a
+#: quarter of a halving: the files carry two digits) until the rigid arm's linearisation is
+#: stable, at most PID_INTEGRAL_STEPS times (8 / 2^10: below that the integral is off)
+PID_INTEGRAL_STEP = 2.0 ** -0.25
+PID_INTEGRAL_STEPS = 40
 ADAPTATION_SHARE = 0.5
 ADAPTATION_SPEED_UP = 10.0
 EPSILON1 = 0.3
@@ -103,6 +127,50 @@ def _vector(values) -> list[float]:
     return [_round(float(v)) for v in values]
 
 
+def gravity_stiffness(robot, q, h: float = 1e-6) -> np.ndarray:
+    """dG/dq at q by central differences, symmetrised (G of (1) is a potential's gradient)."""
+    columns = [(robot.gravity(q + h * e) - robot.gravity(q - h * e)) / (2 * h) for e in np.eye(len(q))]
+    S = np.array(columns).T
+    return 0.5 * (S + S.T)
+
+
+def gravity_share(k_p, facts: 'PathFacts') -> float:
+    """max along the path of lambda_max(-K_P^-1/2 dG/dq K_P^-1/2): how much of the stiffness K_P
+    gravity takes back in the worst direction (1: K_P + dG/dq singular, the arm falls)."""
+    r = 1.0 / np.sqrt(np.asarray(k_p, float))
+    return max(float(np.linalg.eigvalsh(-(r[:, None] * S * r[None, :]))[-1]) for S in facts.gravity_stiffness)
+
+
+def pid_slowest_pole(k_p, k_i, k_d, facts: 'PathFacts') -> float:
+    """The largest real part of the poles of PID on the rigid arm, linearised at each path sample:
+    M e'' + K_D e' + (K_P + dG/dq) e + K_I int e = 0 (e = q~; no cables, no delay), state
+    (int e, e, e').  Negative: the integral does not destabilise the arm it holds."""
+    n = len(k_p)
+    zero, one = np.zeros((n, n)), np.eye(n)
+    worst = -math.inf
+    for M, S in zip(facts.masses, facts.gravity_stiffness):
+        Minv = np.linalg.inv(M)
+        A = np.block([[zero, one, zero], [zero, zero, one],
+                      [-Minv @ np.diag(k_i), -Minv @ (np.diag(k_p) + S), -Minv @ np.diag(k_d)]])
+        worst = max(worst, float(np.linalg.eigvals(A).real.max()))
+    return worst
+
+
+def pid_rules(k_p, k_d, facts: 'PathFacts') -> tuple[np.ndarray, float, float]:
+    """(K_P, K_I / K_P, gravity share before scaling): K_P scaled up until gravity takes back at
+    most PID_GRAVITY_SHARE of it, then the integral rate lowered from PID_INTEGRAL_RATE until the
+    rigid linearisation (pid_slowest_pole, with the gains as the file rounds them) is stable."""
+    share = gravity_share(k_p, facts)
+    k_p = k_p * max(1.0, share / PID_GRAVITY_SHARE)
+    rate = PID_INTEGRAL_RATE
+    for _ in range(PID_INTEGRAL_STEPS):
+        rounded = (np.array(_vector(v)) for v in (k_p, rate * k_p, k_d))
+        if pid_slowest_pole(*rounded, facts) < 0.0:
+            return k_p, rate, share
+        rate *= PID_INTEGRAL_STEP
+    return k_p, 0.0, share
+
+
 class PathFacts:
     """What the rules read off the model along the experiment's path."""
 
@@ -119,6 +187,10 @@ class PathFacts:
         self.mode_spread = max(float(m[-1] / m[0]) for m in modes)           # how far one diagonal scale is from placing them all
         self.lightest_mode_inertia = min(float(np.linalg.eigvalsh(M)[0]) for M in masses)
         self.gravity = np.max([np.abs(robot.gravity(x)) for x in q], axis=0)
+        # M(q) and the gravity stiffness dG/dq (the Hessian of the potential, symmetric) along the
+        # path: what PID's rules (pid_rules) linearise the arm with
+        self.masses = masses
+        self.gravity_stiffness = [gravity_stiffness(robot, x) for x in q]
         phi = np.array([robot.regressor(a, b, b, c) for a, b, c in zip(q, dq, ddq)])   # (N, n, p)
         self.regressor_rms = np.sqrt(np.mean(phi ** 2, axis=0))                      # (n, p)
         drive, cables = robot.drive, robot.cables
@@ -186,14 +258,20 @@ def derive(robot, table: dict) -> tuple[dict, dict, PathFacts]:
     why['theorem2', 'K_pi'] = 'as theorem1'
     why['theorem2', 'zeta_max'] = 'zeta_max^2 / epsilon2 = theorem1\'s rho / epsilon1'
     why['theorem2', 'zeta_hat0'] = 'half the cap'
-    k_p = (PID_STIFFNESS_MODE * wc) ** 2 * per_mode
     pid_kd = PID_DAMPING_MODE * wc * per_mode
-    out['pid'] = {'tuning': ['K_P', 'K_I', 'K_D'], 'K_P': _vector(k_p), 'K_I': _vector(PID_INTEGRAL_RATE * k_p),
+    k_p, rate, share = pid_rules((PID_STIFFNESS_MODE * wc) ** 2 * per_mode, pid_kd, f)
+    out['pid'] = {'tuning': ['K_P', 'K_I', 'K_D'], 'K_P': _vector(k_p), 'K_I': _vector(rate * k_p),
                   'K_D': _vector(pid_kd), 'integral_limit': _vector(np.maximum(1.5 * f.gravity, 0.5)),
                   'max_dt': 0.008}
     why['pid', 'K_P'] = (f'fastest mode of M^-1 K_P at (0.48 omega_c)^2 = ({PID_STIFFNESS_MODE * wc:.3g} rad/s)^2, '
                          "the prototype's tuned PID (bench/tune_pid.py)")
+    if share > PID_GRAVITY_SHARE:
+        why['pid', 'K_P'] += (f'; x {share / PID_GRAVITY_SHARE:.3g}: gravity took back {share:.3g} of it, '
+                              f'at most {PID_GRAVITY_SHARE:g} (lambda_max(-K_P^-1/2 dG/dq K_P^-1/2))')
     why['pid', 'K_I'] = "8 K_P: the prototype's tuned 8 1/s (bench/tune_pid.py)"
+    if rate != PID_INTEGRAL_RATE:
+        why['pid', 'K_I'] = (f'{rate:.3g} K_P: the prototype\'s 8 1/s lowered by 2^-1/4 steps until PID on the rigid arm linearised '
+                             'along the path (M, dG/dq) is stable' + ('' if rate else ': never, integral off'))
     why['pid', 'K_D'] = f"fastest mode of M^-1 K_D at 4 omega_c = {PID_DAMPING_MODE * wc:.3g} rad/s, the prototype's tuned PID"
     why['pid', 'integral_limit'] = '1.5 x the largest gravity torque along the path (at least 0.5 N m)'
     out['pd_gravity'] = {'tuning': ['K_P', 'K_D'], 'K_P': list(out['pid']['K_P']), 'K_D': list(out['pid']['K_D'])}

@@ -49,15 +49,15 @@ theorem2:
 
 pid:
   tuning: [K_P, K_I, K_D]
-  K_P: [3.6, 0.36]    # fastest mode of M^-1 K_P at (0.48 omega_c)^2 = (16.8 rad/s)^2, the prototype's tuned PID (bench/tune_pid.py)
-  K_I: [29.0, 2.9]    # 8 K_P: the prototype's tuned 8 1/s (bench/tune_pid.py)
+  K_P: [7.0, 0.7]    # fastest mode of M^-1 K_P at (0.48 omega_c)^2 = (16.8 rad/s)^2, the prototype's tuned PID (bench/tune_pid.py); x 1.93: gravity took back 1.54 of it, at most 0.8 (lambda_max(-K_P^-1/2 dG/dq K_P^-1/2))
+  K_I: [4.9, 0.49]    # 0.707 K_P: the prototype's 8 1/s lowered by 2^-1/4 steps until PID on the rigid arm linearised along the path (M, dG/dq) is stable
   K_D: [1.8, 0.18]    # fastest mode of M^-1 K_D at 4 omega_c = 140 rad/s, the prototype's tuned PID
   integral_limit: [0.5, 0.5]    # 1.5 x the largest gravity torque along the path (at least 0.5 N m)
   max_dt: 0.008
 
 pd_gravity:
   tuning: [K_P, K_D]
-  K_P: [3.6, 0.36]    # = pid (the same joint bandwidth and damping)
+  K_P: [7.0, 0.7]    # = pid (the same joint bandwidth and damping)
   K_D: [1.8, 0.18]    # = pid (the same joint bandwidth and damping)
 
 theorem1_fixed:

@@ -50,7 +50,7 @@ theorem2:
 pid:
   tuning: [K_P, K_I, K_D]
   K_P: [23.0, 3.6, 2.0]    # fastest mode of M^-1 K_P at (0.48 omega_c)^2 = (16.8 rad/s)^2, the prototype's tuned PID (bench/tune_pid.py)
-  K_I: [180.0, 29.0, 16.0]    # 8 K_P: the prototype's tuned 8 1/s (bench/tune_pid.py)
+  K_I: [150.0, 24.0, 13.0]    # 6.73 K_P: the prototype's 8 1/s lowered by 2^-1/4 steps until PID on the rigid arm linearised along the path (M, dG/dq) is stable
   K_D: [11.0, 1.8, 0.97]    # fastest mode of M^-1 K_D at 4 omega_c = 140 rad/s, the prototype's tuned PID
   integral_limit: [11.0, 6.4, 1.8]    # 1.5 x the largest gravity torque along the path (at least 0.5 N m)
   max_dt: 0.008

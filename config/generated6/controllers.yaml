@@ -51,7 +51,7 @@ theorem2:
 pid:
   tuning: [K_P, K_I, K_D]
   K_P: [2.4, 0.38, 0.26, 0.26, 0.25, 0.19]    # fastest mode of M^-1 K_P at (0.48 omega_c)^2 = (16.8 rad/s)^2, the prototype's tuned PID (bench/tune_pid.py)
-  K_I: [19.0, 3.0, 2.1, 2.0, 2.0, 1.6]    # 8 K_P: the prototype's tuned 8 1/s (bench/tune_pid.py)
+  K_I: [14.0, 2.1, 1.5, 1.4, 1.4, 1.1]    # 5.66 K_P: the prototype's 8 1/s lowered by 2^-1/4 steps until PID on the rigid arm linearised along the path (M, dG/dq) is stable
   K_D: [1.2, 0.19, 0.13, 0.13, 0.12, 0.097]    # fastest mode of M^-1 K_D at 4 omega_c = 140 rad/s, the prototype's tuned PID
   integral_limit: [9.8, 8.0, 5.2, 2.6, 0.76, 0.5]    # 1.5 x the largest gravity torque along the path (at least 0.5 N m)
   max_dt: 0.008

@@ -18,7 +18,8 @@ from scipy.linalg import eigh
 
 from cdsm_core.config import CONTROL_PERIOD
 from cdsm_core.control import registry
-from cdsm_core.control.starting_gains import (MODE_SPREAD_WARNING, PID_DAMPING_MODE, PID_STIFFNESS_MODE,
+from cdsm_core.control.starting_gains import (MODE_SPREAD_WARNING, PID_DAMPING_MODE, PID_GRAVITY_SHARE,
+                                              PID_INTEGRAL_RATE, PID_INTEGRAL_STEP, PID_STIFFNESS_MODE,
                                               ROBUST_MODE, THEOREM_DAMPING_MODE, controllers_yaml, derive)
 from cdsm_core.control.trajectory import load_path
 from cdsm_core.model.generated import generated_robot
@@ -36,6 +37,36 @@ def setup(folder: Path):
 
 def path_masses(robot, table, every=5):
     return [robot.mass_matrix(q) for q in np.asarray(table['q'])[::every]]
+
+
+def gravity_jacobian(robot, q, h=1e-5):
+    """dG/dq by forward differences of the model's gravity (the module under test uses
+    central ones), symmetrised."""
+    g0 = robot.gravity(q)
+    S = np.array([(robot.gravity(q + h * e) - g0) / h for e in np.eye(robot.n)]).T
+    return 0.5 * (S + S.T)
+
+
+def pid_gravity_share(robot, table, k_p, every=5) -> float:
+    """max along the path of the largest generalized eigenvalue of (-dG/dq, K_P): the share of
+    K_P that gravity takes back in its worst direction."""
+    return max(float(eigh(-gravity_jacobian(robot, q), np.diag(k_p), eigvals_only=True)[-1])
+               for q in np.asarray(table['q'])[::every])
+
+
+def pid_rigid_pole(robot, table, k_p, k_i, k_d, every=5) -> float:
+    """Largest real part of the roots of det(M s^3 + K_D s^2 + (K_P + dG/dq) s + K_I) = 0 along
+    the path: the cubic matrix polynomial as a generalized eigenproblem (scipy), not M's inverse."""
+    from scipy.linalg import eig
+    n = robot.n
+    I, Z = np.eye(n), np.zeros((n, n))
+    worst = -np.inf
+    for q in np.asarray(table['q'])[::every]:
+        M, S = robot.mass_matrix(q), gravity_jacobian(robot, q)
+        A = np.block([[Z, I, Z], [Z, Z, I], [-np.diag(k_i), -(np.diag(k_p) + S), -np.diag(k_d)]])
+        B = np.block([[I, Z, Z], [Z, I, Z], [Z, Z, M]])
+        worst = max(worst, float(np.max(eig(A, B, right=False).real)))
+    return worst
 
 
 def fastest_mode(gain, masses) -> float:
@@ -71,9 +102,15 @@ def test_each_gain_puts_its_fastest_mode_where_its_rule_says(folder):
     assert facts.omega_c == pytest.approx(omega_c, rel=1e-12)
     masses = path_masses(robot, table)
     for gain, target in ((data['theorem1']['K_D'], THEOREM_DAMPING_MODE * omega_c),
-                         (data['pid']['K_D'], PID_DAMPING_MODE * omega_c),
-                         (data['pid']['K_P'], (PID_STIFFNESS_MODE * omega_c) ** 2)):
+                         (data['pid']['K_D'], PID_DAMPING_MODE * omega_c)):
         assert fastest_mode(gain, masses) == pytest.approx(target, rel=ROUNDING), gain
+    # PID's K_P: its fastest mode where the rule puts it, or above it only as far as gravity's
+    # share of it (pid_gravity_share, below) needs
+    k_p, target = data['pid']['K_P'], (PID_STIFFNESS_MODE * omega_c) ** 2
+    mode, share = fastest_mode(k_p, masses), pid_gravity_share(robot, table, k_p)
+    assert mode >= target * (1 - ROUNDING) and share <= PID_GRAVITY_SHARE * (1 + ROUNDING)
+    if mode > target * (1 + ROUNDING):
+        assert share == pytest.approx(PID_GRAVITY_SHARE, rel=ROUNDING)
     lightest = min(float(np.linalg.eigvalsh(M)[0]) for M in masses)
     th1 = data['theorem1']
     assert th1['rho'] / th1['epsilon1'] == pytest.approx(ROBUST_MODE * omega_c * lightest, rel=ROUNDING)
@@ -82,6 +119,23 @@ def test_each_gain_puts_its_fastest_mode_where_its_rule_says(folder):
     low = data['low_level']      # damping ratio 0.7 of the slider on its cable
     assert low['active_damping'] / (2 * math.sqrt(robot.cables.stiffness * float(np.max(reflected)))) == \
         pytest.approx(0.7, rel=ROUNDING)
+
+
+@pytest.mark.parametrize('folder', [ROOT / 'config', GENERATED, ROOT / 'config' / 'planar2',
+                                    ROOT / 'config' / 'generated6', ROOT / 'config' / 'caspr2r'])
+def test_pid_integral_is_the_fastest_that_the_rigid_arm_takes(folder):
+    """K_I / K_P: the prototype's 8 if PID on the rigid arm, linearised along the path, is stable
+    with it; otherwise the first 2^-1/4 step below 8 that is -- the step above it is not."""
+    robot, table = setup(folder)
+    pid = derive(robot, table)[0]['pid']
+    k_p, k_i, k_d = (np.array(pid[k]) for k in ('K_P', 'K_I', 'K_D'))
+    steps = round(math.log(float(np.median(k_i / k_p)) / PID_INTEGRAL_RATE) / math.log(PID_INTEGRAL_STEP))
+    rate = PID_INTEGRAL_RATE * PID_INTEGRAL_STEP ** steps
+    assert np.allclose(k_i / k_p, rate, rtol=ROUNDING)
+    assert pid_rigid_pole(robot, table, k_p, k_i, k_d) < 0.0
+    if steps > 0:          # the step above, with two digits as the file carries them
+        above = np.array([float(f'{x:.2g}') for x in rate / PID_INTEGRAL_STEP * k_p])
+        assert pid_rigid_pole(robot, table, k_p, above, k_d) > 0.0
 
 
 @pytest.mark.parametrize('name', ['generated3', 'generated6', 'caspr2r'])
@@ -125,6 +179,28 @@ def test_a_robot_nobody_tuned_runs_the_comparison_with_them(law, tmp_path):
     assert run_problems(metrics, require_hardware_topics=True) == []
     assert metrics.commanded >= 0.995 and metrics.samples >= 2400
     assert metrics.q_rms < 0.15          # the wave is 0.15 rad: it follows it, not just survives
+
+
+@pytest.mark.parametrize('name', ['caspr2r'])
+def test_robots_with_drives_sized_for_them_run_every_law_with_their_shipped_gains(name, tmp_path):
+    """The CASPR 2R arm and the generated 6-link arm, which nobody tuned, with drives sized by
+    config/caspr2r/robot.yaml's rules and their shipped `cdsm gains` output: the paper's
+    comparison headless, no trip and every sample commanded, judged from the bags.  5 s of each
+    law: with the prototype's drives the CASPR arm's laws tripped at 2.4-3.7 s, the 6-link arm's
+    PID at 3.8 s (4.7 s with only the integral rule); and the arm did not fall (the CASPR arm reached 2.6 rad before its trip)."""
+    from cdsm_core.io.analysis.metrics import analyze_bag, run_problems
+    from cdsm_core.sim.experiment import ExperimentFiles, ExperimentSetup, run_law
+    from cdsm_core.sim.recording import write_bag
+    folder = ROOT / 'config' / name
+    setup_ = ExperimentSetup.load(ExperimentFiles(*(folder / f for f in (
+        'robot.yaml', 'experiment.yaml', 'controllers.yaml', 'plant.yaml'))))
+    for law in registry.names(registry.HIGH, comparison_only=True):
+        rec = run_law(law, setup_, duration=5.0)
+        metrics = analyze_bag(write_bag(rec, tmp_path / law), robot=setup_.robot, label=law)
+        assert run_problems(metrics, require_hardware_topics=True) == [], law
+        assert metrics.commanded >= 0.995 and metrics.samples >= 1200, law
+        a = rec.arrays()
+        assert np.max(np.linalg.norm(a['q_d'] - a['q'], axis=1)) < 1.0, law
 
 
 def test_a_registered_law_without_a_rule_is_named_in_the_file(monkeypatch):
