@@ -63,7 +63,8 @@ campaign --stage tune` then improves on.
 spread far: the prototype's spread 12x, the planar arm's 8x, the generated 3-link arm's 109x,
 but the generated 6-link arm (config/generated6/) ~2900x.  With the prototype's drives its
 Theorems 1 and 2 ran without a trip at RMS 0.24 and 0.39 rad on its 0.15 rad wave and PID
-tripped the drives at 3.8 s (4.7 s with the integral rule above).  The laws accept a full symmetric positive-definite gain (``coupling``,
+tripped the drives at 3.8 s; with drives sized for it (below) 0.14, 0.38 and PID 0.27 rad, no
+trip.  The laws accept a full symmetric positive-definite gain (``coupling``,
 cdsm_core/control/coupling.py), but the obvious matrix rule does not rescue that arm: gains
 shaped by the path's mean mass matrix, K = s M_bar (every mode of M^-1 K within 1.2x of s),
 tripped all three laws within 1.1 s at s = 2 omega_c (the initial error asks 120 N m of
@@ -78,8 +79,9 @@ arm they pull: lambda_max(M^-1 J diag(m_r) J^T) along the path, (omega_a / omega
 omega_a the arm on its cables, is 7.3 on the prototype, 19.3 on the planar arm, 6.1 on the
 generated 3-link arm.  With the prototype's drives the CASPR 2R arm (config/caspr2r/) had
 2300 (every law tripped the drives within 2.4-3.7 s) and the 6-link arm 52 (PID tripped
-while the tensions lagged their set-points by ~20 N); config/caspr2r/robot.yaml sizes its
-drives and cable stiffness by stated rules (drive:) and runs every law without a trip.  `cdsm gains` does not choose drives: that is the robot config's job.
+while the tensions lagged their set-points by ~20 N); both robot.yaml files now size their
+drives and cable stiffness by stated rules (config/caspr2r/robot.yaml, drive:) and run every
+law without a trip.  `cdsm gains` does not choose drives: that is the robot config's job.
 """
 from __future__ import annotations
 

@@ -18,8 +18,9 @@ plant:
 
   integration:
     # RK4 at 0.25 ms and configuration terms frozen over at most one 4 ms cycle or 2 mrad
-    # of joint motion, as the prototype: the same 5e4 N/m cables on the same drives, and
-    # a lighter arm whose cable modes stay far inside RK4's stability at this step.
+    # of joint motion, as the prototype: softer cables (1.46e4 N/m) on lighter drives with
+    # the prototype's slider-cable mode, and a lighter arm whose cable modes stay far inside
+    # RK4's stability at this step.
     substep: 2.5e-4
     max_interval: 4.0e-3
     max_angle: 2.0e-3
@@ -34,9 +35,11 @@ plant:
     coulomb_friction:
       torque: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # off: the paper models only viscous friction
       velocity_scale: 0.02         # tanh scale if switched on [rad/s]
-    cable_stiffness: null          # the robot config's 5e4 N/m
-    # 50 N s/m while taut on every cable: steel rope's 1-3 % loss factor (as the prototype).
-    cable_damping: [50.0, 50.0, 50.0, 50.0, 50.0, 50.0, 50.0, 50.0, 50.0, 50.0, 50.0, 50.0]
+    cable_stiffness: null          # the robot config's 1.46e4 N/m
+    # While taut on every cable: the prototype's damping ratio of the slider-cable mode,
+    # 50 / (2 sqrt(5e4 x 40.9)) = 0.0175 (steel rope's 1-3 % loss factor), on this arm's
+    # cables and drives (robot.yaml): 0.0175 x 2 sqrt(1.46e4 x 11.9) = 14.6 N s/m.
+    cable_damping: [14.6, 14.6, 14.6, 14.6, 14.6, 14.6, 14.6, 14.6, 14.6, 14.6, 14.6, 14.6]
     slider_damping: null           # the robot config's C_T
 
   reset:

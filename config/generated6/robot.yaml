@@ -1,8 +1,9 @@
 # The generated family's 6-link, 12-cable planar arm (cdsm_core/model/generated.py,
 # generated_config(6)), written out as a robot config so that `cdsm sim` and `cdsm gains` take
 # it like any other: 0.2 m links of 1 kg (a 1.2 m, 6 kg arm) hanging in the x-z plane, an
-# antagonistic cable pair per link through guides at 0.05 m from every joint it crosses, the
-# prototype's rope and drives.  The reasons for each value (joint limits above all) are in
+# antagonistic cable pair per link through guides at 0.05 m from every joint it crosses.  Its
+# drives and cable stiffness are not the family's (the prototype's): they are sized by
+# config/caspr2r/robot.yaml's rules (drive: below says how).  The reasons for each value (joint limits above all) are in
 # that module's docstring; test/control/test_starting_gains.py checks this file against it.
 # Nobody tuned gains for this arm: config/generated6/controllers.yaml is `cdsm gains`' output,
 # which warns that its modes of M^-1 W spread ~2900x (cdsm_core/control/starting_gains.py,
@@ -74,7 +75,9 @@ robot:
 cables:
   friction_coefficient: 0.2
   tension_bounds: {min: 10.0, max: 500.0}
-  stiffness: 50000.0
+  # k = omega_c^2 m_r = 35^2 x 11.9 = 1.46e4 N/m (drive: rule 4): the prototype's rope is 5e4;
+  # ~3.4 m of it, or a spring in series
+  stiffness: 1.46e+04
   breaking_load: 2000.0
   routing:
   - name: cable_1a
@@ -270,10 +273,21 @@ cables:
     - body: link_6
       xyz: [-0.05, 0.022, -0.03]
 drive:
-  lead: [0.0006366, 0.0006366, 0.0006366, 0.0006366, 0.0006366, 0.0006366, 0.0006366, 0.0006366, 0.0006366, 0.0006366, 0.0006366,
-    0.0006366]
+  # Sized by config/caspr2r/robot.yaml's rules (test/control/test_starting_gains.py recomputes
+  # them), the prototype's motor and ball screw with another lead:
+  # 1. drive-to-arm inertia, lambda_max(M^-1 J diag(m_r) J^T) along the path with its offset,
+  #    at most config/planar2/'s 19.3: with the prototype's 0.6366 mm/rad it is 52 (PID tripped
+  #    the drives at 3.8 s, tension 647 N over 625 N, the distal joints 4-6 swinging up while the
+  #    tensions lagged their set-points by ~20 N), so m_r <= 15.1 kg and a lead >= 6.6 mm;
+  # 2. rated torque >= 2 x D tau_max (500 N): a lead <= 8.0 mm.  7.5 mm: D = 1.194 mm/rad,
+  #    m_r = (J_m + J_s) / D^2 + M_T = 11.9 kg, ratio 15.2, torque margin 2.1x;
+  # 3. winding speed 314 rad/s x D = 0.37 m/s, far above the path's cables;
+  # 4. the slider-cable mode at the prototype's 35 rad/s: cables: stiffness.
+  lead: 1.1937e-3                  # D [m/rad] = 7.5 mm lead / 2 pi
   motor_inertia: 9.6e-06
   screw_inertia: 6.8e-06
   slider_mass: 0.386
-  slider_damping: 30.0
+  # C_T [N s/m]: the prototype's damping ratio of the slider-cable mode, 30 / (2 sqrt(5e4 x
+  # 40.9)) = 0.0105: 0.0105 x 2 sqrt(1.46e4 x 11.9)
+  slider_damping: 8.8
   torque_limit: 1.27

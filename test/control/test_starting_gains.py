@@ -181,7 +181,41 @@ def test_a_robot_nobody_tuned_runs_the_comparison_with_them(law, tmp_path):
     assert metrics.q_rms < 0.15          # the wave is 0.15 rad: it follows it, not just survives
 
 
-@pytest.mark.parametrize('name', ['caspr2r'])
+def drive_to_arm(robot, folder: Path, m_r=None, every: int = 5) -> float:
+    """max along the path and the path shifted by its offset of the largest generalized
+    eigenvalue of (J diag(m_r) J^T, M): the drives' inertia through the cables on the arm's."""
+    trajectory = load_path(folder / 'experiment.yaml', robot)
+    q = np.asarray(trajectory.table(CONTROL_PERIOD)['q'])[::every]
+    m_r = robot.drive.reflected_mass if m_r is None else m_r
+    worst = 0.0
+    for x in np.vstack([q, q + trajectory.spec.initial_offset]):
+        J = robot.structure_matrix(x)
+        worst = max(worst, float(eigh((J * m_r) @ J.T, robot.mass_matrix(x), eigvals_only=True)[-1]))
+    return worst
+
+
+def test_the_6_link_arm_drives_follow_the_caspr_arm_rules():
+    """config/generated6/robot.yaml, drive: rules 1-4 (config/caspr2r/robot.yaml's), recomputed."""
+    robot, _ = setup(ROOT / 'config' / 'generated6')
+    drive, cables = robot.drive, robot.cables
+    planar = drive_to_arm(load_robot(ROOT / 'config' / 'planar2' / 'robot.yaml'), ROOT / 'config' / 'planar2')
+    prototype = load_robot(ROOT / 'config' / 'robot.yaml').drive
+    folder = ROOT / 'config' / 'generated6'
+    ours = drive_to_arm(robot, folder)
+    assert ours == pytest.approx(15.2, abs=0.1) and ours <= planar                                   # 1.
+    assert drive_to_arm(robot, folder, prototype.reflected_mass[0]) == pytest.approx(52.0, abs=0.2)  # what tripped
+    # the lead window the file states: rule 1 wants >= 6.6 mm, rule 2 <= 8.0 mm
+    lam = drive_to_arm(robot, folder, 1.0)
+    rotor = float(drive.motor_inertia[0] + drive.screw_inertia[0])
+    shortest = 2 * math.pi * math.sqrt(rotor / (planar / lam - float(drive.slider_mass[0])))
+    longest = 2 * math.pi * float(drive.torque_limit[0]) / (2.0 * cables.tension_max)
+    assert shortest == pytest.approx(6.6e-3, abs=0.05e-3) and longest == pytest.approx(8.0e-3, abs=0.05e-3)
+    assert shortest <= 2 * math.pi * float(drive.lead[0]) <= longest                                 # 1., 2.
+    omega = math.sqrt(cables.stiffness / float(drive.reflected_mass[0]))                             # 4.
+    assert omega == pytest.approx(math.sqrt(5.0e4 / float(prototype.reflected_mass[0])), rel=0.01)
+
+
+@pytest.mark.parametrize('name', ['caspr2r', 'generated6'])
 def test_robots_with_drives_sized_for_them_run_every_law_with_their_shipped_gains(name, tmp_path):
     """The CASPR 2R arm and the generated 6-link arm, which nobody tuned, with drives sized by
     config/caspr2r/robot.yaml's rules and their shipped `cdsm gains` output: the paper's
