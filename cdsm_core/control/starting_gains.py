@@ -272,8 +272,8 @@ def derive(robot, table: dict) -> tuple[dict, dict, PathFacts]:
                               f'at most {PID_GRAVITY_SHARE:g} (lambda_max(-K_P^-1/2 dG/dq K_P^-1/2))')
     why['pid', 'K_I'] = "8 K_P: the prototype's tuned 8 1/s (bench/tune_pid.py)"
     if rate != PID_INTEGRAL_RATE:
-        why['pid', 'K_I'] = (f'{rate:.3g} K_P: the prototype\'s 8 1/s lowered by 2^-1/4 steps until PID on the rigid arm linearised '
-                             'along the path (M, dG/dq) is stable' + ('' if rate else ': never, integral off'))
+        why['pid', 'K_I'] = (f'{rate:.3g} K_P: the prototype\'s 8 1/s lowered by 2^-1/4 steps until PID on the rigid '
+                             'arm linearised along the path (M, dG/dq) is stable' + ('' if rate else ': never, integral off'))
     why['pid', 'K_D'] = f"fastest mode of M^-1 K_D at 4 omega_c = {PID_DAMPING_MODE * wc:.3g} rad/s, the prototype's tuned PID"
     why['pid', 'integral_limit'] = '1.5 x the largest gravity torque along the path (at least 0.5 N m)'
     out['pd_gravity'] = {'tuning': ['K_P', 'K_D'], 'K_P': list(out['pid']['K_P']), 'K_D': list(out['pid']['K_D'])}

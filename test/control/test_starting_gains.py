@@ -221,7 +221,8 @@ def test_robots_with_drives_sized_for_them_run_every_law_with_their_shipped_gain
     config/caspr2r/robot.yaml's rules and their shipped `cdsm gains` output: the paper's
     comparison headless, no trip and every sample commanded, judged from the bags.  5 s of each
     law: with the prototype's drives the CASPR arm's laws tripped at 2.4-3.7 s, the 6-link arm's
-    PID at 3.8 s (4.7 s with only the integral rule); and the arm did not fall (the CASPR arm reached 2.6 rad before its trip)."""
+    PID at 3.8 s (4.7 s with only the integral rule); and the arm did not fall (the CASPR arm
+    reached 2.6 rad before its trip)."""
     from cdsm_core.io.analysis.metrics import analyze_bag, run_problems
     from cdsm_core.sim.experiment import ExperimentFiles, ExperimentSetup, run_law
     from cdsm_core.sim.recording import write_bag
