@@ -137,6 +137,8 @@ class Measurement:
             if np.shape(getattr(self, what)) != (len(names),):
                 raise ValueError(f'measurement: {what} has shape {np.shape(getattr(self, what))}, '
                                  f'expected ({len(names)},) for its names')
+        if self.joint_names == joint_names and self.motor_names == motor_names_ and self.cable_names == cable_names:
+            return self             # the common case, every tick: already in order
         joints = name_order(self.joint_names, joint_names, 'joint')
         motors = name_order(self.motor_names, motor_names_, 'motor')
         cables = name_order(self.cable_names, cable_names, 'cable')
@@ -228,10 +230,12 @@ def check_command(motor_torques, m: int, torque_limit) -> np.ndarray:
     if not math.isfinite(sum(tau.tolist())) and not np.all(np.isfinite(tau)):
         bad = int(np.flatnonzero(~np.isfinite(tau))[0])
         raise CommandRejected('nonfinite', f'motor command[{bad}] is {tau[bad]}')
-    limit = np.broadcast_to(np.asarray(torque_limit, float), (m,))
-    over = np.flatnonzero(np.abs(tau) > limit)
-    if over.size:
-        k = int(over[0])
+    limit = torque_limit        # a backend's own array of m limits is taken as it is (every write)
+    if not (isinstance(limit, np.ndarray) and limit.shape == (m,)):
+        limit = np.broadcast_to(np.asarray(torque_limit, float), (m,))
+    over = np.abs(tau) > limit
+    if over.any():
+        k = int(np.flatnonzero(over)[0])
         raise CommandRejected('limit', f'motor command[{k}] = {tau[k]:.6g} N m is beyond the '
                                        f'drive limit +-{limit[k]:.6g} N m')
     return tau

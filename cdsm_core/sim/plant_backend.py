@@ -198,8 +198,8 @@ class PlantBackend(HardwareInterface):
         for at, command in staged:
             if command is None:
                 self.hold()
-            else:
-                self.write(command)
+            else:               # checked by stage() as write checks it
+                self._command, self._holding = command, False
             then.append((at, self._torque()))
         self.plant.step(tau, self.period, then)
         self._last = self._sample()
