@@ -48,7 +48,7 @@ from cdsm_core.control.trajectory import load_path
 from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.node_parameters import HardwareParameters
 from cdsm_core.runtime.device_status import DeviceMonitor
-from cdsm_core.runtime.drive_cycle import DriveCycle
+from cdsm_core.runtime.drive_cycle import DriveCycle, backend_settings
 from cdsm_core.runtime.hardware_interface import (BackendError, LimitsRefused, load_backend, motor_names,
                                                   offers_truth, set_limits_of)
 from cdsm_core.runtime.drive_supervisor import ESTOP, INACTIVE, RUNNING, SAFE, WAITING
@@ -101,13 +101,11 @@ class HardwareNode(ManagedNode):
         trajectory = load_path(p.experiment_config, self.robot)
         self.q0 = trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
         p.check_bounds(self.robot, f'{self.get_fully_qualified_name()} parameters')
-        torque_limits, tension_limit = p.limits(self.robot)
+        torque_limits = p.limits(self.robot)[0]      # the device monitor's; the backend's below
         self.backend_name = p.hardware_backend
         self.backend = self.backend_class()
-        self.backend.configure(self.robot, self.period, {
-            'robot_config': p.robot_config, 'hardware_config': p.hardware_config, 'plant_config': p.plant_config,
-            'seed': None if p.seed < 0 else p.seed, 'torque_limit': torque_limits,
-            'tension_limit': tension_limit, 'hold_stiffness': p.hold_stiffness, 'hold_damping': p.hold_damping})
+        self.backend.configure(self.robot, self.period, backend_settings(
+            p, self.robot, p.robot_config, p.plant_config, p.hardware_config, None if p.seed < 0 else p.seed))
         self.joints = list(self.robot.joint_names)
         self.motors = list(motor_names(self.robot))
         self.cables = list(self.robot.cable_names)

@@ -41,6 +41,18 @@ from cdsm_core.runtime.input_checks import Rejected
 PENDING = 64     # sample stamps kept waiting for their command (0.26 s at 250 Hz)
 
 
+def backend_settings(safety: SupervisorSettings, robot, robot_config, plant_config, hardware_config='',
+                     seed: int | None = None) -> dict:
+    """The settings a backend's ``configure`` takes (cdsm_core/runtime/hardware_interface.py):
+    the files, the sensor-noise seed (None: the config's) and the supervisor's limits and hold
+    gains, so the drives and the supervisor clip alike."""
+    torque_limit, tension_limit = safety.limits(robot)
+    return {'robot_config': str(robot_config), 'hardware_config': hardware_config,
+            'plant_config': str(plant_config), 'seed': seed, 'torque_limit': torque_limit,
+            'tension_limit': tension_limit, 'hold_stiffness': safety.hold_stiffness,
+            'hold_damping': safety.hold_damping}
+
+
 class DriveCycle:
     """The drives' cycle around one backend (see the module docstring).
 

@@ -271,16 +271,12 @@ def configured_backend(spec: str, setup: ExperimentSetup, hardware_config: str =
     """The hardware backend ``spec`` (``package.module:ClassName``) configured as the hardware
     node configures it (cdsm_ros/hardware_node.py) with the setup's files and the default
     safety settings: ready for :func:`run_law`'s ``backend``."""
+    from cdsm_core.runtime.drive_cycle import backend_settings
     from cdsm_core.runtime.drive_supervisor import SupervisorSettings
     from cdsm_core.runtime.hardware_interface import load_backend
-    settings = SupervisorSettings()
-    torque_limit, tension_limit = settings.limits(setup.robot)
     backend = load_backend(spec)()
-    backend.configure(setup.robot, SAMPLE_TIME, {
-        'robot_config': str(setup.files.robot), 'hardware_config': hardware_config,
-        'plant_config': str(setup.files.plant), 'seed': seed, 'torque_limit': torque_limit,
-        'tension_limit': tension_limit, 'hold_stiffness': settings.hold_stiffness,
-        'hold_damping': settings.hold_damping})
+    backend.configure(setup.robot, SAMPLE_TIME, backend_settings(SupervisorSettings(), setup.robot, setup.files.robot,
+                                                                 setup.files.plant, hardware_config, seed))
     return backend
 
 

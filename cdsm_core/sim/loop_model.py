@@ -142,7 +142,6 @@ class ModelledDrives:
         from cdsm_core.sim.plant_backend import PlantBackend
         settings = settings or SupervisorSettings()
         torque_limit, tension_limit = settings.limits(robot)
-        self.plant = plant
         self.model = model
         self.period_ns = _ns(period)
         if backend is None:
