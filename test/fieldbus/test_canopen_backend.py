@@ -8,14 +8,12 @@ import numpy as np
 import pytest
 import yaml
 
-from cdsm_core.config import ConfigError, load_yaml
-from cdsm_core.control.trajectory import load_path
+from cdsm_core.config import ConfigError
 from cdsm_core.fieldbus import cia402
 from cdsm_core.fieldbus.bus_config import frame_bits, load_bus_config
 from cdsm_core.fieldbus.canopen_backend import CanopenBackend
 from cdsm_core.fieldbus.sim_slaves import start_slaves
 from cdsm_core.fieldbus.simulated_bus import SimulatedBusBackend
-from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.runtime.conformance import check_backend
 from cdsm_core.runtime.hardware_interface import HardwareError, motor_names
 
@@ -23,17 +21,6 @@ ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config'
 BUS = CONFIG / 'canopen' / 'bus.yaml'
 PERIOD = 0.004
-
-
-@pytest.fixture(scope='module')
-def robot():
-    return robot_from_dict(load_yaml(CONFIG / 'robot.yaml'), CONFIG / 'robot.yaml')
-
-
-@pytest.fixture(scope='module')
-def q0(robot):
-    trajectory = load_path(CONFIG / 'experiment.yaml', robot)
-    return trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
 
 
 @pytest.fixture(scope='module')

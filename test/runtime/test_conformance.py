@@ -7,8 +7,6 @@ import numpy as np
 import pytest
 
 from cdsm_core.config import load_yaml
-from cdsm_core.control.trajectory import load_path
-from cdsm_core.model.robot_file import robot_from_dict
 from cdsm_core.runtime.conformance import RULES, check_backend
 from cdsm_core.runtime.drive_supervisor import ESTOP, RUNNING, SAFE, WAITING, Supervisor
 from cdsm_core.runtime.hardware_interface import (BackendError, CommandRejected, HardwareInterface,
@@ -21,17 +19,6 @@ from cdsm_core.sim.plant_backend import PlantBackend
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config'
 PERIOD = 0.004
-
-
-@pytest.fixture(scope='module')
-def robot():
-    return robot_from_dict(load_yaml(CONFIG / 'robot.yaml'), CONFIG / 'robot.yaml')
-
-
-@pytest.fixture(scope='module')
-def q0(robot):
-    trajectory = load_path(CONFIG / 'experiment.yaml', robot)
-    return trajectory.q0 + np.asarray(trajectory.spec.initial_offset, float)
 
 
 def settings(robot):
